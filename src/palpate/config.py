@@ -1,0 +1,243 @@
+"""Robot configuration: the appendage geometry, materials, rigid parts and gravity.
+
+A robot file is TOML with the tables ``[module]``, ``[chambers]`` (optional),
+``[base]`` and ``[tip]`` (optional) and ``[environment]`` (required). SI units,
+angles in degrees; see ``docs/conventions.md`` and model.md §10 for the defaults
+of the STIFF-FLOP set-up. Everything is validated when it is built, and every
+error names the file (when there is one) and the key.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+__all__ = [
+    "ConfigError",
+    "ModuleConfig",
+    "ChambersConfig",
+    "BaseConfig",
+    "TipConfig",
+    "EnvironmentConfig",
+    "RobotConfig",
+    "load_robot",
+    "builtin_robot_path",
+]
+
+_CONFIG_DIR = Path(__file__).parent / "configs"
+
+
+class ConfigError(ValueError):
+    """A configuration that cannot be used; the message names the file and key."""
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class ModuleConfig(_Strict):
+    """``[module]``: the silicone body (model.md §3–§6)."""
+
+    length: float = Field(gt=0, description="l_m [m]")
+    outer_radius: float = Field(gt=0, description="r_m2 [m]")
+    inner_radius: float = Field(0.0, ge=0, description="r_m1 [m]")
+    cap_length: float = Field(0.0, ge=0, description="l_c [m]")
+    youngs_modulus: float = Field(gt=0, description="E [Pa]")
+    shear_modulus: float | None = Field(None, gt=0, description="G [Pa], default E/3")
+    density: float = Field(0.0, ge=0, description="sigma_m [kg/m^3]")
+    hyperelastic: bool = True
+
+    @model_validator(mode="after")
+    def _check(self) -> "ModuleConfig":
+        if self.inner_radius >= self.outer_radius:
+            raise ValueError(
+                f"inner_radius ({self.inner_radius} m) must be smaller than "
+                f"outer_radius ({self.outer_radius} m)"
+            )
+        if 2 * self.cap_length >= self.length:
+            raise ValueError(
+                f"cap_length ({self.cap_length} m): two caps must be shorter than "
+                f"length ({self.length} m)"
+            )
+        return self
+
+    @property
+    def G(self) -> float:
+        return self.shear_modulus if self.shear_modulus is not None else self.youngs_modulus / 3.0
+
+
+class ChambersConfig(_Strict):
+    """``[chambers]``: three pairs of hydraulic chambers (model.md §3, paper Eq. 4)."""
+
+    radius: float = Field(gt=0, description="r_p [m]")
+    offset: float = Field(gt=0, description="r_o [m]")
+    pair_half_angle: float = Field(ge=0, lt=60, description="phi_o [deg]")
+    braid_angle: float | None = Field(None, description="gamma [deg] from the backbone axis")
+    fluid_density: float = Field(1000.0, ge=0, description="sigma_p [kg/m^3]")
+
+    @model_validator(mode="after")
+    def _check(self) -> "ChambersConfig":
+        if self.braid_angle is not None and not (0.0 < self.braid_angle <= 90.0):
+            raise ValueError(
+                f"braid_angle ({self.braid_angle} deg) must be in (0, 90]: at 0 deg the "
+                "braid is locked at rest (lambda = 1/cos(gamma) = 1)"
+            )
+        return self
+
+
+class BaseConfig(_Strict):
+    """``[base]``: rigid connector from the base sensor origin to the module (model.md §7)."""
+
+    length: float = Field(0.0, ge=0, description="l_b [m]")
+    mass: float = Field(0.0, ge=0, description="m_b [kg]")
+
+
+class TipConfig(_Strict):
+    """``[tip]``: rigid tip body from the module tip to the contact point (model.md §7)."""
+
+    length: float = Field(0.0, ge=0, description="l_t [m]")
+    mass: float = Field(0.0, ge=0, description="m_t [kg]")
+    com_offset: float | None = Field(None, ge=0, description="l_com [m], default length/2")
+    sensor_offset: float = Field(0.0, ge=0, description="l_s [m]")
+    sphere_radius: float = Field(0.0, ge=0, description="[m]")
+
+    @property
+    def l_com(self) -> float:
+        return self.com_offset if self.com_offset is not None else self.length / 2.0
+
+
+class EnvironmentConfig(_Strict):
+    """``[environment]``: gravity as a vector in the base frame [m/s^2]. Required."""
+
+    gravity: tuple[float, float, float]
+
+
+class RobotConfig(_Strict):
+    """A whole appendage. Build it with :func:`load_robot` or from a dict.
+
+    Physical consistency (chambers inside the section and not overlapping, positive
+    material area, braid not locked at rest) is checked here, naming the key.
+    """
+
+    module: ModuleConfig
+    chambers: ChambersConfig | None = None
+    base: BaseConfig = BaseConfig()
+    tip: TipConfig = TipConfig()
+    environment: EnvironmentConfig
+
+    @model_validator(mode="after")
+    def _check(self) -> "RobotConfig":
+        ch, mod = self.chambers, self.module
+        if ch is not None:
+            if ch.offset + ch.radius > mod.outer_radius:
+                raise ValueError(
+                    f"chambers.offset + chambers.radius ({ch.offset + ch.radius:.6g} m) "
+                    f"exceeds module.outer_radius ({mod.outer_radius} m): chambers do not "
+                    "fit in the section"
+                )
+            if ch.offset - ch.radius < mod.inner_radius:
+                raise ValueError(
+                    f"chambers.offset - chambers.radius ({ch.offset - ch.radius:.6g} m) is "
+                    f"inside module.inner_radius ({mod.inner_radius} m): chambers cut the lumen"
+                )
+            psi = chamber_angles(ch.pair_half_angle)
+            pts = np.stack([np.cos(psi), np.sin(psi)], axis=1) * ch.offset
+            d = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=2)
+            d[np.diag_indices(6)] = np.inf
+            if d.min() < 2 * ch.radius:
+                raise ValueError(
+                    f"chambers.pair_half_angle ({ch.pair_half_angle} deg): neighbouring "
+                    f"chambers overlap (centre distance {d.min():.6g} m < 2*radius)"
+                )
+            a_m = math.pi * (mod.outer_radius**2 - mod.inner_radius**2) - 6 * math.pi * ch.radius**2
+            if a_m <= 0:
+                raise ValueError("chambers.radius: the chambers leave no material area")
+        if self.tip.l_com > self.tip.length and self.tip.length > 0:
+            raise ValueError(
+                f"tip.com_offset ({self.tip.l_com} m) lies beyond tip.length ({self.tip.length} m)"
+            )
+        return self
+
+    @property
+    def straight_length(self) -> float:
+        """Sensor origin to contact point with the backbone straight [m]."""
+        return self.base.length + self.module.length + self.tip.length
+
+    @property
+    def total_mass(self) -> float:
+        """Connector + silicone + chamber liquid + tip body [kg] (model.md §6–§7)."""
+        mod, ch = self.module, self.chambers
+        a_full = math.pi * (mod.outer_radius**2 - mod.inner_radius**2)
+        if ch is None:
+            body = mod.density * a_full * mod.length
+        else:
+            a_p0 = math.pi * ch.radius**2
+            l_ch = mod.length - 2 * mod.cap_length
+            body = (mod.density * (a_full - 6 * a_p0) + ch.fluid_density * 6 * a_p0) * l_ch
+            body += mod.density * a_full * 2 * mod.cap_length
+        return self.base.mass + body + self.tip.mass
+
+
+def chamber_angles(pair_half_angle_deg: float) -> np.ndarray:
+    """Directions psi_i (6,) [rad] of the chambers in the section (model.md §3, paper Eq. 4)."""
+    phi = math.radians(pair_half_angle_deg)
+    j = np.repeat(np.arange(3), 2)
+    sign = np.tile([-1.0, 1.0], 3)
+    return math.pi / 2 - 2 * j * math.pi / 3 + sign * phi
+
+
+def builtin_robot_path(name: str = "stiff-flop") -> Path:
+    """Path of a robot config shipped with the package (``stiff-flop``)."""
+    p = _CONFIG_DIR / f"{name}.toml"
+    if not p.exists():
+        avail = ", ".join(sorted(q.stem for q in _CONFIG_DIR.glob("*.toml")))
+        raise ConfigError(f"no built-in robot named {name!r}; available: {avail}")
+    return p
+
+
+def _format_validation(err: ValidationError, source: str) -> str:
+    lines = []
+    for e in err.errors():
+        key = ".".join(str(x) for x in e["loc"]) or "(top level)"
+        msg = e["msg"].removeprefix("Value error, ")
+        lines.append(f"{source}: [{key}] {msg}")
+    return "\n".join(lines)
+
+
+def robot_from_dict(data: dict[str, Any], source: str = "<dict>") -> RobotConfig:
+    """Validate a parsed TOML mapping; raise :class:`ConfigError` naming ``source`` and key."""
+    try:
+        return RobotConfig.model_validate(data)
+    except ValidationError as err:
+        raise ConfigError(_format_validation(err, source)) from None
+
+
+def load_robot(path: str | Path = "stiff-flop") -> RobotConfig:
+    """Load and validate a robot TOML file.
+
+    Parameters
+    ----------
+    path
+        A file path, or the name of a built-in config (``"stiff-flop"``).
+
+    Raises
+    ------
+    ConfigError
+        Missing file, TOML syntax error, or a key that is missing or out of range;
+        the message names the file and the key.
+    """
+    p = Path(path)
+    if not p.exists() and p.suffix == "" and (_CONFIG_DIR / f"{p.name}.toml").exists():
+        p = _CONFIG_DIR / f"{p.name}.toml"
+    if not p.exists():
+        raise ConfigError(f"{path}: robot config file not found")
+    try:
+        data = tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"{p}: not valid TOML: {err}") from None
+    return robot_from_dict(data, str(p))
