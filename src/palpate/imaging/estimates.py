@@ -1,0 +1,175 @@
+"""Probing quantities of model.md §9 (paper §II-B), as pure functions over arrays.
+
+Frames and signs (model.md §1, §9): base frame, ``z`` points from the base at the
+tissue; the nominal surface is the plane ``z = h``; the phantom slides along ``-y``.
+The tip load ``F_t`` is what the tissue applies to the probe, so an indenting probe
+sees ``F_tz < 0`` and a dragging phantom ``F_ty < 0``; all stiffnesses come out
+positive.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "phantom_coordinates",
+    "flat_stiffness",
+    "pair_stiffness",
+    "surface_depth",
+    "indentation_fit",
+    "tip_sensor_to_base",
+]
+
+
+def phantom_coordinates(contact: np.ndarray, slider_y: np.ndarray, pass_x: float,
+                        surface_height: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Contact point in phantom coordinates and indentation (model.md §9, interfaces.md).
+
+    Parameters
+    ----------
+    contact : (N, 3) m, contact point ``c`` in the base frame
+    slider_y : (N,) m, phantom displacement ``s_y >= 0``
+    pass_x : m, offset of this pass across the phantom
+    surface_height : m, ``h``
+
+    Returns
+    -------
+    x_t, y_t, d : (N,) m each; ``x_t = c_x + pass_x``, ``y_t = c_y + s_y``,
+    ``d = c_z - h`` (positive below the nominal plane, i.e. into the tissue).
+    """
+    c = np.asarray(contact, float)
+    return c[:, 0] + pass_x, c[:, 1] + np.asarray(slider_y, float), c[:, 2] - surface_height
+
+
+def flat_stiffness(force: np.ndarray, d: np.ndarray, min_indentation: float = 0.0
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Flat-surface stiffness ``k_z = -F_tz/d``, ``k_y = -F_ty/d`` (model.md §9).
+
+    Parameters
+    ----------
+    force : (..., 3) N, tip force ``F_t`` in the base frame
+    d : (...) m, indentation below the nominal plane
+    min_indentation : m; points with ``d < min_indentation`` give NaN (the ratio is
+        meaningless out of contact and blows up near ``d = 0``).
+
+    Returns
+    -------
+    k_y, k_z : (...) N/m
+    """
+    f = np.asarray(force, float)
+    d = np.asarray(d, float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ok = d >= max(min_indentation, np.finfo(float).tiny)
+        kz = np.where(ok, -f[..., 2] / np.where(ok, d, 1.0), np.nan)
+        ky = np.where(ok, -f[..., 1] / np.where(ok, d, 1.0), np.nan)
+    return ky, kz
+
+
+def pair_stiffness(force_a: np.ndarray, d_a: np.ndarray, force_b: np.ndarray,
+                   d_b: np.ndarray, min_delta: float = 0.0
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Two-run stiffness ``k*_z = -(F_tzA - F_tzB)/(d_A - d_B)`` and likewise ``k*_y``.
+
+    model.md §9 (paper §II-B, ``k* = Δf_t/Δρ_tz``). Both runs are sampled at the same
+    ``y_t``. Points where ``|d_A - d_B| < min_delta`` give NaN: equal indentations carry
+    no stiffness information.
+
+    Parameters
+    ----------
+    force_a, force_b : (..., 3) N
+    d_a, d_b : (...) m
+
+    Returns
+    -------
+    k*_y, k*_z : (...) N/m
+    """
+    fa, fb = np.asarray(force_a, float), np.asarray(force_b, float)
+    dd = np.asarray(d_a, float) - np.asarray(d_b, float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ok = np.abs(dd) >= max(min_delta, np.finfo(float).tiny)
+        den = np.where(ok, dd, 1.0)
+        kz = np.where(ok, -(fa[..., 2] - fb[..., 2]) / den, np.nan)
+        ky = np.where(ok, -(fa[..., 1] - fb[..., 1]) / den, np.nan)
+    return ky, kz
+
+
+def surface_depth(d: np.ndarray, fz: np.ndarray, kz_star: np.ndarray) -> np.ndarray:
+    """Undeformed surface depth below the nominal plane ``e = d + F_tz / k*_z`` [m].
+
+    model.md §9 (paper: ``z_t = ρ_tz - f_tz/k*``, with our sign of ``F_t``). For a pair,
+    both runs give the same ``e`` by construction.
+    """
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.asarray(d, float) + np.asarray(fz, float) / np.asarray(kz_star, float)
+
+
+def indentation_fit(forces: np.ndarray, d: np.ndarray, min_delta: float = 0.0
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Least-squares ``F_t = -k* (d - e)`` over K runs at different indentations.
+
+    The generalisation of :func:`pair_stiffness` to K >= 2 runs (used for the rigid
+    probe's several indentations); for K = 2 it gives exactly ``k*`` and ``e`` of the
+    pair formulas. Per grid point, runs with a NaN are left out; fewer than two runs,
+    or an indentation spread (max - min) below ``min_delta``, gives NaN.
+
+    Parameters
+    ----------
+    forces : (K, G, 3) N
+    d : (K, G) m
+
+    Returns
+    -------
+    k*_y, k*_z : (G,) N/m;  e : (G,) m, surface depth from the z fit.
+    """
+    f = np.asarray(forces, float)
+    d = np.asarray(d, float)
+    out = []
+    for comp in (1, 2):
+        y = f[..., comp]
+        m = np.isfinite(y) & np.isfinite(d)
+        n = m.sum(axis=0)
+        dm = np.where(m, d, 0.0)
+        ym = np.where(m, y, 0.0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean_d = dm.sum(0) / n
+            mean_y = ym.sum(0) / n
+            sdd = (np.where(m, d - mean_d, 0.0) ** 2).sum(0)
+            sdy = (np.where(m, (d - mean_d) * (y - mean_y), 0.0)).sum(0)
+            spread = np.where(m, d, -np.inf).max(0) - np.where(m, d, np.inf).min(0)
+            ok = (n >= 2) & (spread >= max(min_delta, np.finfo(float).tiny))
+            slope = np.where(ok, sdy / np.where(ok, sdd, 1.0), np.nan)
+        k = -slope
+        out.append((k, mean_d, mean_y))
+    (ky, _, _), (kz, md, my) = out
+    with np.errstate(invalid="ignore", divide="ignore"):
+        e = md + my / kz
+    return ky, kz, e
+
+
+def tip_sensor_to_base(reading: np.ndarray, tip_frame: np.ndarray, tip_length: float,
+                       sensor_offset: float) -> np.ndarray:
+    """Tip-sensor reading (its own frame) -> tip load in the base frame about ``c``.
+
+    Inverts model.md §7: the sensor, with axes ``R = R(l_m)`` and origin
+    ``o_s = ρ(l_m) + R [0, 0, l_s]``, reads ``f = Rᵀ F_t``, ``τ = Rᵀ (M_t + (c - o_s) × F_t)``
+    with ``c = ρ(l_m) + R [0, 0, l_t]``. Hence ``F_t = R f`` and
+    ``M_t = R τ - (c - o_s) × F_t`` where ``c - o_s = (l_t - l_s) d3``. The paper uses the
+    *estimated* tip frame for this (its "T" values, §II-A).
+
+    Parameters
+    ----------
+    reading : (N, 6) [f (N), τ (N·m)] in the tip-sensor frame, about its origin
+    tip_frame : (N, 3, 3) R(l_m), columns d1, d2, d3 in the base frame
+    tip_length, sensor_offset : m, ``l_t`` and ``l_s`` (robot ``[tip]`` table)
+
+    Returns
+    -------
+    (N, 6) [F_t, M_t], base frame, moment about the contact point.
+    """
+    r = np.asarray(reading, float)
+    R = np.asarray(tip_frame, float)
+    F = np.einsum("nij,nj->ni", R, r[:, :3])
+    tau = np.einsum("nij,nj->ni", R, r[:, 3:6])
+    lever = (tip_length - sensor_offset) * R[:, :, 2]
+    M = tau - np.cross(lever, F)
+    return np.concatenate([F, M], axis=1)

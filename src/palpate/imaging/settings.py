@@ -1,0 +1,190 @@
+"""Settings of the imaging pipeline: every pre-processing and estimation choice.
+
+Each field defaults to the paper's choice (Sadati et al., RA-L 2020, §III) where the
+paper makes one, and to a documented choice of ours where it does not. The settings
+actually used are written to the output (``settings.json`` and the HTML report).
+
+Build with ``ImagingSettings(**overrides)`` or :func:`settings_from_mapping`; a bad
+value raises :class:`ImagingSettingsError` whose message names the key.
+"""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+__all__ = ["ImagingSettings", "ImagingSettingsError", "settings_from_mapping", "load_settings",
+           "parse_overrides"]
+
+
+class ImagingSettingsError(ValueError):
+    """Settings that cannot be used; the message names the key."""
+
+
+class ImagingSettings(BaseModel):
+    """All choices of the imaging pipeline (SI units: m, s, N, Pa).
+
+    Attributes are grouped by stage; see ``docs/imaging.md`` for each one's reasoning.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    # --- geometry -------------------------------------------------------------------
+    surface_height: float | None = Field(
+        None, gt=0, description="h [m], nominal surface plane z = h (model.md §9); "
+        "None = the manifest's surface_height, else 0.089")
+    sample_rate: float | None = Field(
+        None, gt=0, description="[Hz]; None = the manifest's, else from the time column")
+    slider_speed: float | None = Field(
+        None, gt=0, description="V_y [m/s], only used when a run has no slider_y column; "
+        "None = the manifest's slider_speed, else 0.007")
+
+    # --- contact onset and transient (paper §III: pressure jumps and force) ---------
+    contact_detection: bool = Field(True, description="detect and trim the approach, "
+                                    "contact onset and the transient after it")
+    baseline_s: float = Field(1.0, gt=0, description="[s] initial span taken as the "
+                              "no-contact baseline of pressures and force")
+    onset_sigma: float = Field(6.0, gt=0, description="departure from the baseline, in "
+                               "baseline standard deviations, that marks the onset")
+    onset_force_floor: float = Field(0.01, ge=0, description="[N] smallest force "
+                                     "departure taken as contact")
+    onset_pressure_floor: float = Field(500.0, ge=0, description="[Pa] smallest pressure "
+                                        "departure taken as contact (~0.005 atm)")
+    onset_persist_s: float = Field(0.2, gt=0, description="[s] the departure must last "
+                                   "this long (rejects noise spikes)")
+    settle_window_s: float = Field(0.5, gt=0, description="[s] window over which the "
+                                   "smoothed pressure must stop changing")
+    settle_pressure_tol: float = Field(300.0, gt=0, description="[Pa] largest change of "
+                                       "the smoothed pressure over settle_window_s once settled")
+    settle_force_tol: float = Field(0.01, gt=0, description="[N] the same for the force "
+                                    "(rigid probe / no pressure columns)")
+    transient_min_s: float = Field(0.5, ge=0, description="[s] shortest transient trimmed "
+                                   "after the onset")
+    transient_extra_s: float = Field(0.0, ge=0, description="[s] extra margin trimmed "
+                                     "after the detected end of the transient")
+    trim_end_s: float = Field(0.0, ge=0, description="[s] trimmed before the last contact "
+                              "sample")
+    manual_trim: dict[str, tuple[float, float]] = Field(
+        default_factory=dict, description="run file -> (t_start, t_end) [s] used instead "
+        "of the detection")
+
+    # --- smoothing (paper: Matlab smooth, moving average, 100 samples at 50 Hz) -----
+    smoothing: Literal["moving_average", "savgol", "none"] = "moving_average"
+    smoothing_window: int = Field(100, ge=1, description="[samples] an even window "
+                                  "uses window-1, centred, like Matlab smooth")
+    savgol_order: int = Field(2, ge=0, le=6, description="polynomial order for savgol")
+    smooth_truth: bool = Field(False, description="also smooth the ground-truth columns "
+                               "(False: estimates are judged against the raw truth)")
+
+    # --- resampling onto y_t (paper: interp1, linear) -------------------------------
+    grid_step: float = Field(0.25e-3, gt=0, description="[m] y_t grid spacing")
+    grid_range: Literal["intersection", "union"] = Field(
+        "intersection", description="common y_t range: where all runs overlap "
+        "(intersection), or all of it with NaN where a run has no data (union)")
+    y_range: tuple[float, float] | None = Field(None, description="[m] explicit y_t range")
+    min_overlap: float = Field(0.01, gt=0, description="[m] shortest usable y_t overlap")
+    max_gap: float = Field(2e-3, gt=0, description="[m] grid points farther than this "
+                           "from any valid sample are NaN, not interpolated")
+
+    # --- estimates (model.md §9) ----------------------------------------------------
+    min_indentation: float = Field(0.2e-3, ge=0, description="[m] points with indentation "
+                                   "d below this give no flat-surface k (k = -F/d blows up)")
+    min_delta_indentation: float = Field(0.1e-3, gt=0, description="[m] points where two "
+                                         "runs' indentations differ by less give no k*")
+    pairs: tuple[tuple[str, str], ...] = Field(
+        (("I", "II"), ("I", "III"), ("II", "III")), description="scenario pairs for k*, e")
+    rigid_scenario: str = Field("IV", description="scenario label of rigid-probe runs")
+
+    # --- maps and nodule detection --------------------------------------------------
+    primary_stiffness: Literal["kz_star", "kz"] = Field(
+        "kz_star", description="k_z map used for detection and the headline k_z error")
+    detection_sigma: float = Field(5.0, gt=0, description="peak contrast needed, in units "
+                                   "of the map's robust noise level")
+    detection_min_rel: float = Field(0.08, ge=0, description="peak contrast needed, as a "
+                                     "fraction of the background stiffness")
+    ky_lead_max: float = Field(0.015, gt=0, description="[m] how far before the k_z peak a "
+                               "k_y peak counts as 'just before' (paper §III, Fig. 9)")
+
+    # --- output ---------------------------------------------------------------------
+    figure_formats: tuple[Literal["png", "svg", "pdf"], ...] = ("png",)
+    dpi: int = Field(110, ge=30, le=600)
+    embed_figures: bool = Field(True, description="embed PNGs in index.html (base64)")
+    example_scenario: str = Field("III", description="scenario shown in Figs 4, 6, 7 "
+                                  "(the paper shows III)")
+    truth_surface: Literal["auto", "depth", "z"] = Field(
+        "auto", description="true_surface column is a depth below the plane (like e) or a "
+        "base-frame z; auto decides from its magnitude")
+
+    @model_validator(mode="after")
+    def _check(self) -> "ImagingSettings":
+        if self.y_range is not None and not self.y_range[0] < self.y_range[1]:
+            raise ValueError(f"y_range {self.y_range}: the first value must be smaller")
+        for k, (a, b) in self.manual_trim.items():
+            if not a < b:
+                raise ValueError(f"manual_trim[{k!r}] = ({a}, {b}): t_start must be < t_end")
+        for p in self.pairs:
+            if p[0] == p[1]:
+                raise ValueError(f"pairs: {p} pairs a scenario with itself")
+        if not self.figure_formats:
+            raise ValueError("figure_formats: at least one format is needed")
+        return self
+
+    def to_json_dict(self) -> dict[str, Any]:
+        """The settings as plain JSON types (tuples become lists)."""
+        return json.loads(self.model_dump_json())
+
+
+def _format(err: ValidationError, source: str) -> str:
+    out = []
+    for e in err.errors():
+        key = ".".join(str(x) for x in e["loc"]) or "(top level)"
+        msg = e["msg"].removeprefix("Value error, ")
+        out.append(f"{source}: [{key}] {msg} (got {e.get('input')!r})")
+    return "\n".join(out)
+
+
+def settings_from_mapping(data: dict[str, Any] | None = None, source: str = "settings",
+                          base: ImagingSettings | None = None) -> ImagingSettings:
+    """Validate ``data`` (optionally on top of ``base``); errors name ``source`` and key."""
+    merged = dict(base.model_dump() if base is not None else {})
+    merged.update(data or {})
+    try:
+        return ImagingSettings.model_validate(merged)
+    except ValidationError as err:
+        raise ImagingSettingsError(_format(err, source)) from None
+
+
+def load_settings(path: str | Path) -> ImagingSettings:
+    """Read settings from a TOML or JSON file (keys as in :class:`ImagingSettings`)."""
+    p = Path(path)
+    if not p.is_file():
+        raise ImagingSettingsError(f"{p}: settings file not found")
+    text = p.read_text()
+    try:
+        data = json.loads(text) if p.suffix.lower() == ".json" else tomllib.loads(text)
+    except (json.JSONDecodeError, tomllib.TOMLDecodeError) as err:
+        raise ImagingSettingsError(f"{p}: cannot parse settings: {err}") from None
+    return settings_from_mapping(data, str(p))
+
+
+def parse_overrides(items: list[str], base: ImagingSettings | None = None) -> ImagingSettings:
+    """Apply ``KEY=VALUE`` overrides (VALUE parsed as JSON, else taken as a string)."""
+    data: dict[str, Any] = {}
+    for item in items:
+        key, sep, val = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ImagingSettingsError(f"--set {item!r}: expected KEY=VALUE")
+        if key not in ImagingSettings.model_fields:
+            raise ImagingSettingsError(
+                f"--set {item!r}: [{key}] unknown setting; known: "
+                + ", ".join(sorted(ImagingSettings.model_fields)))
+        try:
+            data[key] = json.loads(val)
+        except json.JSONDecodeError:
+            data[key] = val
+    return settings_from_mapping(data, "--set", base)

@@ -1,0 +1,253 @@
+"""Low-level CSV table reading and writing shared by the run and estimate formats."""
+
+from __future__ import annotations
+
+import csv
+import difflib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ._atomic import atomic_output
+from .errors import RowProblem, RunFileError
+
+__all__ = ["RawTable", "read_raw_table", "parse_numeric", "write_table", "format_column"]
+
+
+@dataclass
+class RawTable:
+    """A CSV file as strings: header, one tuple of cells per column, and line numbers.
+
+    ``columns[name]`` holds one string per data row (rows shorter than the header are
+    padded with ``""`` and listed in ``ragged``).
+    """
+
+    path: Path | None
+    header: list[str]
+    header_line: int
+    columns: dict[str, tuple[str, ...]]
+    lines: np.ndarray  # (N,) int, 1-based line number of each data row
+    ragged: list[RowProblem]
+
+    @property
+    def n_rows(self) -> int:
+        return len(self.lines)
+
+    def source(self) -> str:
+        return str(self.path) if self.path is not None else "<text>"
+
+
+def read_raw_table(path: str | Path, *, what: str = "CSV file") -> RawTable:
+    """Read a CSV file with a header row into strings, without interpreting the cells.
+
+    Blank lines are skipped. A UTF-8 byte-order mark is ignored.
+
+    Raises
+    ------
+    RunFileError
+        Missing or unreadable file, no header, empty or duplicate column names.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise RunFileError(f"{p}: {what} not found", p)
+    if p.is_dir():
+        raise RunFileError(f"{p}: is a directory, expected a {what}", p)
+    try:
+        with open(p, newline="", encoding="utf-8-sig") as f:
+            reader = csv.reader(f)
+            header: list[str] | None = None
+            header_line = 0
+            rows: list[list[str]] = []
+            lines: list[int] = []
+            for rec in reader:
+                if not rec or (len(rec) == 1 and not rec[0].strip()):
+                    continue  # blank line
+                if header is None:
+                    header = [c.strip() for c in rec]
+                    header_line = reader.line_num
+                    continue
+                rows.append(rec)
+                lines.append(reader.line_num)
+    except UnicodeDecodeError as err:
+        raise RunFileError(f"{p}: not a UTF-8 text file ({err.reason} at byte {err.start})", p) from None
+    except csv.Error as err:
+        raise RunFileError(f"{p}: not a valid CSV file: {err}", p) from None
+    except OSError as err:
+        raise RunFileError(f"{p}: cannot read {what}: {err.strerror}", p) from None
+
+    if header is None:
+        raise RunFileError(f"{p}: empty file, expected a header row with column names", p)
+    seen: dict[str, int] = {}
+    for i, name in enumerate(header):
+        if name in seen:
+            raise RunFileError(
+                f"{p}: header (line {header_line}): column {name!r} appears twice "
+                f"(fields {seen[name] + 1} and {i + 1})", p)
+        seen[name] = i
+
+    ncol = len(header)
+    ragged: list[RowProblem] = []
+    for k, rec in enumerate(rows):
+        if len(rec) != ncol:
+            if len(rec) < ncol:
+                col = header[len(rec)]
+                msg = (f"row has {len(rec)} fields but the header has {ncol}; "
+                       f"expected a value for {col!r} and the columns after it")
+            else:
+                col = None
+                msg = f"row has {len(rec)} fields but the header has only {ncol}"
+            ragged.append(RowProblem(lines[k], k + 1, col, msg))
+            rows[k] = (rec + [""] * ncol)[:ncol]
+    if rows:
+        cols = list(zip(*rows))
+    else:
+        cols = [() for _ in header]
+    return RawTable(
+        path=p,
+        header=header,
+        header_line=header_line,
+        columns=dict(zip(header, cols)),
+        lines=np.asarray(lines, dtype=np.int64),
+        ragged=ragged,
+    )
+
+
+def missing_column_message(table: RawTable, name: str, expected: Sequence[str]) -> str:
+    """Message for a required column that the header lacks, with a close-match hint."""
+    hint = ""
+    close = difflib.get_close_matches(name, table.header, n=1, cutoff=0.6)
+    lowered = {h.lower(): h for h in table.header}
+    if name.lower() in lowered:
+        hint = f" (found {lowered[name.lower()]!r}; names are case-sensitive)"
+    elif close:
+        hint = f" (did you mean {close[0]!r}?)"
+    return (
+        f"{table.source()}: header (line {table.header_line}): missing required column "
+        f"{name!r}{hint}; expected columns {', '.join(expected)}; "
+        f"found {', '.join(repr(h) for h in table.header)}"
+    )
+
+
+def parse_numeric(table: RawTable, name: str, *, check: np.ndarray | None = None,
+                  finite: bool = True, integer: bool = False,
+                  problems: list[RowProblem] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Convert one column to float, recording every bad cell.
+
+    Parameters
+    ----------
+    table, name
+        The table and the column.
+    check
+        (N,) bool, rows to validate; others are converted where possible and never
+        reported (``None``: all rows).
+    finite
+        Report NaN and ±inf as bad.
+    integer
+        Report values that are not whole numbers as bad.
+    problems
+        List to append :class:`RowProblem` entries to.
+
+    Returns
+    -------
+    values : (N,) float
+        NaN where a cell could not be read.
+    bad : (N,) bool
+        Rows where this column was bad (only among ``check``).
+    """
+    cells = table.columns[name]
+    n = len(cells)
+    bad = np.zeros(n, dtype=bool)
+    try:
+        # numpy parses the whole column in C; only fall back to a Python loop to
+        # locate the offending cell(s).
+        values = np.array(cells, dtype=float) if n else np.zeros(0)
+    except ValueError:
+        values = np.empty(n)
+        for i, c in enumerate(cells):
+            try:
+                values[i] = float(c)
+            except ValueError:
+                values[i] = np.nan
+                bad[i] = True
+    unreadable = bad.copy()
+    if finite:
+        bad |= ~np.isfinite(values)
+    if integer:
+        with np.errstate(invalid="ignore"):
+            bad |= np.isfinite(values) & (values != np.round(values))
+    if check is not None:
+        bad &= check
+    if problems is not None and bad.any():
+        for i in np.flatnonzero(bad):
+            cell = cells[i]
+            if unreadable[i]:
+                what = "an integer" if integer else "a number"
+                msg = (f"expected {what}, got an empty cell" if not cell.strip()
+                       else f"expected {what}, got {cell!r}")
+            elif not np.isfinite(values[i]):
+                msg = f"expected a finite number, got {cell.strip()!r}"
+            else:
+                msg = f"expected an integer, got {cell.strip()!r}"
+            problems.append(RowProblem(int(table.lines[i]), int(i) + 1, name, msg))
+    return values, bad
+
+
+def format_column(values) -> list[str]:
+    """Cells for one output column: shortest round-trip text for floats, as-is for strings."""
+    if isinstance(values, np.ndarray):
+        if values.dtype.kind == "f":
+            return [repr(v) for v in values.tolist()]
+        if values.dtype.kind in "iub":
+            return [str(int(v)) for v in values.tolist()]
+        return [str(v) for v in values.tolist()]
+    out = []
+    for v in values:
+        if isinstance(v, float):
+            out.append(repr(v))
+        elif isinstance(v, (bool, np.bool_)):
+            out.append(str(int(v)))
+        else:
+            out.append(str(v))
+    return out
+
+
+def write_table(path: str | Path, columns: Mapping[str, object], *, force: bool = False) -> Path:
+    """Write named columns of equal length as a CSV file, atomically.
+
+    Parameters
+    ----------
+    path
+        Output file.
+    columns
+        Name -> 1-D numpy array (floats written with full precision) or a sequence of
+        strings (written untouched). Column order is kept.
+    force
+        Replace an existing file.
+
+    Raises
+    ------
+    OutputExistsError
+        ``path`` exists and ``force`` is false.
+    ValueError
+        Columns of different lengths.
+    """
+    names = list(columns)
+    cells = []
+    n = None
+    for name in names:
+        col = columns[name]
+        if isinstance(col, np.ndarray) and col.ndim != 1:
+            raise ValueError(f"column {name!r}: expected a 1-D array, got shape {col.shape}")
+        texts = format_column(col)
+        if n is None:
+            n = len(texts)
+        elif len(texts) != n:
+            raise ValueError(f"column {name!r} has {len(texts)} values, expected {n}")
+        cells.append(texts)
+    with atomic_output(path, force=force) as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(names)
+        w.writerows(zip(*cells))
+    return Path(path)

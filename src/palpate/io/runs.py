@@ -1,0 +1,335 @@
+"""Run files: the CSV log of one probing run (``docs/file-formats.md``).
+
+A run file has a header row and one row per sample. Required columns::
+
+    t, p1, p2, p3, base_fx, base_fy, base_fz, base_mx, base_my, base_mz
+
+(s, gauge pressure of chamber pairs 1..3, base reading: force in N and moment in N·m,
+base frame, moment about the sensor origin). Optional, recognised columns:
+``tip_fx … tip_mz`` (tip-sensor reading, in the tip-sensor frame, N and N·m),
+``slider_y`` (phantom displacement, m) and ``sim_status`` (integer, 0 = valid sample).
+Every other column is kept as text, in order, untouched.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..units import canonical_pressure_unit, pressure_factor
+from ._table import RawTable, missing_column_message, parse_numeric, read_raw_table, write_table
+from .errors import RowProblem, RunFileError
+
+__all__ = [
+    "TIME_COLUMN",
+    "PRESSURE_COLUMNS",
+    "BASE_COLUMNS",
+    "TIP_COLUMNS",
+    "REQUIRED_COLUMNS",
+    "OPTIONAL_COLUMNS",
+    "RunData",
+    "read_run",
+    "write_run",
+]
+
+TIME_COLUMN = "t"
+PRESSURE_COLUMNS = ("p1", "p2", "p3")
+BASE_COLUMNS = ("base_fx", "base_fy", "base_fz", "base_mx", "base_my", "base_mz")
+TIP_COLUMNS = ("tip_fx", "tip_fy", "tip_fz", "tip_mx", "tip_my", "tip_mz")
+SLIDER_COLUMN = "slider_y"
+SIM_STATUS_COLUMN = "sim_status"
+REQUIRED_COLUMNS = (TIME_COLUMN, *PRESSURE_COLUMNS, *BASE_COLUMNS)
+OPTIONAL_COLUMNS = (*TIP_COLUMNS, SLIDER_COLUMN, SIM_STATUS_COLUMN)
+
+
+@dataclass
+class RunData:
+    """One probing run as read from a run file. All arrays have one entry per data row.
+
+    Attributes
+    ----------
+    path
+        The file it came from.
+    header
+        All column names, in file order.
+    t : (N,) float
+        Time [s], strictly increasing over the rows that are not ``bad``.
+    pressures : (N, 3) float
+        Gauge pressures of chamber pairs 1..3 [Pa] (converted from the file's unit).
+    base_wrench : (N, 6) float
+        Base reading ``[F_b (N), M_b (N·m)]``, base frame, moment about the sensor origin.
+    tip_sensor : (N, 6) float or None
+        Tip-sensor reading ``[f (N), tau (N·m)]`` in the tip-sensor frame, about its
+        origin (model.md §7), when the file has the ``tip_*`` columns.
+    slider_y : (N,) float or None
+        Phantom displacement ``s_y`` [m], when present.
+    sim_status : (N,) int or None
+        The simulator's per-sample flag (0 = valid), when present.
+    extra
+        Every other column, name -> the cells as text, untouched, in file order.
+    lines : (N,) int
+        1-based line number of each data row in the file.
+    bad : (N,) bool
+        Rows that could not be used: a bad cell (with ``skip_bad_rows=True``), or
+        ``sim_status != 0``. Their numeric values are NaN except ``t`` where it was read.
+    problems
+        What was wrong with each bad row (:class:`RowProblem`; one per bad cell).
+    pressure_unit
+        Unit the pressure columns were written in (converted to Pa here).
+    """
+
+    path: Path | None
+    header: list[str]
+    t: np.ndarray
+    pressures: np.ndarray
+    base_wrench: np.ndarray
+    tip_sensor: np.ndarray | None
+    slider_y: np.ndarray | None
+    sim_status: np.ndarray | None
+    extra: dict[str, tuple[str, ...]]
+    lines: np.ndarray
+    bad: np.ndarray
+    problems: list[RowProblem] = field(default_factory=list)
+    pressure_unit: str = "Pa"
+    _table: RawTable | None = field(default=None, repr=False)
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    @property
+    def n_samples(self) -> int:
+        """Number of data rows N (including bad ones)."""
+        return len(self.t)
+
+    @property
+    def valid(self) -> np.ndarray:
+        """(N,) bool, rows that can be estimated (``~bad``)."""
+        return ~self.bad
+
+    def passthrough(self) -> dict[str, tuple[str, ...]]:
+        """All columns other than ``t``, as the original text, in file order.
+
+        This is what ``keep_columns`` copies into an estimator output.
+        """
+        tab = self._raw()
+        return {name: tab.columns[name] for name in self.header if name != TIME_COLUMN}
+
+    def _raw(self) -> RawTable:
+        if self._table is None:
+            raise ValueError("this RunData was not read from a file; it has no raw cells")
+        return self._table
+
+    def numeric(self, name: str, *, empty: float | None = None) -> np.ndarray:
+        """Any column as floats, e.g. the simulator's ``true_*`` ground truth.
+
+        Parameters
+        ----------
+        name
+            Column name.
+        empty
+            Value for empty cells; ``None`` makes an empty cell an error.
+
+        Returns
+        -------
+        (N,) float
+            Non-finite values (``nan``, ``inf``) are returned as they are.
+
+        Raises
+        ------
+        RunFileError
+            No such column, or a cell that is not a number (names file, line, row, column).
+        """
+        tab = self._raw()
+        if name not in tab.columns:
+            raise RunFileError(
+                f"{tab.source()}: no column {name!r}; columns are {', '.join(tab.header)}", tab.path)
+        problems: list[RowProblem] = []
+        check = None
+        if empty is not None:
+            check = np.array([c.strip() != "" for c in tab.columns[name]], dtype=bool)
+        values, _ = parse_numeric(tab, name, finite=False, check=check, problems=problems)
+        if problems:
+            raise RunFileError(problems[0].describe(tab.source()), tab.path, problems)
+        if empty is not None:
+            values[~check] = empty
+        return values
+
+
+def read_run(path: str | Path, *, skip_bad_rows: bool = False,
+             pressure_unit: str = "Pa") -> RunData:
+    """Read and validate a run file.
+
+    Parameters
+    ----------
+    path
+        The CSV file.
+    skip_bad_rows
+        ``False``: the first bad cell raises :class:`RunFileError`. ``True``: bad rows are
+        kept, marked in :attr:`RunData.bad` and described in :attr:`RunData.problems`.
+    pressure_unit
+        Unit of the ``p1, p2, p3`` columns (see :data:`palpate.units.PRESSURE_UNITS`);
+        the returned pressures are in Pa.
+
+    Returns
+    -------
+    RunData
+
+    Raises
+    ------
+    RunFileError
+        Missing file or required column, or (without ``skip_bad_rows``) a non-numeric
+        cell, a non-finite value, a row with the wrong number of fields, or time that
+        does not strictly increase. The message names the file, the line number and
+        1-based data row, the column, and what was expected.
+    palpate.units.UnitError
+        Unknown ``pressure_unit``.
+    """
+    unit = canonical_pressure_unit(pressure_unit)
+    tab = read_raw_table(path, what="run file")
+    src = tab.source()
+
+    for name in REQUIRED_COLUMNS:
+        if name not in tab.columns:
+            raise RunFileError(missing_column_message(tab, name, REQUIRED_COLUMNS), tab.path)
+    present_tip = [c for c in TIP_COLUMNS if c in tab.columns]
+    if present_tip and len(present_tip) != len(TIP_COLUMNS):
+        missing = [c for c in TIP_COLUMNS if c not in tab.columns]
+        raise RunFileError(
+            f"{src}: header (line {tab.header_line}): the tip-sensor columns come as a set of "
+            f"six ({', '.join(TIP_COLUMNS)}); missing {', '.join(missing)}", tab.path)
+    if tab.n_rows == 0:
+        raise RunFileError(f"{src}: no data rows after the header (line {tab.header_line})", tab.path)
+
+    n = tab.n_rows
+    problems: list[RowProblem] = list(tab.ragged)
+    ragged = np.zeros(n, dtype=bool)
+    for pr in tab.ragged:
+        ragged[pr.row - 1] = True
+    not_ragged = ~ragged
+
+    # A row the simulator flagged as invalid may legitimately hold NaN; only its time
+    # is checked (the output row needs it).
+    sim_status = None
+    flagged = np.zeros(n, dtype=bool)
+    if SIM_STATUS_COLUMN in tab.columns:
+        vals, bad_s = parse_numeric(tab, SIM_STATUS_COLUMN, integer=True, check=not_ragged,
+                                    problems=problems)
+        sim_status = np.where(bad_s | ~np.isfinite(vals), -1, np.nan_to_num(vals)).astype(np.int64)
+        flagged = (sim_status != 0) & ~bad_s & not_ragged
+    check = not_ragged & ~flagged
+
+    t, bad_t = parse_numeric(tab, TIME_COLUMN, check=not_ragged, problems=problems)
+    _check_time(tab, t, bad_t | ragged, problems)
+
+    def block(names: tuple[str, ...]) -> np.ndarray:
+        out = np.empty((n, len(names)))
+        for k, name in enumerate(names):
+            out[:, k], _ = parse_numeric(tab, name, check=check, problems=problems)
+        return out
+
+    pressures = block(PRESSURE_COLUMNS) * pressure_factor(unit)
+    base = block(BASE_COLUMNS)
+    tip = block(TIP_COLUMNS) if present_tip else None
+    slider = block((SLIDER_COLUMN,))[:, 0] if SLIDER_COLUMN in tab.columns else None
+
+    bad = ragged | flagged
+    for pr in problems:
+        bad[pr.row - 1] = True
+    if problems:
+        # Report in file order: row first, then column position.
+        order = {name: i for i, name in enumerate(tab.header)}
+        problems.sort(key=lambda p: (p.row, order.get(p.column, len(order)) if p.column else -1))
+        if not skip_bad_rows:
+            n_bad = int(np.count_nonzero(bad & ~flagged))
+            more = (f" ({n_bad - 1} more bad row{'s' if n_bad > 2 else ''}; "
+                    "skip_bad_rows=True / --skip-bad-rows marks bad rows and carries on)"
+                    if n_bad > 1 else
+                    " (skip_bad_rows=True / --skip-bad-rows marks bad rows and carries on)")
+            raise RunFileError(problems[0].describe(src) + more, tab.path, problems)
+
+    for arr in (pressures, base, tip, slider):
+        if arr is not None:
+            arr[bad] = np.nan
+    known = set(REQUIRED_COLUMNS) | set(OPTIONAL_COLUMNS)
+    extra = {name: tab.columns[name] for name in tab.header if name not in known}
+    return RunData(
+        path=tab.path, header=list(tab.header), t=t, pressures=pressures, base_wrench=base,
+        tip_sensor=tip, slider_y=slider, sim_status=sim_status, extra=extra,
+        lines=tab.lines, bad=bad, problems=problems, pressure_unit=unit, _table=tab,
+    )
+
+
+def _check_time(tab: RawTable, t: np.ndarray, skip: np.ndarray, problems: list[RowProblem]) -> None:
+    """Record rows whose time is not greater than the last good time before them."""
+    ok = ~skip
+    tt = t[ok]
+    if tt.size < 2 or np.all(np.diff(tt) > 0):
+        return
+    cells = tab.columns[TIME_COLUMN]
+    last = -np.inf
+    last_i = 0
+    for i in np.flatnonzero(ok):
+        if t[i] > last:
+            last, last_i = t[i], i
+        else:
+            problems.append(RowProblem(
+                int(tab.lines[i]), int(i) + 1, TIME_COLUMN,
+                f"time must be strictly increasing: got {cells[i].strip()} after "
+                f"{cells[last_i].strip()} (line {int(tab.lines[last_i])})"))
+
+
+def write_run(path: str | Path, t, pressures, base_wrench, *, tip_sensor=None, slider_y=None,
+              sim_status=None, extra: Mapping[str, object] | None = None,
+              pressure_unit: str = "Pa", force: bool = False) -> Path:
+    """Write a run file (the inverse of :func:`read_run`), atomically.
+
+    Parameters
+    ----------
+    path
+        Output CSV.
+    t : (N,) float
+        Time [s].
+    pressures : (N, 3) float
+        Gauge pressures [Pa]; written in ``pressure_unit``.
+    base_wrench : (N, 6) float
+        Base reading [N, N·m], base frame, about the sensor origin.
+    tip_sensor : (N, 6) float, optional
+        Tip-sensor reading in its own frame.
+    slider_y : (N,) float, optional
+        Phantom displacement [m].
+    sim_status : (N,) int, optional
+        0 = valid sample.
+    extra
+        More columns (name -> (N,) array or sequence of strings), written after these.
+    pressure_unit
+        Unit for the pressure columns.
+    force
+        Replace an existing file.
+
+    Raises
+    ------
+    OutputExistsError
+        ``path`` exists and ``force`` is false.
+    """
+    t = np.asarray(t, dtype=float)
+    n = t.shape[0]
+    p = np.asarray(pressures, dtype=float).reshape(n, 3) / pressure_factor(pressure_unit)
+    b = np.asarray(base_wrench, dtype=float).reshape(n, 6)
+    cols: dict[str, object] = {TIME_COLUMN: t}
+    cols.update({c: p[:, k] for k, c in enumerate(PRESSURE_COLUMNS)})
+    cols.update({c: b[:, k] for k, c in enumerate(BASE_COLUMNS)})
+    if tip_sensor is not None:
+        ts = np.asarray(tip_sensor, dtype=float).reshape(n, 6)
+        cols.update({c: ts[:, k] for k, c in enumerate(TIP_COLUMNS)})
+    if slider_y is not None:
+        cols[SLIDER_COLUMN] = np.asarray(slider_y, dtype=float).reshape(n)
+    if sim_status is not None:
+        cols[SIM_STATUS_COLUMN] = np.asarray(sim_status, dtype=np.int64).reshape(n)
+    for name, col in (extra or {}).items():
+        if name in cols:
+            raise ValueError(f"extra column {name!r} clashes with a run-file column")
+        cols[name] = np.asarray(col) if not isinstance(col, (list, tuple)) else col
+    return write_table(path, cols, force=force)

@@ -1,0 +1,283 @@
+"""The forward problem (the paper's estimator): base reading + pressures → shape and tip load.
+
+model.md §8: integrate §7-base, §2 over the module pieces, §7-tip. The compiled
+functions here are the functional core; :func:`estimate` (batch) and
+:class:`Estimator` (streaming, one sample per ``update``) are thin shells that call
+the same single-sample kernel, so they give the same numbers bit for bit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from ..config import RobotConfig
+from .integrators import integrate_adaptive
+from .model import base_state, pressure_terms, tip_outputs
+from .params import L_M, breakpoints, pack_params
+from .state import Status
+
+__all__ = ["estimate", "Estimator", "EstimateResult", "SampleEstimate", "EstimationError",
+           "DEFAULT_RTOL", "DEFAULT_ATOL"]
+
+#: default relative tolerance of the error-controlled integration
+DEFAULT_RTOL = 1e-6
+#: default absolute tolerance (SI units of each state component)
+DEFAULT_ATOL = 1e-9
+
+
+class EstimationError(RuntimeError):
+    """Raised by ``estimate(..., throw=True)`` when a sample fails."""
+
+
+@njit(cache=True)
+def _first_step(P, rtol):
+    # a fifth of the module at rtol 1e-6, scaled as the 5th-order step-size law
+    return 0.2 * P[L_M] * (rtol / 1e-6) ** 0.2
+
+
+@njit(cache=True)
+def forward_sample(P, bp, chambered, out_index, p3, wb, rtol, atol,
+                   contact, wrench, frame, shape_out, mesh_h, mesh_seg, counters, y):
+    """One sample of the forward problem. Writes contact (3,), wrench (6,), frame (9,),
+    shape_out (M,3), the final state y (18,) and counters (3,); returns the status."""
+    for k in range(3):
+        if not np.isfinite(p3[k]):
+            return 1
+    for k in range(6):
+        if not np.isfinite(wb[k]):
+            return 1
+    pk = np.empty(3)
+    pressure_terms(P, p3, pk)
+    base_state(P, wb, y)
+    lam_io = np.ones(1)
+    K = np.empty((7, 18))
+    ytmp = np.empty(18)
+    ynew = np.empty(18)
+    st, _ = integrate_adaptive(P, bp, chambered, out_index, pk, y, rtol, atol,
+                               _first_step(P, rtol), shape_out, mesh_h, mesh_seg,
+                               counters, lam_io, K, ytmp, ynew)
+    if st != 0:
+        return st
+    tip_outputs(P, y, contact, wrench)
+    for k in range(9):
+        frame[k] = y[3 + k]
+    return 0
+
+
+@njit(cache=True)
+def forward_batch(P, bp, chambered, out_index, pressures, wrenches, rtol, atol,
+                  contact, tip_wrench, frame, shape, status, nsteps):
+    """Batch forward problem, serial loop over samples in compiled code.
+
+    pressures (N,3), wrenches (N,6) in; contact (N,3), tip_wrench (N,6), frame (N,9),
+    shape (N,M,3), status (N,), nsteps (N,) out. Failed samples get NaN outputs.
+    """
+    n = pressures.shape[0]
+    mesh_h = np.empty(0)
+    mesh_seg = np.empty(0, dtype=np.int64)
+    counters = np.zeros(3, dtype=np.int64)
+    y = np.empty(18)
+    for i in range(n):
+        st = forward_sample(P, bp, chambered, out_index, pressures[i], wrenches[i], rtol, atol,
+                            contact[i], tip_wrench[i], frame[i], shape[i], mesh_h, mesh_seg,
+                            counters, y)
+        status[i] = st
+        nsteps[i] = counters[0]
+        if st != 0:
+            contact[i, :] = np.nan
+            tip_wrench[i, :] = np.nan
+            frame[i, :] = np.nan
+            shape[i, :, :] = np.nan
+
+
+@dataclass(frozen=True)
+class EstimateResult:
+    """Batch result of :func:`estimate`. Base frame, SI units, sample axis first.
+
+    Attributes
+    ----------
+    contact : (N, 3) contact point c [m]
+    tip_wrench : (N, 6) tip load [F_t (N), M_t (N·m)], moment about c
+    tip_frame : (N, 3, 3) R(l_m); its columns are d1, d2, d3 of the tip
+    status : (N,) int8 :class:`Status` codes, 0 = valid
+    n_steps : (N,) accepted integration steps
+    shape : (N, M, 3) backbone points at ``shape_s``, or None
+    shape_s : (M,) arc lengths of the shape points [m], or None
+    """
+
+    contact: np.ndarray
+    tip_wrench: np.ndarray
+    tip_frame: np.ndarray
+    status: np.ndarray
+    n_steps: np.ndarray
+    shape: np.ndarray | None = None
+    shape_s: np.ndarray | None = None
+
+    @property
+    def ok(self) -> np.ndarray:
+        """(N,) bool, True where the sample is valid."""
+        return self.status == Status.OK
+
+    @property
+    def tip_force(self) -> np.ndarray:
+        return self.tip_wrench[:, :3]
+
+    @property
+    def tip_moment(self) -> np.ndarray:
+        return self.tip_wrench[:, 3:]
+
+
+def _as_2d(name: str, a, width: int) -> np.ndarray:
+    arr = np.asarray(a, dtype=np.float64)
+    if arr.ndim == 1 and arr.shape[0] == width:
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != width:
+        raise ValueError(f"{name} must have shape (N, {width}); got {np.shape(a)}")
+    return np.ascontiguousarray(arr)
+
+
+def _shape_points(P: np.ndarray, shape_points) -> np.ndarray | None:
+    if shape_points is None or (np.isscalar(shape_points) and int(shape_points) == 0):
+        return None
+    if np.isscalar(shape_points):
+        m = int(shape_points)
+        if m < 2:
+            raise ValueError("shape_points must be 0 (no shape) or at least 2")
+        return np.linspace(0.0, P[L_M], m)
+    s = np.asarray(shape_points, dtype=float)
+    if s.ndim != 1 or np.any(np.diff(s) <= 0):
+        raise ValueError("shape_points must be a count or a strictly increasing array of arc lengths")
+    return s
+
+
+def _check_tol(rtol: float, atol: float) -> None:
+    if not (0 < rtol < 1):
+        raise ValueError(f"rtol must be in (0, 1); got {rtol}")
+    if not (atol > 0):
+        raise ValueError(f"atol must be > 0; got {atol}")
+
+
+def estimate(robot: RobotConfig, base_wrench, pressures, *, rtol: float = DEFAULT_RTOL,
+             atol: float = DEFAULT_ATOL, shape_points=0, throw: bool = False) -> EstimateResult:
+    """Estimate contact point, tip load and shape from base readings (the paper's method).
+
+    Parameters
+    ----------
+    robot : RobotConfig
+    base_wrench : (N, 6) or (6,)
+        Base reading [F_b (N), M_b (N·m)]: the wrench the appendage exerts on the base
+        sensor, base frame, about the sensor origin (model.md §1).
+    pressures : (N, 3) or (3,)
+        Gauge pressures of chamber pairs 1–3 [Pa].
+    rtol, atol : float
+        Tolerances of the adaptive Dormand–Prince 5(4) integration.
+    shape_points : int or (M,) array
+        Number of evenly spaced backbone points along the module to return (0: none),
+        or their arc lengths [m].
+    throw : bool
+        Raise :class:`EstimationError` if any sample fails, instead of marking it.
+
+    Returns
+    -------
+    EstimateResult
+    """
+    _check_tol(rtol, atol)
+    W = _as_2d("base_wrench", base_wrench, 6)
+    Pr = _as_2d("pressures", pressures, 3)
+    if W.shape[0] != Pr.shape[0]:
+        raise ValueError(f"base_wrench has {W.shape[0]} samples but pressures has {Pr.shape[0]}")
+    P = pack_params(robot)
+    s_out = _shape_points(P, shape_points)
+    bp, chambered, out_index = breakpoints(P, s_out)
+    n = W.shape[0]
+    m = 0 if s_out is None else len(s_out)
+    contact = np.empty((n, 3))
+    wrench = np.empty((n, 6))
+    frame = np.empty((n, 9))
+    shape = np.empty((n, m, 3))
+    status = np.empty(n, dtype=np.int8)
+    nsteps = np.empty(n, dtype=np.int64)
+    forward_batch(P, bp, chambered, out_index, Pr, W, float(rtol), float(atol),
+                  contact, wrench, frame, shape, status, nsteps)
+    res = EstimateResult(contact, wrench, frame.reshape(n, 3, 3), status, nsteps,
+                         shape if s_out is not None else None, s_out)
+    if throw and np.any(status != 0):
+        bad = np.flatnonzero(status != 0)
+        names = ", ".join(f"{i}: {Status.describe(status[i])}" for i in bad[:10])
+        raise EstimationError(f"{len(bad)} of {n} samples failed ({names}{', …' if len(bad) > 10 else ''})")
+    return res
+
+
+@dataclass(frozen=True)
+class SampleEstimate:
+    """One streaming estimate: time [s], contact (3,) [m], tip_wrench (6,), tip_frame (3,3),
+    status (:class:`Status`), shape (M,3) or None. Base frame."""
+
+    t: float
+    contact: np.ndarray
+    tip_wrench: np.ndarray
+    tip_frame: np.ndarray
+    status: Status
+    shape: np.ndarray | None = None
+
+
+class Estimator:
+    """Streaming estimator: one base reading at a time, for live use at the sensor rate.
+
+    ``update`` runs the same compiled kernel as :func:`estimate`, so a stream gives the
+    same numbers as the batch path.
+
+    Examples
+    --------
+    >>> est = Estimator(load_robot("stiff-flop"))
+    >>> out = est.update(0.0, [0, 0, 0], [0, 0, 0.36, 0, 0, 0])
+    """
+
+    def __init__(self, robot: RobotConfig, *, rtol: float = DEFAULT_RTOL,
+                 atol: float = DEFAULT_ATOL, shape_points=0):
+        _check_tol(rtol, atol)
+        self.robot = robot
+        self.rtol = float(rtol)
+        self.atol = float(atol)
+        self._P = pack_params(robot)
+        self.shape_s = _shape_points(self._P, shape_points)
+        self._bp, self._ch, self._oi = breakpoints(self._P, self.shape_s)
+        m = 0 if self.shape_s is None else len(self.shape_s)
+        self._shape = np.empty((m, 3))
+        self._mesh_h = np.empty(0)
+        self._mesh_seg = np.empty(0, dtype=np.int64)
+        self._counters = np.zeros(3, dtype=np.int64)
+        self._y = np.empty(18)
+        self._p = np.empty(3)
+        self._w = np.empty(6)
+        self.last_t: float | None = None
+
+    def update(self, t: float, pressures, base_wrench) -> SampleEstimate:
+        """Estimate one sample.
+
+        Parameters
+        ----------
+        t : float, time [s]; must increase from call to call
+        pressures : (3,) gauge pressures [Pa]
+        base_wrench : (6,) base reading [N, N·m], base frame, about the sensor origin
+        """
+        if self.last_t is not None and not t > self.last_t:
+            raise ValueError(f"time must increase: got t={t} after t={self.last_t}")
+        self._p[:] = pressures
+        self._w[:] = base_wrench
+        contact = np.empty(3)
+        wrench = np.empty(6)
+        frame = np.empty(9)
+        st = forward_sample(self._P, self._bp, self._ch, self._oi, self._p, self._w,
+                            self.rtol, self.atol, contact, wrench, frame, self._shape,
+                            self._mesh_h, self._mesh_seg, self._counters, self._y)
+        self.last_t = t
+        if st != 0:
+            contact[:] = np.nan
+            wrench[:] = np.nan
+            frame[:] = np.nan
+        shape = None if self.shape_s is None else (self._shape.copy() if st == 0 else np.full_like(self._shape, np.nan))
+        return SampleEstimate(t, contact, wrench, frame.reshape(3, 3), Status(st), shape)

@@ -1,0 +1,247 @@
+"""Integrators along the backbone: the Dormand–Prince 5(4) pair, adaptive and fixed-mesh.
+
+Pure compiled functions. The adaptive integrator is the embedded pair of
+Dormand & Prince (1980), "A family of embedded Runge-Kutta formulae", J. Comput.
+Appl. Math. 6(1), Table 2 (the tableau also used by MATLAB ode45 and scipy RK45),
+with the standard error-per-step controller (Hairer, Nørsett & Wanner, *Solving
+ODEs I*, §II.4). The right-hand side is discontinuous at the cap ends (model.md §5),
+so the module is integrated piece by piece between breakpoints.
+
+The fixed-mesh integrator replays a recorded sequence of steps without error
+control: the map it defines is smooth in the initial state, which is what the
+shooting Jacobian needs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .model import rhs
+
+__all__ = ["DP_A", "DP_B", "DP_E", "DP_C", "integrate_adaptive", "integrate_mesh"]
+
+# Dormand & Prince (1980), Table 2 (RK5(4)7M)
+DP_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
+DP_A = np.array(
+    [
+        [0, 0, 0, 0, 0, 0],
+        [1 / 5, 0, 0, 0, 0, 0],
+        [3 / 40, 9 / 40, 0, 0, 0, 0],
+        [44 / 45, -56 / 15, 32 / 9, 0, 0, 0],
+        [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0, 0],
+        [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656, 0],
+        [35 / 384, 0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84],
+    ]
+)
+#: 5th-order weights (the solution is advanced with these: local extrapolation)
+DP_B = np.array([35 / 384, 0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0])
+#: 4th-order weights
+DP_BHAT = np.array([5179 / 57600, 0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40])
+#: error weights b - bhat
+DP_E = DP_B - DP_BHAT
+
+NY = 18
+SAFETY = 0.9
+FAC_MIN = 0.2
+FAC_MAX = 10.0
+MAX_STEPS = 100_000
+
+# status codes (palpate.rod.state.Status)
+_OK, _NO_ROOT, _UNDERFLOW, _MAXSTEPS, _NONFINITE = 0, 2, 3, 4, 5
+
+
+@njit(cache=True)
+def _stage_state(y, K, h, A, row, out):
+    for i in range(NY):
+        acc = 0.0
+        for j in range(row):
+            acc += A[row, j] * K[j, i]
+        out[i] = y[i] + h * acc
+
+
+@njit(cache=True)
+def dp_step(P, chambered, pk, y, h, K, have_k0, lam_io, ytmp, ynew):
+    """One Dormand–Prince step of size h from y. Fills K[0..6] and ynew.
+
+    ``have_k0`` says K[0] already holds f(y) (first same as last). Returns a status;
+    on success K[6] = f(ynew).
+    """
+    A = DP_A_NB
+    if not have_k0:
+        st = rhs(P, chambered, pk, y, lam_io, K[0])
+        if st != 0:
+            return st
+    for r in range(1, 6):
+        _stage_state(y, K, h, A, r, ytmp)
+        st = rhs(P, chambered, pk, ytmp, lam_io, K[r])
+        if st != 0:
+            return st
+    _stage_state(y, K, h, A, 6, ynew)
+    return rhs(P, chambered, pk, ynew, lam_io, K[6])
+
+
+DP_A_NB = np.ascontiguousarray(DP_A)
+DP_E_NB = np.ascontiguousarray(DP_E)
+
+
+@njit(cache=True)
+def _error_norm(y, ynew, K, h, rtol, atol):
+    acc = 0.0
+    for i in range(NY):
+        e = 0.0
+        for j in range(7):
+            e += DP_E_NB[j] * K[j, i]
+        e *= h
+        sc = atol + rtol * max(abs(y[i]), abs(ynew[i]))
+        acc += (e / sc) ** 2
+    return np.sqrt(acc / NY)
+
+
+@njit(cache=True)
+def integrate_adaptive(P, bp, chambered, out_index, pk, y, rtol, atol, h0, shape_out,
+                       mesh_h, mesh_seg, counters, lam_io, K, ytmp, ynew):
+    """Integrate y in place over the pieces ``bp`` with error control.
+
+    Parameters
+    ----------
+    P : (NPARAM,) parameters
+    bp : (K+1,) piece ends [m]; chambered : (K,) piece type; out_index : (K+1,)
+        shape-output slot of each piece end, or -1
+    pk : (3,) pressure terms; y : (18,) state at s = 0, overwritten with y(l_m)
+    rtol, atol : tolerances of the mixed error norm (RMS over the 18 components)
+    h0 : first trial step [m]
+    shape_out : (M, 3) backbone points written at the pieces' ends that are output points
+    mesh_h, mesh_seg : (MAX,) recorded accepted steps (size, piece) when len > 0
+    counters : (3,) int64 out: accepted steps, rejected steps, rhs evaluations
+    lam_io, K, ytmp, ynew : work arrays (1,), (7, 18), (18,), (18,)
+
+    Returns
+    -------
+    status (int) and the last proposed step size.
+    """
+    record = mesh_h.shape[0] > 0
+    nacc = 0
+    nrej = 0
+    nfev = 0
+    h = h0
+    for i in range(NY):
+        if not np.isfinite(y[i]):
+            return _NONFINITE, h
+    if out_index[0] >= 0:
+        for d in range(3):
+            shape_out[out_index[0], d] = y[d]
+    for seg in range(bp.shape[0] - 1):
+        s = bp[seg]
+        s_end = bp[seg + 1]
+        ch = chambered[seg]
+        have_k0 = False
+        span = s_end - s
+        hmin = 1e-12 * span
+        while s < s_end:
+            h_prop = h
+            last = s + h >= s_end - 1e-12 * span
+            if last:
+                h = s_end - s
+            if not have_k0:
+                # no stretch root at an accepted point: the section has truly failed
+                st = rhs(P, ch, pk, y, lam_io, K[0])
+                nfev += 1
+                if st != 0:
+                    counters[0] = nacc
+                    counters[1] = nrej
+                    counters[2] = nfev
+                    return st, h
+                have_k0 = True
+            st = dp_step(P, ch, pk, y, h, K, True, lam_io, ytmp, ynew)
+            nfev += 6
+            if st != 0:
+                # a trial stage can leave the admissible stretch: retry smaller
+                nrej += 1
+                h *= 0.25
+                if h < hmin:
+                    counters[0] = nacc
+                    counters[1] = nrej
+                    counters[2] = nfev
+                    return (_NO_ROOT if st == _NO_ROOT else st), h
+                continue
+            err = _error_norm(y, ynew, K, h, rtol, atol)
+            if not np.isfinite(err):
+                have_k0 = False
+                nrej += 1
+                h *= 0.25
+                if h < hmin:
+                    counters[0] = nacc
+                    counters[1] = nrej
+                    counters[2] = nfev
+                    return _NONFINITE, h
+                continue
+            if err <= 1.0:
+                if record:
+                    if nacc >= mesh_h.shape[0]:
+                        counters[0] = nacc
+                        counters[1] = nrej
+                        counters[2] = nfev
+                        return _MAXSTEPS, h
+                    mesh_h[nacc] = h
+                    mesh_seg[nacc] = seg
+                nacc += 1
+                s = s_end if last else s + h
+                for i in range(NY):
+                    y[i] = ynew[i]
+                    K[0, i] = K[6, i]
+                have_k0 = True
+                fac = FAC_MAX if err == 0.0 else min(FAC_MAX, max(FAC_MIN, SAFETY * err ** -0.2))
+                # a step clipped to the piece end says little about the next one
+                h = h * fac if not last else min(h_prop, h * fac) if fac < 1.0 else max(h_prop, h * fac)
+                if nacc > MAX_STEPS:
+                    counters[0] = nacc
+                    counters[1] = nrej
+                    counters[2] = nfev
+                    return _MAXSTEPS, h
+            else:
+                nrej += 1
+                h = h * max(FAC_MIN, SAFETY * err ** -0.2)
+                # K[0] still holds f(y)
+                have_k0 = True
+                if h < hmin:
+                    counters[0] = nacc
+                    counters[1] = nrej
+                    counters[2] = nfev
+                    return _UNDERFLOW, h
+        if out_index[seg + 1] >= 0:
+            for d in range(3):
+                shape_out[out_index[seg + 1], d] = y[d]
+    counters[0] = nacc
+    counters[1] = nrej
+    counters[2] = nfev
+    return _OK, h
+
+
+@njit(cache=True)
+def integrate_mesh(P, chambered, pk, y, mesh_h, mesh_seg, nsteps, lam_io, K, ytmp, ynew):
+    """Replay ``nsteps`` recorded steps (no error control); y is overwritten. Returns a status."""
+    for k in range(nsteps):
+        st = dp_step(P, chambered[mesh_seg[k]], pk, y, mesh_h[k], K, False, lam_io, ytmp, ynew)
+        if st != 0:
+            return st
+        for i in range(NY):
+            y[i] = ynew[i]
+    for i in range(NY):
+        if not np.isfinite(y[i]):
+            return _NONFINITE
+    return _OK
+
+
+@njit(cache=True)
+def integrate_fixed(P, bp, chambered, pk, y, steps_per_piece, lam_io, K, ytmp, ynew):
+    """Integrate with ``steps_per_piece`` equal steps on every piece (for order tests)."""
+    for seg in range(bp.shape[0] - 1):
+        h = (bp[seg + 1] - bp[seg]) / steps_per_piece
+        for _ in range(steps_per_piece):
+            st = dp_step(P, chambered[seg], pk, y, h, K, False, lam_io, ytmp, ynew)
+            if st != 0:
+                return st
+            for i in range(NY):
+                y[i] = ynew[i]
+    return _OK

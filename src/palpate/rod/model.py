@@ -1,0 +1,505 @@
+"""The static Cosserat model of the appendage: section, stretch, right-hand side, rigid parts.
+
+Pure compiled functions over arrays (numba, ``cache=True``). The state layout is the
+one of :mod:`palpate.rod.state`; ``P`` is the vector of :mod:`palpate.rod.params`.
+Symbols follow model.md (paper Eq. 1–4) inside the kernels.
+
+Per-sample pressure terms ``pk`` (3,) are precomputed once (:func:`pressure_terms`):
+``pk = [S, TX, TY]`` with ``S = sum_i p_i`` and ``tau_p = a_p r_o* [TX, TY, 0]``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .params import (
+    COS2G,
+    COS_PSI,
+    E_,
+    G_,
+    GX,
+    GY,
+    GZ,
+    HAS_BRAID,
+    HAS_CH,
+    HYPER,
+    L_B,
+    L_COM,
+    L_S,
+    L_T,
+    LAM_HI,
+    LAM_LO,
+    M_B,
+    M_T,
+    Q1,
+    Q2,
+    R_M1,
+    R_M2,
+    R_O,
+    R_P,
+    SIN2G,
+    SIN_PSI,
+    W_CAP,
+    W_CH,
+)
+
+PI = math.pi
+#: walk-out step of the stretch root search (model.md §4)
+LAMBDA_SCAN_STEP = 0.02
+#: |residual| tolerance of the stretch equation, relative (model.md §4)
+LAMBDA_RTOL = 1e-12
+
+
+@njit(cache=True)
+def pressure_terms(P, p3, pk):
+    """Chamber sums ``pk = [S, TX, TY]`` from pair pressures ``p3`` (3,) [Pa] (model.md §3)."""
+    S = 0.0
+    tx = 0.0
+    ty = 0.0
+    if P[HAS_CH] > 0.5:
+        for i in range(6):
+            p = p3[i // 2]
+            S += p
+            tx += p * P[SIN_PSI + i]
+            ty -= p * P[COS_PSI + i]
+    pk[0] = S
+    pk[1] = tx
+    pk[2] = ty
+
+
+@njit(cache=True)
+def _areas(P, lam, chambered):
+    """(q, dq, a_p, da_p, a_m, da_m) at stretch lam (model.md §3–§4)."""
+    if P[HYPER] > 0.5:
+        q = 1.0 / lam
+        dq = -q * q
+    else:
+        q = 1.0
+        dq = 0.0
+    ap = 0.0
+    dap = 0.0
+    if chambered:
+        a0 = PI * P[R_P] * P[R_P]
+        if P[HAS_BRAID] > 0.5:
+            # r_p* = r_p sqrt(1 - lam^2 cos^2 g) / sin g
+            ap = a0 * (1.0 - lam * lam * P[COS2G]) / P[SIN2G]
+            dap = -2.0 * a0 * P[COS2G] * lam / P[SIN2G]
+        else:
+            ap = a0 * q
+            dap = a0 * dq
+    A = PI * (P[R_M2] * P[R_M2] - P[R_M1] * P[R_M1])
+    am = A * q - 6.0 * ap
+    dam = A * dq - 6.0 * dap
+    return q, dq, ap, dap, am, dam
+
+
+@njit(cache=True)
+def stretch_residual(P, lam, chambered, N3, S):
+    """Residual of (lam - 1) E* a_m = (R^T n)_3 + a_p S and its derivative (model.md §4).
+
+    Returns (F, dF/dlam, a_m, scale) with ``scale`` the size of the terms, for a
+    relative tolerance.
+    """
+    q, dq, ap, dap, am, dam = _areas(P, lam, chambered)
+    E = P[E_]
+    lhs = (lam - 1.0) * E * q * am
+    F = lhs - N3 - ap * S
+    dF = E * q * am + (lam - 1.0) * E * (dq * am + q * dam) - dap * S
+    scale = abs(lhs) + abs(N3) + abs(ap * S)
+    return F, dF, am, scale
+
+
+@njit(cache=True)
+def _refine(P, chambered, N3, S, a, Fa, b, Fb, x0):
+    """Safeguarded Newton on a sign-change bracket [a, b]; returns the root."""
+    if a > b:
+        a, b = b, a
+        Fa, Fb = Fb, Fa
+    x = x0
+    if not (a < x < b):
+        x = a - Fa * (b - a) / (Fb - Fa)
+        if not (a < x < b):
+            x = 0.5 * (a + b)
+    for _ in range(100):
+        F, dF, am, scale = stretch_residual(P, x, chambered, N3, S)
+        if abs(F) <= LAMBDA_RTOL * scale or F == 0.0:
+            return x
+        if (F < 0.0) == (Fa < 0.0):
+            a, Fa = x, F
+        else:
+            b, Fb = x, F
+        xn = x - F / dF if dF != 0.0 else 0.5 * (a + b)
+        if not (a < xn < b):
+            xn = 0.5 * (a + b)
+        if b - a <= 4e-16 * abs(x):
+            return xn
+        x = xn
+    return x
+
+
+@njit(cache=True)
+def _stretch_poly(P, chambered, N3, S):
+    """Coefficients c0..c4 of G(lam) = lam^k F(lam), a polynomial with the roots of F for lam > 0.
+
+    a_p(lam) = al0 + al1/lam + al2 lam^2 covers the three chamber rules of model.md §4.
+    """
+    al0 = 0.0
+    al1 = 0.0
+    al2 = 0.0
+    hyper = P[HYPER] > 0.5
+    if chambered:
+        a0 = PI * P[R_P] * P[R_P]
+        if P[HAS_BRAID] > 0.5:
+            al0 = a0 / P[SIN2G]
+            al2 = -a0 * P[COS2G] / P[SIN2G]
+        elif hyper:
+            al1 = a0
+        else:
+            al0 = a0
+    A = PI * (P[R_M2] * P[R_M2] - P[R_M1] * P[R_M1])
+    E = P[E_]
+    if hyper:
+        # lam^2 F = E (lam-1)(A - 6 lam a_p) - lam^2 (N3 + a_p S)
+        b0 = A - 6.0 * al1
+        b1 = -6.0 * al0
+        b3 = -6.0 * al2
+        return (-E * b0, E * (b0 - b1) - S * al1, E * b1 - N3 - S * al0, -E * b3,
+                E * b3 - S * al2)
+    else:
+        # F = E (lam-1)(A - 6 a_p) - N3 - a_p S, a_p = al0 + al2 lam^2
+        b0 = A - 6.0 * al0
+        b2 = -6.0 * al2
+        return (-E * b0 - N3 - S * al0, E * b0, -E * b2 - S * al2, E * b2, 0.0)
+
+
+@njit(cache=True)
+def _monotone_on(c, a, b):
+    """True if G' (from G's coefficients c) has one strict sign on [a, b].
+
+    Bernstein control points of the cubic G' on [a, b] from its end values and
+    slopes; one sign for all four excludes a root (convex-hull property).
+    """
+    d1a = c[1] + a * (2.0 * c[2] + a * (3.0 * c[3] + a * 4.0 * c[4]))
+    d2a = 2.0 * c[2] + a * (6.0 * c[3] + a * 12.0 * c[4])
+    d1b = c[1] + b * (2.0 * c[2] + b * (3.0 * c[3] + b * 4.0 * c[4]))
+    d2b = 2.0 * c[2] + b * (6.0 * c[3] + b * 12.0 * c[4])
+    w3 = (b - a) / 3.0
+    p0 = d1a
+    p1 = d1a + w3 * d2a
+    p2 = d1b - w3 * d2b
+    p3 = d1b
+    if p0 > 0.0 and p1 > 0.0 and p2 > 0.0 and p3 > 0.0:
+        return True
+    return p0 < 0.0 and p1 < 0.0 and p2 < 0.0 and p3 < 0.0
+
+
+@njit(cache=True)
+def _area_positive_on(P, chambered, a, b):
+    _, _, _, _, am_a, _ = _areas(P, a, chambered)
+    _, _, _, _, am_b, _ = _areas(P, b, chambered)
+    if am_a <= 0.0 or am_b <= 0.0:
+        return False
+    if chambered and P[HYPER] > 0.5 and P[HAS_BRAID] > 0.5 and P[COS2G] > 0.0:
+        # a_m = A/lam + 6|al2| lam^2 - 6 al0 is convex: check its minimum too
+        A = PI * (P[R_M2] * P[R_M2] - P[R_M1] * P[R_M1])
+        al2 = PI * P[R_P] * P[R_P] * P[COS2G] / P[SIN2G]
+        lmin = (A / (12.0 * al2)) ** (1.0 / 3.0)
+        if a < lmin < b:
+            _, _, _, _, am_m, _ = _areas(P, lmin, chambered)
+            return am_m > 0.0
+    return True
+
+
+@njit(cache=True)
+def solve_stretch(P, chambered, N3, S, lam_guess):
+    """Axial stretch lam: the root nearest 1 of the model.md §4 equation.
+
+    Fast path: Newton from ``lam_guess``; the root x is accepted when it is certified
+    to be the only root within |lam - 1| <= |x - 1| (G = lam^k F strictly monotone
+    there, a_m > 0 there). Otherwise the literal rule: walk out from lam = 1 in both
+    directions with step LAMBDA_SCAN_STEP inside (LAM_LO, LAM_HI) while a_m > 0,
+    take the first sign change met and refine it by safeguarded Newton.
+    Returns -1.0 when there is no root (the section has failed).
+    """
+    lo = P[LAM_LO]
+    hi = P[LAM_HI]
+    x = min(max(lam_guess, lo + 1e-9), hi - 1e-9)
+    for _ in range(12):
+        F, dF, am, scale = stretch_residual(P, x, chambered, N3, S)
+        if abs(F) <= LAMBDA_RTOL * scale:
+            break
+        if dF == 0.0:
+            x = -1.0
+            break
+        x = x - F / dF
+        if not (lo < x < hi):
+            x = -1.0
+            break
+    else:
+        x = -1.0
+    if x > 0.0 and am > 0.0:
+        d = abs(x - 1.0) * (1.0 + 1e-9) + 1e-12
+        a = max(lo, 1.0 - d)
+        b = min(hi, 1.0 + d)
+        if _area_positive_on(P, chambered, a, b):
+            c = _stretch_poly(P, chambered, N3, S)
+            if _monotone_on(c, a, b):
+                return x
+    return _scan_stretch(P, chambered, N3, S, lam_guess)
+
+
+@njit(cache=True)
+def _scan_stretch(P, chambered, N3, S, lam_guess):
+    F1, _, _, _ = stretch_residual(P, 1.0, chambered, N3, S)
+    if F1 == 0.0:
+        return 1.0
+    lo = P[LAM_LO]
+    hi = P[LAM_HI]
+    h = LAMBDA_SCAN_STEP
+    # walk-out state for the right (r) and left (l) sides
+    xr = 1.0
+    Fr = F1
+    xl = 1.0
+    Fl = F1
+    go_r = True
+    go_l = True
+    k = 1
+    while go_r or go_l:
+        root_r = -1.0
+        root_l = -1.0
+        if go_r:
+            x = 1.0 + k * h
+            if x >= hi:
+                x = hi * (1.0 - 1e-12)
+                go_r = False
+            if x <= xr:
+                go_r = False
+            else:
+                F, _, am, _ = stretch_residual(P, x, chambered, N3, S)
+                if am <= 0.0:
+                    go_r = False
+                elif (F < 0.0) != (Fr < 0.0) or F == 0.0:
+                    root_r = _refine(P, chambered, N3, S, xr, Fr, x, F, lam_guess)
+                else:
+                    xr, Fr = x, F
+        if go_l:
+            x = 1.0 - k * h
+            if x <= lo:
+                x = lo * (1.0 + 1e-12)
+                go_l = False
+            if x >= xl:
+                go_l = False
+            else:
+                F, _, am, _ = stretch_residual(P, x, chambered, N3, S)
+                if am <= 0.0:
+                    go_l = False
+                elif (F < 0.0) != (Fl < 0.0) or F == 0.0:
+                    root_l = _refine(P, chambered, N3, S, x, F, xl, Fl, lam_guess)
+                else:
+                    xl, Fl = x, F
+        if root_r > 0.0 and root_l > 0.0:
+            return root_r if root_r - 1.0 <= 1.0 - root_l else root_l
+        if root_r > 0.0:
+            return root_r
+        if root_l > 0.0:
+            return root_l
+        k += 1
+    return -1.0
+
+
+@njit(cache=True)
+def rhs(P, chambered, pk, y, lam_io, dy):
+    """Right-hand side dy/ds of model.md §2 (paper Eq. 1–3) at one point.
+
+    Parameters
+    ----------
+    P : (NPARAM,) parameters; chambered : 1 inside the chambered section, 0 in a cap;
+    pk : (3,) pressure terms; y : (18,) state; lam_io : (1,) stretch, in: warm start,
+    out: the value used; dy : (18,) output.
+
+    Returns 0, or 2 (Status.NO_STRETCH_ROOT) when the section has failed.
+    """
+    n0 = y[12]
+    n1 = y[13]
+    n2 = y[14]
+    m0 = y[15]
+    m1 = y[16]
+    m2 = y[17]
+    # local loads R^T n, R^T m
+    nl0 = y[3] * n0 + y[6] * n1 + y[9] * n2
+    nl1 = y[4] * n0 + y[7] * n1 + y[10] * n2
+    nl2 = y[5] * n0 + y[8] * n1 + y[11] * n2
+    ml0 = y[3] * m0 + y[6] * m1 + y[9] * m2
+    ml1 = y[4] * m0 + y[7] * m1 + y[10] * m2
+    ml2 = y[5] * m0 + y[8] * m1 + y[11] * m2
+    S = pk[0] if chambered else 0.0
+    lam = solve_stretch(P, chambered, nl2, S, lam_io[0])
+    if lam < 0.0:
+        return 2
+    lam_io[0] = lam
+    q, _, ap, _, am, _ = _areas(P, lam, chambered)
+    Es = P[E_] * q
+    Gs = P[G_] * q
+    r1 = P[R_M1]
+    r2 = P[R_M2]
+    I0 = 0.25 * PI * (r2 * r2 * r2 * r2 - r1 * r1 * r1 * r1) * q * q
+    J1 = I0
+    J2 = I0
+    tx = 0.0
+    ty = 0.0
+    if chambered:
+        ro2 = P[R_O] * P[R_O] * q
+        rp2 = ap / PI
+        hole = 1.5 * PI * rp2 * rp2  # 6 * pi/4 * r_p*^4
+        J1 = I0 - hole - ap * ro2 * P[Q2]
+        J2 = I0 - hole - ap * ro2 * P[Q1]
+        aro = ap * math.sqrt(ro2)
+        tx = aro * pk[1]
+        ty = aro * pk[2]
+    J3 = J1 + J2
+    # paper Eq. 3: v = K_v^-1 (R^T n + f_p), u = K_u^-1 (R^T m + tau_p)
+    v0 = nl0 / (Gs * am)
+    v1 = nl1 / (Gs * am)
+    v2 = (nl2 + ap * S) / (Es * am) + 1.0  # v3 + 1, the e3 term of Eq. 1
+    u0 = (ml0 + tx) / (Es * J1)
+    u1 = (ml1 + ty) / (Es * J2)
+    u2 = ml2 / (Gs * J3)
+    # paper Eq. 1: rho' = R (v + e3), R' = R [u]x
+    for i in range(3):
+        a = y[3 + 3 * i]
+        b = y[4 + 3 * i]
+        c = y[5 + 3 * i]
+        dy[i] = a * v0 + b * v1 + c * v2
+        dy[3 + 3 * i] = b * u2 - c * u1
+        dy[4 + 3 * i] = c * u0 - a * u2
+        dy[5 + 3 * i] = a * u1 - b * u0
+    # paper Eq. 2 (model.md §6): n' = -f_sigma, m' = -rho' x n
+    w = P[W_CH] if chambered else P[W_CAP]
+    dy[12] = -w * P[GX]
+    dy[13] = -w * P[GY]
+    dy[14] = -w * P[GZ]
+    dy[15] = -(dy[1] * n2 - dy[2] * n1)
+    dy[16] = -(dy[2] * n0 - dy[0] * n2)
+    dy[17] = -(dy[0] * n1 - dy[1] * n0)
+    return 0
+
+
+@njit(cache=True)
+def base_state(P, wb, y):
+    """Initial state at s = 0 from the base reading ``wb`` = [F_b, M_b] (6,) (model.md §7)."""
+    lb = P[L_B]
+    mb = P[M_B]
+    wx = mb * P[GX]
+    wy = mb * P[GY]
+    wz = mb * P[GZ]
+    nx = wb[0] - wx
+    ny = wb[1] - wy
+    nz = wb[2] - wz
+    # m(0) = M_b - rho_b x n(0) - (rho_b/2) x w_b with rho_b = [0, 0, l_b]
+    y[0] = 0.0
+    y[1] = 0.0
+    y[2] = lb
+    for k in range(9):
+        y[3 + k] = 0.0
+    y[3] = 1.0
+    y[7] = 1.0
+    y[11] = 1.0
+    y[12] = nx
+    y[13] = ny
+    y[14] = nz
+    y[15] = wb[3] + lb * ny + 0.5 * lb * wy
+    y[16] = wb[4] - lb * nx - 0.5 * lb * wx
+    y[17] = wb[5]
+
+
+@njit(cache=True)
+def tip_outputs(P, y, contact, wrench):
+    """Contact point c (3,) and tip load [F_t, M_t] (6,) from the state at s = l_m (model.md §7)."""
+    lt = P[L_T]
+    lc = P[L_COM]
+    mt = P[M_T]
+    wt0 = mt * P[GX]
+    wt1 = mt * P[GY]
+    wt2 = mt * P[GZ]
+    # d3 = third column of R
+    d0 = y[5]
+    d1 = y[8]
+    d2 = y[11]
+    c0 = y[0] + lt * d0
+    c1 = y[1] + lt * d1
+    c2 = y[2] + lt * d2
+    g0 = y[0] + lc * d0
+    g1 = y[1] + lc * d1
+    g2 = y[2] + lc * d2
+    n0 = y[12]
+    n1 = y[13]
+    n2 = y[14]
+    F0 = n0 - wt0
+    F1 = n1 - wt1
+    F2 = n2 - wt2
+    # M_t = m + rho x n - c x F_t - c_m x w_t
+    M0 = y[15] + (y[1] * n2 - y[2] * n1) - (c1 * F2 - c2 * F1) - (g1 * wt2 - g2 * wt1)
+    M1 = y[16] + (y[2] * n0 - y[0] * n2) - (c2 * F0 - c0 * F2) - (g2 * wt0 - g0 * wt2)
+    M2 = y[17] + (y[0] * n1 - y[1] * n0) - (c0 * F1 - c1 * F0) - (g0 * wt1 - g1 * wt0)
+    contact[0] = c0
+    contact[1] = c1
+    contact[2] = c2
+    wrench[0] = F0
+    wrench[1] = F1
+    wrench[2] = F2
+    wrench[3] = M0
+    wrench[4] = M1
+    wrench[5] = M2
+
+
+def tip_sensor_reading(robot_or_P, contact, tip_frame, tip_wrench):
+    """Reading of a tip F/T sensor (model.md §7), vectorised.
+
+    Parameters
+    ----------
+    robot_or_P : RobotConfig or (NPARAM,) parameter vector
+    contact : (..., 3) contact point c, base frame [m]
+    tip_frame : (..., 3, 3) R(l_m)
+    tip_wrench : (..., 6) tip load [F_t, M_t], base frame, moment about c [N, N·m]
+
+    Returns
+    -------
+    (..., 6) ``[f, tau]`` in the sensor frame (axes of R(l_m)), moment about the
+    sensor origin o_s = rho(l_m) + l_s d3 [N, N·m].
+    """
+    P = _as_params(robot_or_P)
+    c = np.asarray(contact, dtype=float)
+    R = np.asarray(tip_frame, dtype=float)
+    W = np.asarray(tip_wrench, dtype=float)
+    d3 = R[..., :, 2]
+    # c - o_s = (l_t - l_s) d3
+    arm = (P[L_T] - P[L_S]) * d3
+    F = W[..., :3]
+    M = W[..., 3:] + np.cross(arm, F)
+    f = np.einsum("...ji,...j->...i", R, F)
+    tau = np.einsum("...ji,...j->...i", R, M)
+    return np.concatenate([f, tau], axis=-1)
+
+
+def tip_wrench_from_sensor(robot_or_P, tip_frame, sensor_reading):
+    """Inverse of :func:`tip_sensor_reading`: tip load [F_t, M_t] (..., 6) in the base frame,
+    moment about the contact point, from a tip-sensor reading (..., 6) and R(l_m) (..., 3, 3)."""
+    P = _as_params(robot_or_P)
+    R = np.asarray(tip_frame, dtype=float)
+    s = np.asarray(sensor_reading, dtype=float)
+    F = np.einsum("...ij,...j->...i", R, s[..., :3])
+    M_os = np.einsum("...ij,...j->...i", R, s[..., 3:])
+    arm = (P[L_T] - P[L_S]) * R[..., :, 2]
+    return np.concatenate([F, M_os - np.cross(arm, F)], axis=-1)
+
+
+def _as_params(robot_or_P):
+    from ..config import RobotConfig
+    from .params import pack_params
+
+    if isinstance(robot_or_P, RobotConfig):
+        return pack_params(robot_or_P)
+    return np.asarray(robot_or_P, dtype=float)
