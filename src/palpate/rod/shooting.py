@@ -1,0 +1,330 @@
+"""The boundary-value problem (model.md §8): tip load or contact law + pressures → base reading.
+
+Shooting on the six unknowns x = (F_b, M_b). The residual is the tip load that the
+forward integration of x gives, minus the target: a fixed tip load, or a contact
+law evaluated at the contact point and tip frame that x gives. Newton's method with
+a backtracking line search; the Jacobian is taken by forward differences on a
+frozen integration mesh (the step sequence of the nominal adaptive solve), so that
+it is the derivative of a smooth map and not of the step-size controller. When
+Newton fails from the starting point, a homotopy scales pressures and tip load
+from 0 to 1 and follows the solution.
+
+The residual is evaluated with exactly the forward kernel that :func:`estimate`
+runs, so a converged solution, re-integrated forward with the same tolerances,
+gives back the target tip load to the solver's tolerance.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+from numba import njit
+
+from ..config import RobotConfig
+from .forward import DEFAULT_ATOL, DEFAULT_RTOL, _as_2d, _check_tol, forward_sample
+from .integrators import integrate_mesh
+from .model import base_state, pressure_terms, tip_outputs
+from .params import GX, GZ, L_B, L_COM, L_M, L_T, M_B, M_T, W_CAP, W_CH, L_C, breakpoints, pack_params
+from .state import Status
+
+__all__ = ["solve", "ShootResult", "ShootingError", "ContactLaw"]
+
+#: contact law: (contact point (3,), tip frame (3,3)) -> tip load [F_t, M_t] (6,),
+#: base frame, moment about the contact point
+ContactLaw = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+_MESH_MAX = 4096
+#: forward-difference steps on (F_b [N], M_b [N·m])
+_FD_FORCE = 1e-6
+_FD_MOMENT = 1e-8
+
+
+class ShootingError(RuntimeError):
+    """Raised by ``solve(..., throw=True)`` when a case does not converge."""
+
+
+@njit(cache=True)
+def _frozen_outputs(P, chambered, p3, x, deltas, mesh_h, mesh_seg, nsteps, wrench, contact, frame):
+    """Tip outputs on a frozen mesh for x and x + deltas[k] e_k (k = 0..5).
+
+    Row 0 of wrench (7,6), contact (7,3), frame (7,9) is the nominal; row k+1 the
+    k-th perturbation. Returns a status.
+    """
+    pk = np.empty(3)
+    pressure_terms(P, p3, pk)
+    y = np.empty(18)
+    wb = np.empty(6)
+    lam_io = np.ones(1)
+    K = np.empty((7, 18))
+    ytmp = np.empty(18)
+    ynew = np.empty(18)
+    for k in range(7):
+        wb[:] = x
+        if k > 0:
+            wb[k - 1] += deltas[k - 1]
+        base_state(P, wb, y)
+        lam_io[0] = 1.0
+        st = integrate_mesh(P, chambered, pk, y, mesh_h, mesh_seg, nsteps, lam_io, K, ytmp, ynew)
+        if st != 0:
+            return st
+        tip_outputs(P, y, contact[k], wrench[k])
+        for j in range(9):
+            frame[k, j] = y[3 + j]
+    return 0
+
+
+@dataclass(frozen=True)
+class ShootResult:
+    """Result of :func:`solve` for N cases. Base frame, SI units, sample axis first.
+
+    Attributes
+    ----------
+    base_wrench : (N, 6) base reading [F_b (N), M_b (N·m)] about the sensor origin
+    contact : (N, 3) contact point [m]
+    tip_frame : (N, 3, 3) R(l_m)
+    tip_wrench : (N, 6) tip load the solution carries [F_t, M_t], moment about contact
+    converged : (N,) bool
+    residual : (N,) scaled residual max(|r_F| / 1 N, |r_M| / (1 N · L)) at the end
+    residual_wrench : (N, 6) raw residual tip load minus target [N, N·m]
+    iterations : (N,) Newton iterations, homotopy sub-solves included
+    homotopy : (N,) bool, True where the homotopy fallback was used
+    status : (N,) :class:`Status` codes
+    """
+
+    base_wrench: np.ndarray
+    contact: np.ndarray
+    tip_frame: np.ndarray
+    tip_wrench: np.ndarray
+    converged: np.ndarray
+    residual: np.ndarray
+    residual_wrench: np.ndarray
+    iterations: np.ndarray
+    homotopy: np.ndarray
+    status: np.ndarray
+
+
+class _Problem:
+    """One robot's compiled pieces and work arrays, shared by the cases of a batch."""
+
+    def __init__(self, robot: RobotConfig, rtol: float, atol: float):
+        self.P = pack_params(robot)
+        self.bp, self.ch, self.oi = breakpoints(self.P)
+        self.rtol, self.atol = rtol, atol
+        self.L = robot.straight_length if robot.straight_length > 0 else 1.0
+        self.mesh_h = np.empty(_MESH_MAX)
+        self.mesh_seg = np.empty(_MESH_MAX, dtype=np.int64)
+        self.counters = np.zeros(3, dtype=np.int64)
+        self.y = np.empty(18)
+        self.shape = np.empty((0, 3))
+        self.deltas = np.array([_FD_FORCE] * 3 + [_FD_MOMENT] * 3)
+
+    def forward(self, p3, x):
+        contact = np.empty(3)
+        wrench = np.empty(6)
+        frame = np.empty(9)
+        st = forward_sample(self.P, self.bp, self.ch, self.oi, p3, x, self.rtol, self.atol,
+                            contact, wrench, frame, self.shape, self.mesh_h, self.mesh_seg,
+                            self.counters, self.y)
+        return st, contact, wrench, frame.reshape(3, 3), int(self.counters[0])
+
+    def frozen(self, p3, x, nsteps):
+        W = np.empty((7, 6))
+        C = np.empty((7, 3))
+        Fr = np.empty((7, 9))
+        st = _frozen_outputs(self.P, self.ch, p3, x, self.deltas, self.mesh_h, self.mesh_seg,
+                             nsteps, W, C, Fr)
+        return st, W, C, Fr.reshape(7, 3, 3)
+
+    def scaled(self, r):
+        return max(np.max(np.abs(r[:3])), np.max(np.abs(r[3:])) / self.L)
+
+    def straight_guess(self, tip_target):
+        """Base reading of the straight, unstretched appendage carrying ``tip_target`` (6,)."""
+        P = self.P
+        g = P[GX:GZ + 1]
+        lb, lm, lt = P[L_B], P[L_M], P[L_T]
+        lc = P[L_C]
+        # weights and their heights along z for the straight configuration (model.md §6–§7)
+        parts = [(P[M_B], 0.5 * lb),
+                 (P[W_CAP] * lc, lb + 0.5 * lc),
+                 (P[W_CH] * (lm - 2 * lc), lb + 0.5 * lm),
+                 (P[W_CAP] * lc, lb + lm - 0.5 * lc),
+                 (P[M_T], lb + lm + P[L_COM])]
+        F = tip_target[:3].copy()
+        c = np.array([0.0, 0.0, lb + lm + lt])
+        M = tip_target[3:] + np.cross(c, tip_target[:3])
+        for mass, z in parts:
+            w = mass * g
+            F += w
+            M += np.cross(np.array([0.0, 0.0, z]), w)
+        return np.concatenate([F, M])
+
+
+def _newton(prob: _Problem, p3, target: Callable, x0, scale, tol_f, tol_m, max_iter):
+    """Newton with backtracking on one case. ``target(contact, frame)`` gives the load to
+    meet, times ``scale``. Returns (x, status, iterations, r, contact, frame, wrench)."""
+    x = np.array(x0, dtype=float)
+    st, c, w, R, nst = prob.forward(p3, x)
+    if st != 0:
+        return x, st, 0, np.full(6, np.nan), c, R, w
+    r = w - scale * target(c, R)
+    for it in range(1, max_iter + 1):
+        if np.all(np.abs(r[:3]) <= tol_f) and np.all(np.abs(r[3:]) <= tol_m):
+            return x, 0, it - 1, r, c, R, w
+        st, Wk, Ck, Rk = prob.frozen(p3, x, nst)
+        if st != 0:
+            return x, st, it, r, c, R, w
+        J = (Wk[1:] - Wk[0]).T / prob.deltas
+        t0 = target(Ck[0], Rk[0])
+        for k in range(6):
+            J[:, k] -= scale * (target(Ck[k + 1], Rk[k + 1]) - t0) / prob.deltas[k]
+        try:
+            dx = np.linalg.solve(J, -r)
+        except np.linalg.LinAlgError:
+            return x, int(Status.NOT_CONVERGED), it, r, c, R, w
+        if not np.all(np.isfinite(dx)):
+            return x, int(Status.NOT_CONVERGED), it, r, c, R, w
+        r0 = prob.scaled(r)
+        alpha = 1.0
+        for _ in range(12):
+            xt = x + alpha * dx
+            st, ct, wt, Rt, nt = prob.forward(p3, xt)
+            if st == 0:
+                rt = wt - scale * target(ct, Rt)
+                if prob.scaled(rt) < (1.0 - 1e-4 * alpha) * r0 or (np.all(np.abs(rt[:3]) <= tol_f) and np.all(np.abs(rt[3:]) <= tol_m)):
+                    break
+            alpha *= 0.5
+        else:
+            return x, int(Status.NOT_CONVERGED), it, r, c, R, w
+        x, c, w, R, r, nst = xt, ct, wt, Rt, rt, nt
+    ok = np.all(np.abs(r[:3]) <= tol_f) and np.all(np.abs(r[3:]) <= tol_m)
+    return x, (0 if ok else int(Status.NOT_CONVERGED)), max_iter, r, c, R, w
+
+
+def _solve_case(prob, p3, target, x0, tol_f, tol_m, max_iter, homotopy):
+    if x0 is None:
+        x0 = prob.straight_guess(np.zeros(6))
+        st0, c0, _, R0, _ = prob.forward(np.zeros(3), x0)
+        t_guess = target(c0, R0) if st0 == 0 else np.zeros(6)
+        x0 = prob.straight_guess(np.asarray(t_guess, dtype=float))
+    out = _newton(prob, p3, target, x0, 1.0, tol_f, tol_m, max_iter)
+    if out[1] == 0 or not homotopy:
+        return out + (False,)
+    # homotopy: pressures and load scaled by a from 0 to 1, each step warm-started
+    total = out[2]
+    a, da = 0.0, 0.25
+    x = prob.straight_guess(np.zeros(6))
+    last = None
+    for _ in range(64):
+        a_next = min(1.0, a + da)
+        res = _newton(prob, a_next * p3, target, x, a_next, tol_f, tol_m, max_iter)
+        total += res[2]
+        if res[1] == 0:
+            a, x, last = a_next, res[0], res
+            if a >= 1.0:
+                return (res[0], 0, total) + res[3:] + (True,)
+            da = min(0.5, 1.5 * da)
+        else:
+            da *= 0.5
+            if da < 1e-4:
+                break
+    fail = last if last is not None else out
+    return (fail[0], int(Status.NOT_CONVERGED), total) + fail[3:] + (True,)
+
+
+def solve(robot: RobotConfig, pressures, tip_wrench=None, *, contact_law: ContactLaw | None = None,
+          x0=None, warm_start: bool = True, rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL,
+          tol_force: float = 1e-10, tol_moment: float = 1e-11, max_iter: int = 30,
+          homotopy: bool = True, throw: bool = False) -> ShootResult:
+    """Solve the boundary-value problem: which base reading balances this tip load?
+
+    Parameters
+    ----------
+    robot : RobotConfig
+    pressures : (3,) or (N, 3)
+        Gauge pressures of chamber pairs 1–3 [Pa].
+    tip_wrench : (6,) or (N, 6), optional
+        Tip load [F_t (N), M_t (N·m)], base frame, moment about the contact point.
+        Exactly one of ``tip_wrench`` and ``contact_law`` is given.
+    contact_law : callable, optional
+        ``law(contact (3,), tip_frame (3, 3)) -> (6,)``: the tip load as a function of
+        the contact point and the tip frame (base frame), e.g. tissue contact.
+    x0 : (6,) or (N, 6), optional
+        Starting base reading. Default: the straight appendage carrying the load.
+    warm_start : bool
+        Start each case from the previous case's solution (when x0 is not given).
+    rtol, atol : float
+        Tolerances of the forward integration; keep them equal to those of the
+        estimator that will re-integrate the solution.
+    tol_force, tol_moment : float
+        Convergence: every component of the residual below these [N], [N·m].
+    max_iter : int
+        Newton iterations per solve.
+    homotopy : bool
+        Fall back to continuation in load and pressure when Newton fails.
+    throw : bool
+        Raise :class:`ShootingError` when a case does not converge.
+
+    Returns
+    -------
+    ShootResult
+    """
+    _check_tol(rtol, atol)
+    if (tip_wrench is None) == (contact_law is None):
+        raise ValueError("give exactly one of tip_wrench and contact_law")
+    Pr = _as_2d("pressures", pressures, 3)
+    n = Pr.shape[0]
+    if tip_wrench is not None:
+        T = _as_2d("tip_wrench", tip_wrench, 6)
+        if T.shape[0] == 1 and n > 1:
+            T = np.repeat(T, n, axis=0)
+        if n == 1 and T.shape[0] > 1:
+            Pr = np.repeat(Pr, T.shape[0], axis=0)
+            n = T.shape[0]
+        if T.shape[0] != n:
+            raise ValueError(f"tip_wrench has {T.shape[0]} cases but pressures has {n}")
+    X0 = None if x0 is None else _as_2d("x0", x0, 6)
+    if X0 is not None and X0.shape[0] not in (1, n):
+        raise ValueError(f"x0 has {X0.shape[0]} rows; expected 1 or {n}")
+    prob = _Problem(robot, float(rtol), float(atol))
+    out = dict(base_wrench=np.full((n, 6), np.nan), contact=np.full((n, 3), np.nan),
+               tip_frame=np.full((n, 3, 3), np.nan), tip_wrench=np.full((n, 6), np.nan),
+               converged=np.zeros(n, bool), residual=np.full(n, np.nan),
+               residual_wrench=np.full((n, 6), np.nan), iterations=np.zeros(n, np.int64),
+               homotopy=np.zeros(n, bool), status=np.zeros(n, np.int8))
+    prev = None
+    for i in range(n):
+        if tip_wrench is not None:
+            Ti = T[i]
+            target = lambda c, R, Ti=Ti: Ti  # noqa: E731
+            bad = not np.all(np.isfinite(Ti))
+        else:
+            target = lambda c, R: np.asarray(contact_law(c, R), dtype=float)  # noqa: E731
+            bad = False
+        if bad or not np.all(np.isfinite(Pr[i])):
+            out["status"][i] = Status.BAD_INPUT
+            continue
+        start = X0[min(i, X0.shape[0] - 1)] if X0 is not None else (prev if warm_start else None)
+        x, st, its, r, c, R, w, used_h = _solve_case(prob, Pr[i], target, start, tol_force,
+                                                      tol_moment, max_iter, homotopy)
+        out["status"][i] = st
+        out["iterations"][i] = its
+        out["homotopy"][i] = used_h
+        out["residual_wrench"][i] = r
+        out["residual"][i] = prob.scaled(r) if np.all(np.isfinite(r)) else np.nan
+        if st == 0:
+            out["converged"][i] = True
+            out["base_wrench"][i] = x
+            out["contact"][i] = c
+            out["tip_frame"][i] = R
+            out["tip_wrench"][i] = w
+            prev = x
+    res = ShootResult(**out)
+    if throw and not np.all(res.converged):
+        bad = np.flatnonzero(~res.converged)
+        raise ShootingError(
+            f"{len(bad)} of {n} cases did not converge (first: case {bad[0]}, "
+            f"{Status.describe(res.status[bad[0]])}, residual {res.residual[bad[0]]:.3g})")
+    return res
