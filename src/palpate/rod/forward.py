@@ -11,11 +11,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from ._jit import kernel
 
 from ..config import RobotConfig
 from .integrators import integrate_adaptive
-from .model import base_state, pressure_terms, tip_outputs
+from .model import LAM_WORK, base_state, prepare_stretch, pressure_terms, tip_outputs
 from .params import L_M, breakpoints, pack_params
 from .state import Status
 
@@ -32,13 +32,13 @@ class EstimationError(RuntimeError):
     """Raised by ``estimate(..., throw=True)`` when a sample fails."""
 
 
-@njit(cache=True)
+@kernel
 def _first_step(P, rtol):
     # a fifth of the module at rtol 1e-6, scaled as the 5th-order step-size law
     return 0.2 * P[L_M] * (rtol / 1e-6) ** 0.2
 
 
-@njit(cache=True)
+@kernel
 def forward_sample(P, bp, chambered, out_index, p3, wb, rtol, atol,
                    contact, wrench, frame, shape_out, mesh_h, mesh_seg, counters, y):
     """One sample of the forward problem. Writes contact (3,), wrench (6,), frame (9,),
@@ -52,7 +52,8 @@ def forward_sample(P, bp, chambered, out_index, p3, wb, rtol, atol,
     pk = np.empty(3)
     pressure_terms(P, p3, pk)
     base_state(P, wb, y)
-    lam_io = np.ones(1)
+    lam_io = np.empty(LAM_WORK)
+    prepare_stretch(P, pk, y[12:15], lam_io)
     K = np.empty((7, 18))
     ytmp = np.empty(18)
     ynew = np.empty(18)
@@ -67,7 +68,7 @@ def forward_sample(P, bp, chambered, out_index, p3, wb, rtol, atol,
     return 0
 
 
-@njit(cache=True)
+@kernel
 def forward_batch(P, bp, chambered, out_index, pressures, wrenches, rtol, atol,
                   contact, tip_wrench, frame, shape, status, nsteps):
     """Batch forward problem, serial loop over samples in compiled code.

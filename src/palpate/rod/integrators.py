@@ -15,7 +15,7 @@ shooting Jacobian needs.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from ._jit import kernel
 
 from .model import rhs
 
@@ -42,6 +42,14 @@ DP_BHAT = np.array([5179 / 57600, 0, 7571 / 16695, 393 / 640, -92097 / 339200, 1
 DP_E = DP_B - DP_BHAT
 
 NY = 18
+# the tableau entries as scalars, for the written-out stages of dp_step
+(A21,) = DP_A[1, :1]
+A31, A32 = DP_A[2, :2]
+A41, A42, A43 = DP_A[3, :3]
+A51, A52, A53, A54 = DP_A[4, :4]
+A61, A62, A63, A64, A65 = DP_A[5, :5]
+B1, _B2, B3, B4, B5, B6, _B7 = DP_B
+E1, _E2, E3, E4, E5, E6, E7 = DP_E
 SAFETY = 0.9
 FAC_MIN = 0.2
 FAC_MAX = 10.0
@@ -51,54 +59,73 @@ MAX_STEPS = 100_000
 _OK, _NO_ROOT, _UNDERFLOW, _MAXSTEPS, _NONFINITE = 0, 2, 3, 4, 5
 
 
-@njit(cache=True)
-def _stage_state(y, K, h, A, row, out):
-    for i in range(NY):
-        acc = 0.0
-        for j in range(row):
-            acc += A[row, j] * K[j, i]
-        out[i] = y[i] + h * acc
-
-
-@njit(cache=True)
+@kernel
 def dp_step(P, chambered, pk, y, h, K, have_k0, lam_io, ytmp, ynew):
     """One Dormand–Prince step of size h from y. Fills K[0..6] and ynew.
 
     ``have_k0`` says K[0] already holds f(y) (first same as last). Returns a status;
-    on success K[6] = f(ynew).
+    on success K[6] = f(ynew). The stages are written out so that each is one
+    contiguous loop over the 18 components.
     """
-    A = DP_A_NB
     if not have_k0:
         st = rhs(P, chambered, pk, y, lam_io, K[0])
         if st != 0:
             return st
-    for r in range(1, 6):
-        _stage_state(y, K, h, A, r, ytmp)
-        st = rhs(P, chambered, pk, ytmp, lam_io, K[r])
-        if st != 0:
-            return st
-    _stage_state(y, K, h, A, 6, ynew)
+    k0 = K[0]
+    k1 = K[1]
+    k2 = K[2]
+    k3 = K[3]
+    k4 = K[4]
+    k5 = K[5]
+    for i in range(NY):
+        ytmp[i] = y[i] + h * (A21 * k0[i])
+    st = rhs(P, chambered, pk, ytmp, lam_io, k1)
+    if st != 0:
+        return st
+    for i in range(NY):
+        ytmp[i] = y[i] + h * (A31 * k0[i] + A32 * k1[i])
+    st = rhs(P, chambered, pk, ytmp, lam_io, k2)
+    if st != 0:
+        return st
+    for i in range(NY):
+        ytmp[i] = y[i] + h * (A41 * k0[i] + A42 * k1[i] + A43 * k2[i])
+    st = rhs(P, chambered, pk, ytmp, lam_io, k3)
+    if st != 0:
+        return st
+    for i in range(NY):
+        ytmp[i] = y[i] + h * (A51 * k0[i] + A52 * k1[i] + A53 * k2[i] + A54 * k3[i])
+    st = rhs(P, chambered, pk, ytmp, lam_io, k4)
+    if st != 0:
+        return st
+    for i in range(NY):
+        ytmp[i] = y[i] + h * (A61 * k0[i] + A62 * k1[i] + A63 * k2[i] + A64 * k3[i] + A65 * k4[i])
+    st = rhs(P, chambered, pk, ytmp, lam_io, k5)
+    if st != 0:
+        return st
+    for i in range(NY):
+        ynew[i] = y[i] + h * (B1 * k0[i] + B3 * k2[i] + B4 * k3[i] + B5 * k4[i] + B6 * k5[i])
     return rhs(P, chambered, pk, ynew, lam_io, K[6])
 
 
-DP_A_NB = np.ascontiguousarray(DP_A)
-DP_E_NB = np.ascontiguousarray(DP_E)
 
 
-@njit(cache=True)
+@kernel
 def _error_norm(y, ynew, K, h, rtol, atol):
+    k0 = K[0]
+    k2 = K[2]
+    k3 = K[3]
+    k4 = K[4]
+    k5 = K[5]
+    k6 = K[6]
     acc = 0.0
     for i in range(NY):
-        e = 0.0
-        for j in range(7):
-            e += DP_E_NB[j] * K[j, i]
-        e *= h
+        e = h * (E1 * k0[i] + E3 * k2[i] + E4 * k3[i] + E5 * k4[i] + E6 * k5[i] + E7 * k6[i])
         sc = atol + rtol * max(abs(y[i]), abs(ynew[i]))
-        acc += (e / sc) ** 2
+        acc += (e / sc) * (e / sc)
     return np.sqrt(acc / NY)
 
 
-@njit(cache=True)
+@kernel
 def integrate_adaptive(P, bp, chambered, out_index, pk, y, rtol, atol, h0, shape_out,
                        mesh_h, mesh_seg, counters, lam_io, K, ytmp, ynew):
     """Integrate y in place over the pieces ``bp`` with error control.
@@ -218,7 +245,7 @@ def integrate_adaptive(P, bp, chambered, out_index, pk, y, rtol, atol, h0, shape
     return _OK, h
 
 
-@njit(cache=True)
+@kernel
 def integrate_mesh(P, chambered, pk, y, mesh_h, mesh_seg, nsteps, lam_io, K, ytmp, ynew):
     """Replay ``nsteps`` recorded steps (no error control); y is overwritten. Returns a status."""
     for k in range(nsteps):
@@ -233,7 +260,7 @@ def integrate_mesh(P, chambered, pk, y, mesh_h, mesh_seg, nsteps, lam_io, K, ytm
     return _OK
 
 
-@njit(cache=True)
+@kernel
 def integrate_fixed(P, bp, chambered, pk, y, steps_per_piece, lam_io, K, ytmp, ynew):
     """Integrate with ``steps_per_piece`` equal steps on every piece (for order tests)."""
     for seg in range(bp.shape[0] - 1):

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from ._jit import kernel
 
 from .params import (
     COS2G,
@@ -27,6 +27,7 @@ from .params import (
     HAS_CH,
     HYPER,
     L_B,
+    L_M,
     L_COM,
     L_S,
     L_T,
@@ -53,7 +54,7 @@ LAMBDA_SCAN_STEP = 0.02
 LAMBDA_RTOL = 1e-12
 
 
-@njit(cache=True)
+@kernel
 def pressure_terms(P, p3, pk):
     """Chamber sums ``pk = [S, TX, TY]`` from pair pressures ``p3`` (3,) [Pa] (model.md §3)."""
     S = 0.0
@@ -70,7 +71,7 @@ def pressure_terms(P, p3, pk):
     pk[2] = ty
 
 
-@njit(cache=True)
+@kernel
 def _areas(P, lam, chambered):
     """(q, dq, a_p, da_p, a_m, da_m) at stretch lam (model.md §3–§4)."""
     if P[HYPER] > 0.5:
@@ -96,7 +97,7 @@ def _areas(P, lam, chambered):
     return q, dq, ap, dap, am, dam
 
 
-@njit(cache=True)
+@kernel
 def stretch_residual(P, lam, chambered, N3, S):
     """Residual of (lam - 1) E* a_m = (R^T n)_3 + a_p S and its derivative (model.md §4).
 
@@ -112,7 +113,7 @@ def stretch_residual(P, lam, chambered, N3, S):
     return F, dF, am, scale
 
 
-@njit(cache=True)
+@kernel
 def _refine(P, chambered, N3, S, a, Fa, b, Fb, x0):
     """Safeguarded Newton on a sign-change bracket [a, b]; returns the root."""
     if a > b:
@@ -140,7 +141,7 @@ def _refine(P, chambered, N3, S, a, Fa, b, Fb, x0):
     return x
 
 
-@njit(cache=True)
+@kernel
 def _stretch_poly(P, chambered, N3, S):
     """Coefficients c0..c4 of G(lam) = lam^k F(lam), a polynomial with the roots of F for lam > 0.
 
@@ -175,7 +176,7 @@ def _stretch_poly(P, chambered, N3, S):
         return (-E * b0 - N3 - S * al0, E * b0, -E * b2 - S * al2, E * b2, 0.0)
 
 
-@njit(cache=True)
+@kernel
 def _monotone_on(c, a, b):
     """True if G' (from G's coefficients c) has one strict sign on [a, b].
 
@@ -196,7 +197,7 @@ def _monotone_on(c, a, b):
     return p0 < 0.0 and p1 < 0.0 and p2 < 0.0 and p3 < 0.0
 
 
-@njit(cache=True)
+@kernel
 def _area_positive_on(P, chambered, a, b):
     _, _, _, _, am_a, _ = _areas(P, a, chambered)
     _, _, _, _, am_b, _ = _areas(P, b, chambered)
@@ -213,7 +214,7 @@ def _area_positive_on(P, chambered, a, b):
     return True
 
 
-@njit(cache=True)
+@kernel
 def solve_stretch(P, chambered, N3, S, lam_guess):
     """Axial stretch lam: the root nearest 1 of the model.md §4 equation.
 
@@ -251,7 +252,7 @@ def solve_stretch(P, chambered, N3, S, lam_guess):
     return _scan_stretch(P, chambered, N3, S, lam_guess)
 
 
-@njit(cache=True)
+@kernel
 def _scan_stretch(P, chambered, N3, S, lam_guess):
     F1, _, _, _ = stretch_residual(P, 1.0, chambered, N3, S)
     if F1 == 0.0:
@@ -310,15 +311,97 @@ def _scan_stretch(P, chambered, N3, S, lam_guess):
     return -1.0
 
 
-@njit(cache=True)
+#: size of the stretch work array: [guess, (certified, lo, hi) chambered, (certified, lo, hi) cap]
+LAM_WORK = 7
+
+
+@kernel
+def _newton_in_bracket(P, chambered, N3, S, x, lo, hi):
+    """Root of the stretch equation in [lo, hi], where it is known to be the unique one."""
+    if not (lo < x < hi):
+        x = 0.5 * (lo + hi)
+    for _ in range(100):
+        F, dF, am, scale = stretch_residual(P, x, chambered, N3, S)
+        if abs(F) <= LAMBDA_RTOL * scale:
+            return x
+        if F < 0.0:
+            lo = x
+        else:
+            hi = x
+        xn = x - F / dF if dF != 0.0 else 0.5 * (lo + hi)
+        if not (lo < xn < hi):
+            xn = 0.5 * (lo + hi)
+        if hi - lo <= 4e-16 * x:
+            return xn
+        x = xn
+    return x
+
+
+@kernel
+def prepare_stretch(P, pk, n0, lam_work):
+    """Certify, once per sample, where the stretch root lies for every load the module can see.
+
+    Along the module |n(s)| <= |n(0)| + (weight of the module), so the local axial
+    force N3 stays in [-nmax, nmax]. With lam_a, lam_b the roots at the two ends
+    (found by :func:`solve_stretch`), if G = lam^k F is strictly increasing on
+    |lam - 1| <= max |lam_ab - 1| for both ends (G' is affine in N3, so for all N3
+    between) and a_m > 0 there, then for every N3 in range the root nearest 1 is
+    the unique root in [lam_a, lam_b]: :func:`rhs` then only needs a bracketed Newton.
+    Uncertified piece types fall back to the full search. ``lam_work`` (LAM_WORK,).
+    """
+    lam_work[0] = 1.0
+    nmax = math.sqrt(n0[0] * n0[0] + n0[1] * n0[1] + n0[2] * n0[2])
+    g = math.sqrt(P[GX] * P[GX] + P[GY] * P[GY] + P[GZ] * P[GZ])
+    from_w = max(P[W_CH], P[W_CAP]) * P[L_M] * g
+    # margin for the not exactly unit d3 of trial stages
+    nmax = 1.01 * (nmax + from_w) + 1e-9
+    for t in range(2):
+        chambered = 1 if t == 0 else 0
+        base = 1 + 3 * t
+        lam_work[base] = 0.0
+        if chambered and P[HAS_CH] < 0.5:
+            continue
+        S = pk[0] if chambered else 0.0
+        la = solve_stretch(P, chambered, -nmax, S, 1.0)
+        lb = solve_stretch(P, chambered, nmax, S, 1.0)
+        if la <= 0.0 or lb <= 0.0 or not la < lb:
+            continue
+        d = max(abs(la - 1.0), abs(lb - 1.0)) * (1.0 + 1e-9) + 1e-12
+        a = max(P[LAM_LO], 1.0 - d)
+        b = min(P[LAM_HI], 1.0 + d)
+        if not _area_positive_on(P, chambered, a, b):
+            continue
+        c0, c1, c2, c3, c4 = _stretch_poly(P, chambered, -nmax, S)
+        if not _increasing_on(c1, c2, c3, c4, a, b):
+            continue
+        c0, c1, c2, c3, c4 = _stretch_poly(P, chambered, nmax, S)
+        if not _increasing_on(c1, c2, c3, c4, a, b):
+            continue
+        lam_work[base] = nmax
+        lam_work[base + 1] = la
+        lam_work[base + 2] = lb
+
+
+@kernel
+def _increasing_on(c1, c2, c3, c4, a, b):
+    d1a = c1 + a * (2.0 * c2 + a * (3.0 * c3 + a * 4.0 * c4))
+    d2a = 2.0 * c2 + a * (6.0 * c3 + a * 12.0 * c4)
+    d1b = c1 + b * (2.0 * c2 + b * (3.0 * c3 + b * 4.0 * c4))
+    d2b = 2.0 * c2 + b * (6.0 * c3 + b * 12.0 * c4)
+    w3 = (b - a) / 3.0
+    return d1a > 0.0 and d1a + w3 * d2a > 0.0 and d1b - w3 * d2b > 0.0 and d1b > 0.0
+
+
+@kernel
 def rhs(P, chambered, pk, y, lam_io, dy):
     """Right-hand side dy/ds of model.md §2 (paper Eq. 1–3) at one point.
 
     Parameters
     ----------
     P : (NPARAM,) parameters; chambered : 1 inside the chambered section, 0 in a cap;
-    pk : (3,) pressure terms; y : (18,) state; lam_io : (1,) stretch, in: warm start,
-    out: the value used; dy : (18,) output.
+    pk : (3,) pressure terms; y : (18,) state; lam_io : (1,) or (LAM_WORK,) stretch
+    work: [0] is the warm start in and the value used out; [1:] as set by
+    :func:`prepare_stretch` (optional); dy : (18,) output.
 
     Returns 0, or 2 (Status.NO_STRETCH_ROOT) when the section has failed.
     """
@@ -336,7 +419,11 @@ def rhs(P, chambered, pk, y, lam_io, dy):
     ml1 = y[4] * m0 + y[7] * m1 + y[10] * m2
     ml2 = y[5] * m0 + y[8] * m1 + y[11] * m2
     S = pk[0] if chambered else 0.0
-    lam = solve_stretch(P, chambered, nl2, S, lam_io[0])
+    base = 1 if chambered else 4
+    if lam_io.shape[0] >= LAM_WORK and lam_io[base] > 0.0 and abs(nl2) <= lam_io[base]:
+        lam = _newton_in_bracket(P, chambered, nl2, S, lam_io[0], lam_io[base + 1], lam_io[base + 2])
+    else:
+        lam = solve_stretch(P, chambered, nl2, S, lam_io[0])
     if lam < 0.0:
         return 2
     lam_io[0] = lam
@@ -387,7 +474,7 @@ def rhs(P, chambered, pk, y, lam_io, dy):
     return 0
 
 
-@njit(cache=True)
+@kernel
 def base_state(P, wb, y):
     """Initial state at s = 0 from the base reading ``wb`` = [F_b, M_b] (6,) (model.md §7)."""
     lb = P[L_B]
@@ -415,7 +502,7 @@ def base_state(P, wb, y):
     y[17] = wb[5]
 
 
-@njit(cache=True)
+@kernel
 def tip_outputs(P, y, contact, wrench):
     """Contact point c (3,) and tip load [F_t, M_t] (6,) from the state at s = l_m (model.md §7)."""
     lt = P[L_T]

@@ -20,12 +20,12 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from numba import njit
+from ._jit import kernel
 
 from ..config import RobotConfig
 from .forward import DEFAULT_ATOL, DEFAULT_RTOL, _as_2d, _check_tol, forward_sample
 from .integrators import integrate_mesh
-from .model import base_state, pressure_terms, tip_outputs
+from .model import LAM_WORK, base_state, prepare_stretch, pressure_terms, tip_outputs
 from .params import GX, GZ, L_B, L_COM, L_M, L_T, M_B, M_T, W_CAP, W_CH, L_C, breakpoints, pack_params
 from .state import Status
 
@@ -45,7 +45,7 @@ class ShootingError(RuntimeError):
     """Raised by ``solve(..., throw=True)`` when a case does not converge."""
 
 
-@njit(cache=True)
+@kernel
 def _frozen_outputs(P, chambered, p3, x, deltas, mesh_h, mesh_seg, nsteps, wrench, contact, frame):
     """Tip outputs on a frozen mesh for x and x + deltas[k] e_k (k = 0..5).
 
@@ -56,7 +56,7 @@ def _frozen_outputs(P, chambered, p3, x, deltas, mesh_h, mesh_seg, nsteps, wrenc
     pressure_terms(P, p3, pk)
     y = np.empty(18)
     wb = np.empty(6)
-    lam_io = np.ones(1)
+    lam_io = np.empty(LAM_WORK)
     K = np.empty((7, 18))
     ytmp = np.empty(18)
     ynew = np.empty(18)
@@ -65,7 +65,7 @@ def _frozen_outputs(P, chambered, p3, x, deltas, mesh_h, mesh_seg, nsteps, wrenc
         if k > 0:
             wb[k - 1] += deltas[k - 1]
         base_state(P, wb, y)
-        lam_io[0] = 1.0
+        prepare_stretch(P, pk, y[12:15], lam_io)
         st = integrate_mesh(P, chambered, pk, y, mesh_h, mesh_seg, nsteps, lam_io, K, ytmp, ynew)
         if st != 0:
             return st
