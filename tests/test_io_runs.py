@@ -29,6 +29,7 @@ def rows(n, start=0):
 def expect_error(path, **kw):
     with pytest.raises(RunFileError) as exc:
         read_run(path, **kw)
+    assert str(exc.value).startswith(f"{path}: "), exc.value  # always names the file
     return exc.value
 
 

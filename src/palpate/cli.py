@@ -77,6 +77,13 @@ def _positive_float(text: str) -> float:
     return v
 
 
+def _rtol(text: str) -> float:
+    v = _positive_float(text)
+    if v >= 1:
+        raise argparse.ArgumentTypeError(f"expected a relative tolerance in (0, 1), got {text!r}")
+    return v
+
+
 def _finite_float(text: str) -> float:
     try:
         v = float(text)
@@ -148,7 +155,7 @@ def _add_estimate_parser(sub) -> None:
                         "shape (N,M,3) backbone points [m, base frame], t, status")
     p.add_argument("--shape-points", type=_int_at_least(2), default=51, metavar="M",
                    help="points per backbone shape (with --shape; default %(default)s)")
-    p.add_argument("--rtol", type=_positive_float, default=None,
+    p.add_argument("--rtol", type=_rtol, default=None,
                    help="relative tolerance of the adaptive integrator (dimensionless; "
                         "default: the kernel's, 1e-7)")
     p.add_argument("--atol", type=_positive_float, default=None,
@@ -363,7 +370,9 @@ def _add_external(sub, name: str, module: str, add_name: str, run_name: str, hel
     """Wire in a subcommand from another layer, or a stand-in that says why it is missing.
 
     The other layer provides ``add_<name>_parser(subparsers)``, which adds the ``name``
-    subparser, and ``run_<name>(args) -> int | None``.
+    subparser (returning it), and ``run_<name>(args) -> int | None`` (the exit code).
+    Optionally ``USER_ERRORS``, a tuple of exception classes that mean bad user input:
+    they are reported in one line with exit code 1, like :data:`USER_ERRORS` here.
     """
     reason = None
     try:
@@ -386,11 +395,15 @@ def _add_external(sub, name: str, module: str, add_name: str, run_name: str, hel
             parser = ret if isinstance(ret, argparse.ArgumentParser) else sub.choices.get(name)
             if parser is None:
                 raise RuntimeError(f"{module}.{add_name} did not add a {name!r} subcommand")
-            parser.set_defaults(_handler=run)
+            # A plug-in may list its own "bad input" exceptions in USER_ERRORS.
+            extra = tuple(getattr(mod, "USER_ERRORS", ()))
+            parser.set_defaults(_handler=run, _user_errors=extra)
             return
     p = sub.add_parser(name, help=f"{help} [unavailable]",
                        description=f"'palpate {name}' is unavailable: {reason}.")
-    p.add_argument("rest", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
+    # Accept whatever the real command would take, so the user sees *why* it is
+    # missing rather than an argument error.
+    p.set_defaults(_accepts_extra=True)
 
     def unavailable(args: argparse.Namespace, _reason=reason) -> int:
         _error(f"'palpate {name}' is unavailable: {_reason}")
@@ -427,16 +440,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
     try:
-        args = parser.parse_args(_protect_negative_numbers(argv))
+        args, extra = parser.parse_known_args(_protect_negative_numbers(argv))
+        if extra and not getattr(args, "_accepts_extra", False):
+            parser.error(f"unrecognized arguments: {' '.join(a.strip() for a in extra)}")
     except SystemExit as exc:  # --help, --version, usage errors
         return int(exc.code) if isinstance(exc.code, int) else EXIT_USAGE
     handler = getattr(args, "_handler", None)
     if handler is None:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
+    user_errors = USER_ERRORS + tuple(getattr(args, "_user_errors", ()))
     try:
         rc = handler(args)
-    except USER_ERRORS as err:
+    except user_errors as err:
         _error(str(err))
         return EXIT_USER_ERROR
     except KeyboardInterrupt:

@@ -36,8 +36,22 @@ class ConfigError(ValueError):
     """A configuration that cannot be used; the message names the file and key."""
 
 
+class _KeyProblem(ValueError):
+    """A cross-field check that failed; ``key`` names the offending key.
+
+    ``key`` is relative to the table whose validator raised it (``"braid_angle"`` in
+    ``[chambers]``) or dotted from the top level (``"chambers.offset"``), so the
+    message can point at the key rather than at the table.
+    """
+
+    def __init__(self, key: str, message: str):
+        super().__init__(message)
+        self.key = key
+
+
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # allow_inf_nan=False: "inf" or "nan" for a length or modulus is a typo, not a value.
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class ModuleConfig(_Strict):
@@ -55,14 +69,16 @@ class ModuleConfig(_Strict):
     @model_validator(mode="after")
     def _check(self) -> "ModuleConfig":
         if self.inner_radius >= self.outer_radius:
-            raise ValueError(
+            raise _KeyProblem(
+                "inner_radius",
                 f"inner_radius ({self.inner_radius} m) must be smaller than "
-                f"outer_radius ({self.outer_radius} m)"
+                f"outer_radius ({self.outer_radius} m)",
             )
         if 2 * self.cap_length >= self.length:
-            raise ValueError(
+            raise _KeyProblem(
+                "cap_length",
                 f"cap_length ({self.cap_length} m): two caps must be shorter than "
-                f"length ({self.length} m)"
+                f"length ({self.length} m)",
             )
         return self
 
@@ -83,9 +99,10 @@ class ChambersConfig(_Strict):
     @model_validator(mode="after")
     def _check(self) -> "ChambersConfig":
         if self.braid_angle is not None and not (0.0 < self.braid_angle <= 90.0):
-            raise ValueError(
+            raise _KeyProblem(
+                "braid_angle",
                 f"braid_angle ({self.braid_angle} deg) must be in (0, 90]: at 0 deg the "
-                "braid is locked at rest (lambda = 1/cos(gamma) = 1)"
+                "braid is locked at rest (lambda = 1/cos(gamma) = 1)",
             )
         return self
 
@@ -135,31 +152,35 @@ class RobotConfig(_Strict):
         ch, mod = self.chambers, self.module
         if ch is not None:
             if ch.offset + ch.radius > mod.outer_radius:
-                raise ValueError(
+                raise _KeyProblem(
+                    "chambers.offset",
                     f"chambers.offset + chambers.radius ({ch.offset + ch.radius:.6g} m) "
                     f"exceeds module.outer_radius ({mod.outer_radius} m): chambers do not "
-                    "fit in the section"
+                    "fit in the section",
                 )
             if ch.offset - ch.radius < mod.inner_radius:
-                raise ValueError(
+                raise _KeyProblem(
+                    "chambers.offset",
                     f"chambers.offset - chambers.radius ({ch.offset - ch.radius:.6g} m) is "
-                    f"inside module.inner_radius ({mod.inner_radius} m): chambers cut the lumen"
+                    f"inside module.inner_radius ({mod.inner_radius} m): chambers cut the lumen",
                 )
             psi = chamber_angles(ch.pair_half_angle)
             pts = np.stack([np.cos(psi), np.sin(psi)], axis=1) * ch.offset
             d = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=2)
             d[np.diag_indices(6)] = np.inf
             if d.min() < 2 * ch.radius:
-                raise ValueError(
+                raise _KeyProblem(
+                    "chambers.pair_half_angle",
                     f"chambers.pair_half_angle ({ch.pair_half_angle} deg): neighbouring "
-                    f"chambers overlap (centre distance {d.min():.6g} m < 2*radius)"
+                    f"chambers overlap (centre distance {d.min():.6g} m < 2*radius)",
                 )
             a_m = math.pi * (mod.outer_radius**2 - mod.inner_radius**2) - 6 * math.pi * ch.radius**2
             if a_m <= 0:
-                raise ValueError("chambers.radius: the chambers leave no material area")
+                raise _KeyProblem("chambers.radius", "chambers.radius: the chambers leave no material area")
         if self.tip.l_com > self.tip.length and self.tip.length > 0:
-            raise ValueError(
-                f"tip.com_offset ({self.tip.l_com} m) lies beyond tip.length ({self.tip.length} m)"
+            raise _KeyProblem(
+                "tip.com_offset",
+                f"tip.com_offset ({self.tip.l_com} m) lies beyond tip.length ({self.tip.length} m)",
             )
         return self
 
@@ -203,8 +224,16 @@ def builtin_robot_path(name: str = "stiff-flop") -> Path:
 def _format_validation(err: ValidationError, source: str) -> str:
     lines = []
     for e in err.errors():
-        key = ".".join(str(x) for x in e["loc"]) or "(top level)"
+        loc = [str(x) for x in e["loc"]]
         msg = e["msg"].removeprefix("Value error, ")
+        problem = (e.get("ctx") or {}).get("error")
+        if isinstance(problem, _KeyProblem):
+            loc.append(problem.key)
+        elif e["type"] not in ("missing", "extra_forbidden") and not isinstance(
+            e.get("input"), (dict, list, tuple)
+        ):
+            msg += f" (got {e['input']!r})"  # show the offending value itself
+        key = ".".join(loc) or "(top level)"
         lines.append(f"{source}: [{key}] {msg}")
     return "\n".join(lines)
 
@@ -236,8 +265,14 @@ def load_robot(path: str | Path = "stiff-flop") -> RobotConfig:
         p = _CONFIG_DIR / f"{p.name}.toml"
     if not p.exists():
         raise ConfigError(f"{path}: robot config file not found")
+    if p.is_dir():
+        raise ConfigError(f"{p}: is a directory, expected a robot config (.toml) file")
     try:
-        data = tomllib.loads(p.read_text())
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"{p}: not valid TOML: {err}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{p}: not a UTF-8 text file, expected a robot config (.toml)") from None
+    except OSError as err:
+        raise ConfigError(f"{p}: cannot read robot config: {err.strerror}") from None
     return robot_from_dict(data, str(p))
