@@ -217,6 +217,7 @@ def _solve_case(prob, p3, target, x0, tol_f, tol_m, max_iter, homotopy):
     a, da = 0.0, 0.25
     x = prob.straight_guess(np.zeros(6))
     last = None
+    fail_st = out[1]
     for _ in range(64):
         a_next = min(1.0, a + da)
         res = _newton(prob, a_next * p3, target, x, a_next, tol_f, tol_m, max_iter)
@@ -227,11 +228,14 @@ def _solve_case(prob, p3, target, x0, tol_f, tol_m, max_iter, homotopy):
                 return (res[0], 0, total) + res[3:] + (True,)
             da = min(0.5, 1.5 * da)
         else:
+            fail_st = res[1]
             da *= 0.5
             if da < 1e-4:
                 break
     fail = last if last is not None else out
-    return (fail[0], int(Status.NOT_CONVERGED), total) + fail[3:] + (True,)
+    # the path stopped where the section balloons: say so rather than "not converged"
+    st = int(Status.NO_STRETCH_ROOT) if Status.NO_STRETCH_ROOT in (out[1], fail_st) else int(Status.NOT_CONVERGED)
+    return (fail[0], st, total) + fail[3:] + (True,)
 
 
 def solve(robot: RobotConfig, pressures, tip_wrench=None, *, contact_law: ContactLaw | None = None,
