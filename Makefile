@@ -4,7 +4,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.palpate-installed
-DEMO_OUT ?= demo-out
+DEMO_OUT ?= demo-output
 
 .PHONY: install demo test bench clean-cache help
 
