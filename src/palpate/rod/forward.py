@@ -15,7 +15,7 @@ from ._jit import kernel
 
 from ..config import RobotConfig
 from .integrators import integrate_adaptive
-from .model import LAM_WORK, base_state, prepare_stretch, pressure_terms, tip_outputs
+from .model import LAM_WORK, base_state, orthonormalize_frame, prepare_stretch, pressure_terms, tip_outputs
 from .params import L_M, breakpoints, pack_params
 from .state import Status
 
@@ -62,6 +62,7 @@ def forward_sample(P, bp, chambered, out_index, p3, wb, rtol, atol,
                                counters, lam_io, K, ytmp, ynew)
     if st != 0:
         return st
+    orthonormalize_frame(y)
     tip_outputs(P, y, contact, wrench)
     for k in range(9):
         frame[k] = y[3 + k]

@@ -503,6 +503,28 @@ def base_state(P, wb, y):
 
 
 @kernel
+def orthonormalize_frame(y):
+    """Project R = y[3:12] back onto SO(3), in place: one Newton–Schulz step
+    R <- R (3I - R^T R) / 2, which squares the orthogonality defect (1e-7 -> 1e-14).
+
+    RK steps keep R orthonormal only to the integration tolerance; the tip frame is
+    reported as a rotation so that sensor transforms invert exactly.
+    """
+    R = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            R[i, j] = y[3 + 3 * i + j]
+    for i in range(3):
+        for j in range(3):
+            acc = 0.0
+            for k in range(3):
+                # (R (3I - R^T R) / 2)_ij = 1.5 R_ij - 0.5 sum_k R_ik (R^T R)_kj
+                rtr = R[0, k] * R[0, j] + R[1, k] * R[1, j] + R[2, k] * R[2, j]
+                acc += R[i, k] * rtr
+            y[3 + 3 * i + j] = 1.5 * R[i, j] - 0.5 * acc
+
+
+@kernel
 def tip_outputs(P, y, contact, wrench):
     """Contact point c (3,) and tip load [F_t, M_t] (6,) from the state at s = l_m (model.md §7)."""
     lt = P[L_T]

@@ -57,9 +57,19 @@ class ReferenceModel:
     robot : RobotConfig
     lam_step : float
         Walk-out step of the stretch root search (model.md §4).
+    stretch_rule : "walk" or "newton"
+        "walk" (default): the literal rule of model.md §4 at every evaluation.
+        "newton": Newton from the previous evaluation's λ, accepted when it converges
+        inside the interval with ``a_m > 0``, else the walk. Faster, but not certified
+        to be the root nearest 1; for a conservative benchmark baseline only.
     """
 
-    def __init__(self, robot: RobotConfig, lam_step: float = LAMBDA_WALK_STEP):
+    def __init__(self, robot: RobotConfig, lam_step: float = LAMBDA_WALK_STEP,
+                 stretch_rule: str = "walk"):
+        if stretch_rule not in ("walk", "newton"):
+            raise ValueError(f"stretch_rule must be 'walk' or 'newton', got {stretch_rule!r}")
+        self.stretch_rule = stretch_rule
+        self.lam_prev = 1.0
         mod, ch = robot.module, robot.chambers
         self.l_m = mod.length
         self.has_ch = ch is not None
@@ -138,6 +148,33 @@ class ReferenceModel:
         return (lam - 1.0) * self.E * q * am - N3 - ap * S, am
 
     def stretch(self, chambered: bool, N3: float, S: float) -> float:
+        """λ by the rule of ``stretch_rule`` (model.md §4); raises :class:`NoStretchRoot`."""
+        if self.stretch_rule == "newton":
+            x = self._newton(chambered, N3, S, self.lam_prev)
+            if x is None:
+                x = self.walk(chambered, N3, S)
+            self.lam_prev = x
+            return x
+        return self.walk(chambered, N3, S)
+
+    def _newton(self, chambered, N3, S, x):
+        h = 1e-7
+        for _ in range(30):
+            F, am = self._stretch_F(x, chambered, N3, S)
+            if am <= 0:
+                return None
+            dF = (self._stretch_F(x + h, chambered, N3, S)[0] - F) / h
+            if dF == 0:
+                return None
+            dx = F / dF
+            x -= dx
+            if not (_LAM_MIN < x < self.lam_hi):
+                return None
+            if abs(dx) < 1e-14:
+                return x
+        return None
+
+    def walk(self, chambered: bool, N3: float, S: float) -> float:
         """λ by the walk-out rule of model.md §4; raises :class:`NoStretchRoot`."""
         F1, _ = self._stretch_F(1.0, chambered, N3, S)
         if F1 == 0.0:
@@ -240,7 +277,7 @@ class ReferenceModel:
 
 def reference_forward(robot: RobotConfig, base_wrench, pressures, rtol: float = 1e-10,
                       atol: float = 1e-12, method: str = "DOP853", *, model: ReferenceModel | None = None,
-                      lam_step: float = LAMBDA_WALK_STEP) -> dict:
+                      lam_step: float = LAMBDA_WALK_STEP, stretch_rule: str = "walk") -> dict:
     """Plain scipy reference, slow; for validation and benchmarking.
 
     The forward problem of model.md §8 for one sample: base reading + pressures →
@@ -256,24 +293,29 @@ def reference_forward(robot: RobotConfig, base_wrench, pressures, rtol: float = 
     rtol, atol : tolerances of ``solve_ivp`` (its mixed RMS error norm)
     method : a ``solve_ivp`` method: "DOP853", "RK45", "Radau", ...
     model : a prebuilt :class:`ReferenceModel` for ``robot`` (saves the set-up per call)
-    lam_step : walk-out step of the stretch search (model.md §4)
+    lam_step, stretch_rule : stretch search (model.md §4), see :class:`ReferenceModel`;
+        ignored when ``model`` is given
 
     Returns
     -------
     dict with ``contact`` (3,) [m], ``tip_wrench`` (6,) [F_t, M_t] base frame, moment
     about the contact point, ``tip_frame`` (3, 3) R(l_m), ``status`` ("ok",
-    "no_stretch_root" or "integration_failed"), ``nfev`` (right-hand-side evaluations)
+    "no_stretch_root", "integration_failed" or "bad_input"), ``nfev`` (right-hand-side evaluations)
     and ``nsteps`` (accepted steps, from ``solve_ivp``'s output grid). On failure the
     arrays are NaN.
     """
-    mdl = model if model is not None else ReferenceModel(robot, lam_step)
+    mdl = model if model is not None else ReferenceModel(robot, lam_step, stretch_rule)
+    mdl.lam_prev = 1.0
     p3 = np.asarray(pressures, dtype=float).reshape(3)
-    p6 = np.repeat(p3, 2)  # both chambers of pair j carry P_j (§3)
-    y = mdl.base_state(np.asarray(base_wrench, dtype=float).reshape(6))
+    wb = np.asarray(base_wrench, dtype=float).reshape(6)
     nfev = 0
     nsteps = 0
     nan = dict(contact=np.full(3, np.nan), tip_wrench=np.full(6, np.nan),
                tip_frame=np.full((3, 3), np.nan))
+    if not (np.all(np.isfinite(p3)) and np.all(np.isfinite(wb))):
+        return dict(nan, status="bad_input", nfev=0, nsteps=0)
+    p6 = np.repeat(p3, 2)  # both chambers of pair j carry P_j (§3)
+    y = mdl.base_state(wb)
     for s0, s1, ch in mdl.pieces():
         try:
             sol = solve_ivp(mdl.rhs, (s0, s1), y, method=method, rtol=rtol, atol=atol,

@@ -25,7 +25,7 @@ from ._jit import kernel
 from ..config import RobotConfig
 from .forward import DEFAULT_ATOL, DEFAULT_RTOL, _as_2d, _check_tol, forward_sample
 from .integrators import integrate_mesh
-from .model import LAM_WORK, base_state, prepare_stretch, pressure_terms, tip_outputs
+from .model import LAM_WORK, base_state, orthonormalize_frame, prepare_stretch, pressure_terms, tip_outputs
 from .params import GX, GZ, L_B, L_COM, L_M, L_T, M_B, M_T, W_CAP, W_CH, L_C, breakpoints, pack_params
 from .state import Status
 
@@ -69,6 +69,7 @@ def _frozen_outputs(P, chambered, p3, x, deltas, mesh_h, mesh_seg, nsteps, wrenc
         st = integrate_mesh(P, chambered, pk, y, mesh_h, mesh_seg, nsteps, lam_io, K, ytmp, ynew)
         if st != 0:
             return st
+        orthonormalize_frame(y)
         tip_outputs(P, y, contact[k], wrench[k])
         for j in range(9):
             frame[k, j] = y[3 + j]
@@ -119,6 +120,8 @@ class _Problem:
         self.y = np.empty(18)
         self.shape = np.empty((0, 3))
         self.deltas = np.array([_FD_FORCE] * 3 + [_FD_MOMENT] * 3)
+        self.res_scale = np.array([1.0, 1.0, 1.0, 1.0 / self.L, 1.0 / self.L, 1.0 / self.L])
+        self.tol_f = self.tol_m = 0.0
 
     def forward(self, p3, x):
         contact = np.empty(3)
@@ -163,13 +166,16 @@ class _Problem:
 
 
 def _newton(prob: _Problem, p3, target: Callable, x0, scale, tol_f, tol_m, max_iter):
-    """Newton with backtracking on one case. ``target(contact, frame)`` gives the load to
-    meet, times ``scale``. Returns (x, status, iterations, r, contact, frame, wrench)."""
+    """Newton with backtracking, and Levenberg–Marquardt steps where the line search
+    fails, on one case. ``target(contact, frame)`` gives the load to meet, times
+    ``scale``. Returns (x, status, iterations, r, contact, frame, wrench)."""
     x = np.array(x0, dtype=float)
     st, c, w, R, nst = prob.forward(p3, x)
     if st != 0:
         return x, st, 0, np.full(6, np.nan), c, R, w
     r = w - scale * target(c, R)
+    D = prob.res_scale
+    mu = 1e-3
     for it in range(1, max_iter + 1):
         if np.all(np.abs(r[:3]) <= tol_f) and np.all(np.abs(r[3:]) <= tol_m):
             return x, 0, it - 1, r, c, R, w
@@ -180,36 +186,77 @@ def _newton(prob: _Problem, p3, target: Callable, x0, scale, tol_f, tol_m, max_i
         t0 = target(Ck[0], Rk[0])
         for k in range(6):
             J[:, k] -= scale * (target(Ck[k + 1], Rk[k + 1]) - t0) / prob.deltas[k]
+        Js = D[:, None] * J
+        rs = D * r
+        f0 = rs @ rs
+        step = None
         try:
             dx = np.linalg.solve(J, -r)
         except np.linalg.LinAlgError:
-            return x, int(Status.NOT_CONVERGED), it, r, c, R, w
-        if not np.all(np.isfinite(dx)):
-            return x, int(Status.NOT_CONVERGED), it, r, c, R, w
-        r0 = prob.scaled(r)
-        alpha = 1.0
-        for _ in range(12):
-            xt = x + alpha * dx
-            st, ct, wt, Rt, nt = prob.forward(p3, xt)
-            if st == 0:
-                rt = wt - scale * target(ct, Rt)
-                if prob.scaled(rt) < (1.0 - 1e-4 * alpha) * r0 or (np.all(np.abs(rt[:3]) <= tol_f) and np.all(np.abs(rt[3:]) <= tol_m)):
+            dx = None
+        if dx is not None and np.all(np.isfinite(dx)):
+            alpha = 1.0
+            for _ in range(10):
+                trial = _trial(prob, p3, target, scale, x + alpha * dx)
+                # Armijo on f = |D r|^2, whose Newton slope is -2 f
+                if trial is not None and (trial[0] <= (1.0 - 2e-4 * alpha) * f0 or trial[-1]):
+                    step = trial
                     break
-            alpha *= 0.5
-        else:
+                alpha *= 0.5
+        if step is None:
+            # Levenberg–Marquardt on the scaled residual (Marquardt's diagonal scaling)
+            A = Js.T @ Js
+            g = Js.T @ rs
+            dA = np.diag(A).copy()
+            dA[dA == 0.0] = 1.0
+            for _ in range(12):
+                try:
+                    dx = np.linalg.solve(A + mu * np.diag(dA), -g)
+                except np.linalg.LinAlgError:
+                    dx = None
+                trial = None if dx is None else _trial(prob, p3, target, scale, x + dx)
+                if trial is not None and (trial[0] < f0 or trial[-1]):
+                    step = trial
+                    mu = max(mu / 10.0, 1e-12)
+                    break
+                mu *= 10.0
+        if step is None:
             return x, int(Status.NOT_CONVERGED), it, r, c, R, w
-        x, c, w, R, r, nst = xt, ct, wt, Rt, rt, nt
+        _, x, c, w, R, r, nst, _ = step
     ok = np.all(np.abs(r[:3]) <= tol_f) and np.all(np.abs(r[3:]) <= tol_m)
     return x, (0 if ok else int(Status.NOT_CONVERGED)), max_iter, r, c, R, w
 
 
+def _trial(prob, p3, target, scale, xt):
+    """Forward solve at a trial point: (f, x, c, w, R, r, nsteps, converged) or None."""
+    st, ct, wt, Rt, nt = prob.forward(p3, xt)
+    if st != 0:
+        return None
+    rt = wt - scale * target(ct, Rt)
+    if not np.all(np.isfinite(rt)):
+        return None
+    rs = prob.res_scale * rt
+    done = bool(np.all(np.abs(rt[:3]) <= prob.tol_f) and np.all(np.abs(rt[3:]) <= prob.tol_m))
+    return rs @ rs, xt, ct, wt, Rt, rt, nt, done
+
+
+def _cold_guess(prob, target):
+    x0 = prob.straight_guess(np.zeros(6))
+    st0, c0, _, R0, _ = prob.forward(np.zeros(3), x0)
+    t_guess = target(c0, R0) if st0 == 0 else np.zeros(6)
+    return prob.straight_guess(np.asarray(t_guess, dtype=float))
+
+
 def _solve_case(prob, p3, target, x0, tol_f, tol_m, max_iter, homotopy):
-    if x0 is None:
-        x0 = prob.straight_guess(np.zeros(6))
-        st0, c0, _, R0, _ = prob.forward(np.zeros(3), x0)
-        t_guess = target(c0, R0) if st0 == 0 else np.zeros(6)
-        x0 = prob.straight_guess(np.asarray(t_guess, dtype=float))
-    out = _newton(prob, p3, target, x0, 1.0, tol_f, tol_m, max_iter)
+    warm = x0 is not None
+    out = _newton(prob, p3, target, x0 if warm else _cold_guess(prob, target), 1.0,
+                  tol_f, tol_m, max_iter)
+    if out[1] != 0 and warm:
+        # the warm start's branch may have ended (a fold): try the straight start
+        cold = _newton(prob, p3, target, _cold_guess(prob, target), 1.0, tol_f, tol_m, max_iter)
+        cold = (cold[0], cold[1], cold[2] + out[2]) + cold[3:]
+        if cold[1] == 0:
+            return cold + (False,)
     if out[1] == 0 or not homotopy:
         return out + (False,)
     # homotopy: pressures and load scaled by a from 0 to 1, each step warm-started
@@ -232,10 +279,16 @@ def _solve_case(prob, p3, target, x0, tol_f, tol_m, max_iter, homotopy):
             da *= 0.5
             if da < 1e-4:
                 break
-    fail = last if last is not None else out
     # the path stopped where the section balloons: say so rather than "not converged"
     st = int(Status.NO_STRETCH_ROOT) if Status.NO_STRETCH_ROOT in (out[1], fail_st) else int(Status.NOT_CONVERGED)
-    return (fail[0], st, total) + fail[3:] + (True,)
+    # report the residual of the full problem (a = 1), at the better of the two ends
+    best = out
+    if last is not None:
+        tr = _trial(prob, p3, target, 1.0, last[0])
+        if tr is not None and (not np.all(np.isfinite(out[3])) or
+                               tr[0] < float((prob.res_scale * out[3]) @ (prob.res_scale * out[3]))):
+            best = (tr[1], st, 0, tr[5], tr[2], tr[4], tr[3])
+    return (best[0], st, total) + best[3:] + (True,)
 
 
 def solve(robot: RobotConfig, pressures, tip_wrench=None, *, contact_law: ContactLaw | None = None,
@@ -293,6 +346,7 @@ def solve(robot: RobotConfig, pressures, tip_wrench=None, *, contact_law: Contac
     if X0 is not None and X0.shape[0] not in (1, n):
         raise ValueError(f"x0 has {X0.shape[0]} rows; expected 1 or {n}")
     prob = _Problem(robot, float(rtol), float(atol))
+    prob.tol_f, prob.tol_m = float(tol_force), float(tol_moment)
     out = dict(base_wrench=np.full((n, 6), np.nan), contact=np.full((n, 3), np.nan),
                tip_frame=np.full((n, 3, 3), np.nan), tip_wrench=np.full((n, 6), np.nan),
                converged=np.zeros(n, bool), residual=np.full(n, np.nan),

@@ -50,6 +50,8 @@ class Status(IntEnum):
     NOT_CONVERGED = 6
     #: a sensor channel hit its rated range (simulator)
     SATURATED = 7
+    #: the contact left the phantom's footprint (simulator)
+    OFF_PHANTOM = 8
 
     @classmethod
     def describe(cls, code: int) -> str:

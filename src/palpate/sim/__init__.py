@@ -1,0 +1,35 @@
+"""Digital twin of the paper's probing experiment (Sadati et al., RA-L 2020, §II-C).
+
+A STIFF-FLOP appendage (or a rigid probe) presses on a silicone phantom with an
+embedded nut while the phantom slides along -y; every sample is solved to
+quasi-static equilibrium by shooting (:func:`palpate.rod.solve`) with the contact law
+of :mod:`palpate.sim.contact`, and read by modelled sensors. See docs/simulator.md.
+
+Main entry points: :func:`simulate_experiment` (writes a run directory),
+:func:`load_phantom`, :class:`ContactLaw`, :func:`probe_maps` (ground-truth maps).
+"""
+
+from .contact import (DIMITRIADIS_BONDED, BoundContactLaw, ContactLaw, ContactSample,
+                      nodule_weight, normal_energy, normal_force, normal_stiffness,
+                      surface_height_map)
+from .experiment import (MANIFEST_FORMAT, ExperimentResult, OutputDirectoryError,
+                         SimulationInputError, plan_runs, simulate_experiment)
+from .phantom import (ATM, RIGID_SCENARIO, PhantomConfig, builtin_phantom_path, load_phantom,
+                      phantom_from_dict)
+from .runs import (OFF_PHANTOM, RunResult, RunSpec, SimulationWarning, simulate_continuum_run,
+                   simulate_rigid_run)
+from .sensors import ft_sensor, pressure_transmitter
+from .truth import probe_maps, secant_stiffness
+
+__all__ = [
+    "simulate_experiment", "ExperimentResult", "plan_runs", "MANIFEST_FORMAT",
+    "OutputDirectoryError", "SimulationInputError", "SimulationWarning",
+    "PhantomConfig", "load_phantom", "phantom_from_dict", "builtin_phantom_path", "ATM",
+    "RIGID_SCENARIO",
+    "ContactLaw", "BoundContactLaw", "ContactSample", "DIMITRIADIS_BONDED",
+    "normal_force", "normal_energy", "normal_stiffness", "nodule_weight",
+    "surface_height_map",
+    "RunSpec", "RunResult", "simulate_continuum_run", "simulate_rigid_run", "OFF_PHANTOM",
+    "ft_sensor", "pressure_transmitter",
+    "probe_maps", "secant_stiffness",
+]

@@ -16,6 +16,7 @@ built; every error names the file (when there is one) and the key.
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -70,7 +71,7 @@ class TissueConfig(_Strict):
     """
 
     size: Vec3 = Field((0.080, 0.140, 0.030), description="[m] x, y extent and thickness")
-    centre: Vec2 = Field((0.0, 0.070), description="[m] block centre (x_t, y_t)")
+    centre: Vec2 = Field((0.0, 0.100), description="[m] block centre (x_t, y_t)")
     youngs_modulus: float = Field(55e3, gt=0, description="E [Pa] of the tissue")
 
     @model_validator(mode="after")
@@ -98,7 +99,7 @@ class NoduleConfig(_Strict):
     """
 
     enabled: bool = True
-    centre: Vec2 = Field((0.0, 0.070), description="[m] (x_t, y_t) of the nut axis")
+    centre: Vec2 = Field((0.0, 0.100), description="[m] (x_t, y_t) of the nut axis")
     depth: float = Field(0.002, gt=0, description="[m] top face below the surface")
     across_corners: float = Field(0.0144, gt=0, description="[m] circumscribed diameter")
     thickness: float = Field(0.0072, gt=0, description="[m] height of the prism")
@@ -132,13 +133,13 @@ class SurfaceConfig(_Strict):
 class ContactConfig(_Strict):
     """``[contact]``: the sphere–tissue law (docs/simulator.md §2)."""
 
-    friction: float = Field(0.3, ge=0, description="Coulomb coefficient mu")
+    friction: float = Field(0.2, ge=0, description="Coulomb coefficient mu")
     slip_velocity_scale: float = Field(
         5e-4, gt=0, description="[m/s] v_eps of the tanh regularisation of friction"
     )
     thin_layer: bool = Field(True, description="apply the bonded thin-layer correction")
     tip_velocity: bool = Field(
-        True, description="include the tip's own velocity (backward difference) in the slip"
+        False, description="include the tip's own velocity (backward difference) in the slip"
     )
 
 
@@ -148,7 +149,7 @@ class SetupConfig(_Strict):
     surface_height: float = Field(0.089, gt=0, description="h [m], base origin to the plane")
     slider_speed: float = Field(0.007, gt=0, description="V_y [m/s], phantom moves along -y")
     sample_rate: float = Field(50.0, gt=0, description="[Hz]")
-    duration: float = Field(20.0, gt=0, description="[s] per run")
+    duration: float = Field(16.0, gt=0, description="[s] per run")
     approach_time: float = Field(1.0, ge=0, description="[s] phantom rises to h in this time")
     approach_distance: float = Field(0.012, ge=0, description="[m] start below h")
     settling_time: float = Field(0.5, gt=0, description="[s] time constant to p* after contact")
@@ -158,11 +159,11 @@ class SetupConfig(_Strict):
     def _check(self) -> "SetupConfig":
         if self.approach_time >= self.duration:
             raise ValueError(
-                f"approach_time ({self.approach_time} s) must be shorter than duration "
+                f"approach_time: {self.approach_time} s must be shorter than duration "
                 f"({self.duration} s)"
             )
         if self.duration * self.sample_rate < 2:
-            raise ValueError("duration * sample_rate: a run needs at least two samples")
+            raise ValueError("duration: a run needs at least two samples (duration * sample_rate)")
         return self
 
     @property
@@ -246,7 +247,7 @@ class PressureSensorConfig(_Strict):
     def _check(self) -> "PressureSensorConfig":
         if not self.range_max > self.range_min:
             raise ValueError(
-                f"range_max ({self.range_max} Pa) must exceed range_min ({self.range_min} Pa)"
+                f"range_max: {self.range_max} Pa must exceed range_min ({self.range_min} Pa)"
             )
         return self
 
@@ -305,24 +306,24 @@ class PhantomConfig(_Strict):
             cx, cy = n.centre
             if cx - r < x0 or cx + r > x1 or cy - r < y0 or cy + r > y1:
                 raise ValueError(
-                    f"nodule.centre {n.centre} with across_corners {n.across_corners} m: "
+                    f"nodule.centre: {n.centre} with across_corners {n.across_corners} m, "
                     f"the nodule lies (partly) outside the tissue block "
                     f"x_t in [{x0:.4g}, {x1:.4g}], y_t in [{y0:.4g}, {y1:.4g}] m"
                 )
             if n.depth + n.thickness > t.size[2]:
                 raise ValueError(
-                    f"nodule.depth + nodule.thickness ({n.depth + n.thickness:.4g} m) "
-                    f"exceeds tissue.size thickness ({t.size[2]} m): the nut sticks out "
+                    f"nodule.depth: depth + thickness ({n.depth + n.thickness:.4g} m) "
+                    f"exceeds the tissue thickness ({t.size[2]} m): the nut sticks out "
                     "of the block"
                 )
             deep = [d for d in self.rigid_probe.indentations if d >= n.depth]
             if deep:
                 raise ValueError(
-                    f"rigid_probe.indentations {deep} m reach nodule.depth ({n.depth} m): "
+                    f"rigid_probe.indentations: {deep} m reach nodule.depth ({n.depth} m); "
                     "the rigid probe would cut into the nut"
                 )
         if self.setup.approach_distance > 0 and self.setup.approach_time <= 0:
-            raise ValueError("setup.approach_time must be positive when approach_distance > 0")
+            raise ValueError("setup.approach_time: must be positive when approach_distance > 0")
         return self
 
     @property
@@ -335,11 +336,20 @@ class PhantomConfig(_Strict):
         return self.model_dump(mode="json", exclude_none=True)
 
 
+_KEY_PREFIX = re.compile(r"^([A-Za-z_][A-Za-z0-9_.]*): (.*)$", re.DOTALL)
+
+
 def _format_validation(err: ValidationError, source: str) -> str:
     lines = []
     for e in err.errors():
-        key = ".".join(str(x) for x in e["loc"]) or "(top level)"
+        loc = [str(x) for x in e["loc"]]
         msg = e["msg"].removeprefix("Value error, ")
+        # our validators start their messages with the key they are about
+        m = _KEY_PREFIX.match(msg)
+        if m:
+            loc.append(m.group(1))
+            msg = m.group(2)
+        key = ".".join(loc) or "(top level)"
         lines.append(f"{source}: [{key}] {msg}")
     return "\n".join(lines)
 
