@@ -1,0 +1,29 @@
+"""Stiffness imaging from probing runs (paper §II-B, §III; model.md §9).
+
+The functional core (:func:`process_runs`) works on arrays; :func:`image_experiment`
+is the shell that reads a manifest and its runs, estimates the tip loads, and writes
+tables, maps, figures and the HTML report. Importing this package imports neither the
+Cosserat core (:mod:`palpate.rod`) nor matplotlib.
+"""
+
+from .core import ImagingCore, Maps, PairProfile, RunData, RunProfile, TableRow, process_runs
+from .detect import NoduleDetection, detect_nodule
+from .estimates import (flat_stiffness, indentation_fit, pair_stiffness, phantom_coordinates,
+                        surface_depth, tip_sensor_to_base)
+from .pipeline import ImagingInputError, ImagingResult, image_experiment, load_runs
+from .preprocess import ContactWindow, common_grid, detect_contact, moving_average, resample, smooth
+from .settings import (ImagingSettings, ImagingSettingsError, load_settings, parse_overrides,
+                       settings_from_mapping)
+from .stats import mean_abs_error, mstd
+
+__all__ = [
+    "image_experiment", "ImagingResult", "ImagingInputError", "load_runs",
+    "process_runs", "ImagingCore", "RunData", "RunProfile", "PairProfile", "Maps", "TableRow",
+    "ImagingSettings", "ImagingSettingsError", "load_settings", "parse_overrides",
+    "settings_from_mapping",
+    "moving_average", "smooth", "detect_contact", "ContactWindow", "resample", "common_grid",
+    "phantom_coordinates", "flat_stiffness", "pair_stiffness", "surface_depth",
+    "indentation_fit", "tip_sensor_to_base",
+    "mstd", "mean_abs_error",
+    "NoduleDetection", "detect_nodule",
+]

@@ -20,22 +20,27 @@ the simulator's ground truth. A rigid probe (scenario IV, "R") has only "T".
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
 from .detect import NoduleDetection, detect_nodule
-from .estimates import flat_stiffness, indentation_fit, pair_stiffness, phantom_coordinates
+from .estimates import (flat_stiffness, indentation_fit, phantom_coordinates,
+                        surface_fit)
 from .preprocess import ContactWindow, common_grid, detect_contact, resample, smooth
 from .settings import ImagingSettings
-from .stats import Stat, channel_stats, mean_abs_error, nanmean
+from .stats import Stat, channel_stats, mean_abs_error, mstd, nanmean
 
 __all__ = ["RunData", "RunProfile", "PairProfile", "Maps", "TableRow", "ImagingCore",
-           "process_runs", "TRUTH_COLUMNS"]
+           "process_runs", "TRUTH_COLUMNS", "ALL_SCENARIOS"]
+
+#: name of the fit over all continuum scenarios together (a "pair" of K >= 3 runs)
+ALL_SCENARIOS = "all"
 
 TRUTH_COLUMNS = ("true_px", "true_py", "true_pz", "true_fx", "true_fy", "true_fz",
-                 "true_mx", "true_my", "true_mz", "true_kz", "true_ky", "true_surface")
+                 "true_mx", "true_my", "true_mz", "true_kz", "true_ky", "true_surface",
+                 "true_indentation")
 
 
 @dataclass
@@ -56,6 +61,9 @@ class RunData:
     sim_status, est_status : (N,) int or None; non-zero samples are excluded and counted
     truth : dict column name -> (N,) for the ``true_*`` columns present
     indentation : m, the rigid probe's set indentation (manifest), or None
+    line_x : m, the phantom line x_t the pass follows (manifest ``line_x``), or None:
+        then the run's median x_t groups it with the runs of the same line
+    tare_note : what the shell's tare removed (for the report)
     """
 
     name: str
@@ -74,6 +82,8 @@ class RunData:
     est_status: np.ndarray | None = None
     truth: dict[str, np.ndarray] = field(default_factory=dict)
     indentation: float | None = None
+    line_x: float | None = None
+    tare_note: str = ""
 
     @property
     def primary(self) -> np.ndarray | None:
@@ -106,9 +116,11 @@ class RunProfile:
 class PairProfile:
     """``k*`` and ``e`` from two scenarios (or the rigid probe's indentations).
 
-    ``channels`` maps ``ky_star_B kz_star_B e_B`` (and ``_T``), ``kz_true ky_true
-    surface_true`` (means of the runs involved) and ``dd`` (indentation difference) to
-    (R, G) arrays, one row per matched repeat.
+    ``channels`` maps ``ky_star_B kz_star_B e_B`` (and ``_T``), the truth ``kz_true
+    ky_true`` (the same two-run formula applied to the true tip loads and contact
+    points: what ideal sensors and estimator would give), ``surface_true`` (mean of the
+    runs' true surface), ``e_ideal`` (e from the true loads and contact points) and
+    ``dd`` (indentation spread) to (R, G) arrays, one row per matched repeat.
     """
 
     name: str
@@ -127,7 +139,9 @@ class Maps:
     ``kz_star_B ky_star_B e_B`` (+ ``_T``; mean over pairs), ``kz_R ky_R kz_star_R
     ky_star_R e_R`` (rigid probe), truth ``kz_true ky_true surface_true`` (continuum
     runs), ``kz_star_true ky_star_true e_true`` (pairs), ``kz_R_true ...`` (rigid), and
-    ``spread_<name>`` (std over runs) for the detection's noise estimate.
+    ``sem_<name>`` (standard error of each map value) for the detection's noise level.
+    Scenarios (or rigid indentations) are combined with inverse-variance weights; the
+    truth maps use the weights of the estimate they are compared with.
     """
 
     x: np.ndarray
@@ -305,20 +319,23 @@ def _flat(ch: dict[str, np.ndarray], s: ImagingSettings) -> None:
 # the whole experiment
 
 
-def _pass_groups(pass_x: list[float], tol: float = 1e-4) -> tuple[np.ndarray, list[int]]:
-    uniq: list[float] = []
+def _pass_groups(line_x: list[float], tol: float = 5e-4) -> tuple[np.ndarray, list[int]]:
+    """Group runs that follow the same phantom line x_t (within ``tol``)."""
+    uniq: list[list[float]] = []
     idx = []
-    for px in pass_x:
+    for px in line_x:
         for i, u in enumerate(uniq):
-            if abs(px - u) <= tol:
+            if abs(px - float(np.mean(u))) <= tol:
+                u.append(px)
                 idx.append(i)
                 break
         else:
-            uniq.append(px)
+            uniq.append([px])
             idx.append(len(uniq) - 1)
-    order = np.argsort(uniq)
+    centres = [float(np.mean(u)) for u in uniq]
+    order = np.argsort(centres)
     remap = {int(o): i for i, o in enumerate(order)}
-    return np.array(uniq)[order], [remap[i] for i in idx]
+    return np.array(centres)[order], [remap[i] for i in idx]
 
 
 def _stack(profs: list[RunProfile], name: str, G: int) -> np.ndarray:
@@ -333,6 +350,45 @@ def _match_repeats(a: list[RunProfile], b: list[RunProfile]):
     if common:
         return [(ra[r], rb[r]) for r in common]
     return [(pa, pb) for pa in a for pb in b]
+
+
+def _fit_runs(group: list[RunProfile], s: ImagingSettings, sources=("B", "T")
+              ) -> dict[str, np.ndarray]:
+    """k*, e of K >= 2 runs at different indentations, sampled at the same y_t.
+
+    For K = 2 this is model.md §9's pair formula exactly (:func:`indentation_fit`);
+    for more runs the least-squares line through all of them. The truth gets the same
+    fit applied to the true loads and contact points.
+    """
+    out: dict[str, np.ndarray] = {}
+    D = np.stack([g.channels["d"] for g in group])
+    out["dd"] = np.nanmax(D, 0) - np.nanmin(D, 0) if np.isfinite(D).any(0).any() else D[0] * np.nan
+    for src in sources:
+        if not all(f"fz_{src}" in g.channels for g in group):
+            continue
+        F = np.stack([np.stack([g.channels[f"fx_{src}"], g.channels[f"fy_{src}"],
+                                g.channels[f"fz_{src}"]], -1) for g in group])
+        ky, kz, _ = indentation_fit(F, D, s.min_delta_indentation)
+        out[f"ky_star_{src}"], out[f"kz_star_{src}"] = ky, kz
+        out[f"e_{src}"] = surface_fit(F[..., 2], D, s.surface_exponent, s.min_delta_indentation)
+    # truth of k*: the same fit on the true loads and contact points (the twin's
+    # true_kz is the flat-surface secant -F/d, not a two-run k*)
+    if all(k in g.channels for g in group for k in ("fy_true", "fz_true", "d_true")):
+        Ft = np.stack([np.stack([g.channels["fx_true"], g.channels["fy_true"],
+                                 g.channels["fz_true"]], -1) for g in group])
+        Dt = np.stack([g.channels["d_true"] for g in group])
+        out["ky_true"], out["kz_true"], _ = indentation_fit(Ft, Dt, s.min_delta_indentation)
+        # the method's floor: e from ideal sensors (true loads and contact points)
+        out["e_ideal"] = surface_fit(Ft[..., 2], Dt, s.surface_exponent,
+                                     s.min_delta_indentation)
+    if all("surface_true" in g.channels for g in group):
+        out["surface_true"] = nanmean(np.stack([g.channels["surface_true"] for g in group]), 0)
+    return out
+
+
+def _stack_fits(fits: list[dict[str, np.ndarray]], G: int) -> dict[str, np.ndarray]:
+    keys = set.intersection(*(set(f) for f in fits)) if fits else set()
+    return {k: np.array([f[k] for f in fits], float).reshape(len(fits), G) for k in keys}
 
 
 def _pair_profiles(runs: list[RunProfile], s: ImagingSettings, G: int, n_pass: int,
@@ -351,28 +407,8 @@ def _pair_profiles(runs: list[RunProfile], s: ImagingSettings, G: int, n_pass: i
                                     f"run of scenario {miss}; no k* from this pair")
                 continue
             matched = _match_repeats(ra, rb)
-            ch: dict[str, list[np.ndarray]] = {}
+            arr = _stack_fits([_fit_runs([a, b], s) for a, b in matched], G)
             notes: list[str] = []
-            for pa, pb in matched:
-                ca, cb = pa.channels, pb.channels
-                dd = ca["d"] - cb["d"]
-                ch.setdefault("dd", []).append(dd)
-                for src in ("B", "T"):
-                    if f"fz_{src}" not in ca or f"fz_{src}" not in cb:
-                        continue
-                    fa = np.stack([ca[f"fx_{src}"], ca[f"fy_{src}"], ca[f"fz_{src}"]], -1)
-                    fb = np.stack([cb[f"fx_{src}"], cb[f"fy_{src}"], cb[f"fz_{src}"]], -1)
-                    ky, kz = pair_stiffness(fa, ca["d"], fb, cb["d"], s.min_delta_indentation)
-                    with np.errstate(invalid="ignore", divide="ignore"):
-                        # e is the same from either run; average the two for less noise
-                        e = 0.5 * (ca["d"] + fa[:, 2] / kz + cb["d"] + fb[:, 2] / kz)
-                    ch.setdefault(f"ky_star_{src}", []).append(ky)
-                    ch.setdefault(f"kz_star_{src}", []).append(kz)
-                    ch.setdefault(f"e_{src}", []).append(e)
-                for tname in ("kz_true", "ky_true", "surface_true"):
-                    if tname in ca and tname in cb:
-                        ch.setdefault(tname, []).append(0.5 * (ca[tname] + cb[tname]))
-            arr = {k: np.array(v, float).reshape(len(v), G) for k, v in ch.items()}
             fin = np.isfinite(arr["dd"])
             small = fin & (np.abs(arr["dd"]) < s.min_delta_indentation)
             if fin.any() and small.sum() > 0.5 * fin.sum():
@@ -385,6 +421,19 @@ def _pair_profiles(runs: list[RunProfile], s: ImagingSettings, G: int, n_pass: i
                 notes.append(msg)
             members = [(a.run.name, b.run.name) for a, b in matched]
             out.append(PairProfile(name, pi, float(passes[pi]), members, arr, notes))
+    # all continuum scenarios together: one least-squares fit per repeat
+    scen = list(dict.fromkeys(r.run.scenario for r in cont))
+    if s.combine_scenarios and len(scen) >= 3:
+        for pi in range(n_pass):
+            by_rep: dict[int, dict[str, RunProfile]] = {}
+            for r in cont:
+                if r.pass_index == pi:
+                    by_rep.setdefault(r.run.repeat, {})[r.run.scenario] = r
+            groups = [list(g.values()) for _, g in sorted(by_rep.items()) if len(g) >= 3]
+            if groups:
+                arr = _stack_fits([_fit_runs(g, s) for g in groups], G)
+                out.append(PairProfile(ALL_SCENARIOS, pi, float(passes[pi]),
+                                       [tuple(r.run.name for r in g) for g in groups], arr, []))
     # rigid probe: several indentations of the same pass and repeat
     rig = [r for r in runs if r.used and r.run.probe == "rigid"]
     for pi in range(n_pass):
@@ -394,30 +443,14 @@ def _pair_profiles(runs: list[RunProfile], s: ImagingSettings, G: int, n_pass: i
         by_rep: dict[int, list[RunProfile]] = {}
         for r in rp:
             by_rep.setdefault(r.run.repeat, []).append(r)
-        ch: dict[str, list[np.ndarray]] = {}
-        members = []
-        for rep, group in sorted(by_rep.items()):
-            if len(group) < 2:
-                continue
-            F = np.stack([np.stack([g.channels["fx_T"], g.channels["fy_T"],
-                                    g.channels["fz_T"]], -1) for g in group])
-            D = np.stack([g.channels["d"] for g in group])
-            ky, kz, e = indentation_fit(F, D, s.min_delta_indentation)
-            ch.setdefault("ky_star_T", []).append(ky)
-            ch.setdefault("kz_star_T", []).append(kz)
-            ch.setdefault("e_T", []).append(e)
-            ch.setdefault("dd", []).append(np.nanmax(D, 0) - np.nanmin(D, 0))
-            for tname in ("kz_true", "ky_true", "surface_true"):
-                if all(tname in g.channels for g in group):
-                    ch.setdefault(tname, []).append(
-                        np.nanmean(np.stack([g.channels[tname] for g in group]), 0))
-            members.append(tuple(g.run.name for g in group))
-        if not members:
+        groups = [g for _, g in sorted(by_rep.items()) if len(g) >= 2]
+        if not groups:
             warnings.append(f"rigid probe at x = {1e3 * passes[pi]:.1f} mm: fewer than two "
                             "indentations per repeat; no k* for the rigid probe")
             continue
-        arr = {k: np.array(v, float).reshape(len(v), G) for k, v in ch.items()}
-        out.append(PairProfile(s.rigid_scenario, pi, float(passes[pi]), members, arr, []))
+        arr = _stack_fits([_fit_runs(g, s, ("T",)) for g in groups], G)
+        out.append(PairProfile(s.rigid_scenario, pi, float(passes[pi]),
+                               [tuple(g.run.name for g in grp) for grp in groups], arr, []))
     return out
 
 
@@ -493,23 +526,55 @@ def _pair_table(pairs: list[PairProfile]) -> list[TableRow]:
     return rows
 
 
-def _mean_map(items: list[tuple[int, np.ndarray]], P: int, G: int) -> tuple[np.ndarray, np.ndarray]:
-    """Mean and std (over runs) per pass of (pass index, (R, G) or (G,)) items."""
+def _combine(items: list[tuple[int, str, np.ndarray]], P: int, G: int,
+             weights: dict | None = None) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Map of profiles grouped by pass and by group (scenario, indentation...).
+
+    Within a group the repeats are averaged; the groups of a pass are combined with
+    inverse-variance weights ``w = R / MSTD²`` (MSTD of the group's repeats), so a noisy
+    scenario (a shallow, ill-conditioned one) does not swamp the good ones. Groups
+    without repeats get equal weights. ``weights`` reuses the weights of another map
+    (the truth is combined like the estimate it is compared with).
+
+    Returns
+    -------
+    mean (P, G), sem (P, G) standard error of the mean map, weights {(pass, group): w}
+    """
     mean = np.full((P, G), np.nan)
-    spread = np.full((P, G), np.nan)
+    sem = np.full((P, G), np.nan)
+    used: dict = {}
     for pi in range(P):
-        rows = [np.atleast_2d(a) for p, a in items if p == pi]
-        if not rows:
+        groups: dict[str, list[np.ndarray]] = {}
+        for p, key, a in items:
+            if p == pi:
+                groups.setdefault(key, []).append(np.atleast_2d(np.asarray(a, float)))
+        if not groups:
             continue
-        st = np.concatenate(rows, 0)
-        mean[pi] = nanmean(st, axis=0)
-        if st.shape[0] >= 2:
-            with np.errstate(invalid="ignore"):
-                m = np.isfinite(st)
-                n = m.sum(0)
-                ss = np.where(m, (st - mean[pi]) ** 2, 0).sum(0)
-                spread[pi] = np.where(n >= 2, np.sqrt(ss / np.maximum(n - 1, 1)), np.nan)
-    return mean, spread
+        gm, gv, w = {}, {}, {}
+        for key, rows in groups.items():
+            st = np.concatenate(rows, 0)
+            gm[key] = nanmean(st, axis=0)
+            ms = mstd(st) if st.shape[0] >= 2 else math.nan
+            gv[key] = ms**2 / st.shape[0] if math.isfinite(ms) and ms > 0 else math.nan
+        if weights is not None:
+            w = {k: weights.get((pi, k), 1.0) for k in groups}
+        elif all(math.isfinite(v) for v in gv.values()):
+            w = {k: 1.0 / gv[k] for k in groups}
+        else:
+            w = {k: 1.0 for k in groups}
+        num = np.zeros(G)
+        den = np.zeros(G)
+        var = np.zeros(G)
+        for key in groups:
+            m = np.isfinite(gm[key])
+            num += np.where(m, w[key] * gm[key], 0.0)
+            den += np.where(m, w[key], 0.0)
+            var += np.where(m, w[key] ** 2 * (gv[key] if math.isfinite(gv[key]) else np.nan), 0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean[pi] = np.where(den > 0, num / den, np.nan)
+            sem[pi] = np.where(den > 0, np.sqrt(var) / den, np.nan)
+        used.update({(pi, k): w[k] for k in groups})
+    return mean, sem, used
 
 
 def _maps(runs: list[RunProfile], pairs: list[PairProfile], passes: np.ndarray,
@@ -518,28 +583,48 @@ def _maps(runs: list[RunProfile], pairs: list[PairProfile], passes: np.ndarray,
     vals: dict[str, np.ndarray] = {}
     cont = [r for r in runs if r.used and r.run.probe == "continuum"]
     rig = [r for r in runs if r.used and r.run.probe == "rigid"]
+    wts: dict[str, dict] = {}
 
-    def put(name, items):
+    def put(name, items, like=None):
         if items:
-            m, sp = _mean_map(items, P, G)
-            vals[name], vals[f"spread_{name}"] = m, sp
+            m, se, w = _combine(items, P, G, wts.get(like) if like else None)
+            vals[name], vals[f"sem_{name}"] = m, se
+            wts[name] = w
 
-    for chn in ("kz_B", "ky_B", "kz_T", "ky_T", "kz_true", "ky_true", "surface_true", "d"):
-        put(chn if chn != "d" else "d_B", [(r.pass_index, r.channels[chn]) for r in cont
-                                           if chn in r.channels])
-    for chn, nm in (("kz_T", "kz_R"), ("ky_T", "ky_R"), ("kz_true", "kz_R_true"),
-                    ("ky_true", "ky_R_true"), ("surface_true", "surface_R_true")):
-        put(nm, [(r.pass_index, r.channels[chn]) for r in rig if chn in r.channels])
-    cpairs = [p for p in pairs if p.name != s.rigid_scenario]
+    def ritems(rr, chn):
+        # group by scenario (continuum) or by set indentation (rigid probe)
+        return [(r.pass_index, r.run.scenario if r.run.probe == "continuum"
+                 else f"{r.run.indentation}", r.channels[chn]) for r in rr if chn in r.channels]
+
+    for chn in ("kz_B", "ky_B", "kz_T", "ky_T"):
+        put(chn, ritems(cont, chn))
+    put("d_B", ritems(cont, "d"), like="kz_B")
+    for chn in ("kz_true", "ky_true"):
+        put(chn, ritems(cont, chn), like=chn.replace("true", "B"))
+    put("surface_true", ritems(cont, "surface_true"), like="kz_B")
+    for chn, nm in (("kz_T", "kz_R"), ("ky_T", "ky_R")):
+        put(nm, ritems(rig, chn))
+    for chn, nm in (("kz_true", "kz_R_true"), ("ky_true", "ky_R_true"),
+                    ("surface_true", "surface_R_true")):
+        put(nm, ritems(rig, chn), like=nm.replace("_true", "").replace("surface_R", "kz_R"))
+    cpairs = [p for p in pairs if p.name not in (s.rigid_scenario, ALL_SCENARIOS)]
+    allfit = [p for p in pairs if p.name == ALL_SCENARIOS]
+    if allfit:  # the fit over all scenarios weighs each by its indentation spread
+        cpairs = allfit
     rpairs = [p for p in pairs if p.name == s.rigid_scenario]
+
+    def pitems(pp, chn):
+        return [(p.pass_index, p.name, p.channels[chn]) for p in pp if chn in p.channels]
+
     for chn in ("kz_star_B", "ky_star_B", "e_B", "kz_star_T", "ky_star_T", "e_T"):
-        put(chn, [(p.pass_index, p.channels[chn]) for p in cpairs if chn in p.channels])
-    for chn, nm in (("kz_true", "kz_star_true"), ("ky_true", "ky_star_true"),
-                    ("surface_true", "e_true")):
-        put(nm, [(p.pass_index, p.channels[chn]) for p in cpairs if chn in p.channels])
+        put(chn, pitems(cpairs, chn))
+    for chn, nm, like in (("kz_true", "kz_star_true", "kz_star_B"),
+                          ("ky_true", "ky_star_true", "ky_star_B"),
+                          ("surface_true", "e_true", "e_B"), ("e_ideal", "e_ideal", "e_B")):
+        put(nm, pitems(cpairs, chn), like=like)
     for chn, nm in (("kz_star_T", "kz_star_R"), ("ky_star_T", "ky_star_R"), ("e_T", "e_R"),
                     ("kz_true", "kz_star_R_true"), ("surface_true", "e_R_true")):
-        put(nm, [(p.pass_index, p.channels[chn]) for p in rpairs if chn in p.channels])
+        put(nm, pitems(rpairs, chn))
     # x_t of each pass: the mean contact x over its runs (pass_x + c_x)
     xs = np.array(passes, float)
     for pi in range(P):
@@ -599,27 +684,41 @@ def _metrics(core_runs, pairs, maps, table, pair_table, nodule, true_nodule, s) 
             e = np.concatenate([p.channels["e_T"] for p in ppR])
             t = np.concatenate([p.channels["surface_true"] for p in ppR])
             surf[p_name] = 1e3 * mean_abs_error(e, t)[0]
-    cont_surf = [v for k, v in surf.items() if k != s.rigid_scenario and math.isfinite(v)]
+    cont_surf = [v for k, v in surf.items() if k not in (s.rigid_scenario, ALL_SCENARIOS)
+                 and math.isfinite(v)]
     out["surface_error_mm"] = {
         "map": 1e3 * mean_abs_error(maps.values["e_B"], maps.values["e_true"])[0]
         if "e_B" in maps.values and "e_true" in maps.values else nan,
         "pairs": surf,
         "mean_over_pairs": float(np.mean(cont_surf)) if cont_surf else nan,
+        # the same estimate from the true loads and contact points: what the method
+        # itself (linear/Hertz extrapolation, seating offsets) allows with ideal sensors
+        "ideal_sensors_map": 1e3 * mean_abs_error(maps.values["e_ideal"],
+                                                  maps.values["e_true"])[0]
+        if "e_ideal" in maps.values and "e_true" in maps.values else nan,
+        "ideal_sensors_pairs": {
+            nm: 1e3 * mean_abs_error(np.concatenate([p.channels["e_ideal"] for p in pp]),
+                                     np.concatenate([p.channels["surface_true"] for p in pp]))[0]
+            for nm in dict.fromkeys(p.name for p in pairs)
+            if (pp := [p for p in pairs if p.name == nm and "e_ideal" in p.channels
+                       and "surface_true" in p.channels])},
     }
+    dd = [p.channels["d"] - p.channels["d_true"] for p in core_runs
+          if p.used and "d_true" in p.channels]
+    if dd:
+        out["indentation_error_mm"] = 1e3 * float(nanmean(np.abs(np.concatenate(dd))))
     # stiffness maps vs truth maps
     out["kz_error_pct"] = {
-        "map": _map_err(maps, "kz_star_B" if s.primary_stiffness == "kz_star" else "kz_B",
-                        "kz_star_true" if s.primary_stiffness == "kz_star" else "kz_true"),
-        "map_kind": s.primary_stiffness,
+        "map": _map_err(maps, "kz_B", "kz_true"),
+        "map_kind": "flat-surface k_z = -F_tz/d (B) vs true_kz",
         "flat_map": _map_err(maps, "kz_B", "kz_true"),
         "pair_map": _map_err(maps, "kz_star_B", "kz_star_true"),
         "flat_T_map": _map_err(maps, "kz_T", "kz_true"),
         "rigid_map": _map_err(maps, "kz_R", "kz_R_true"),
     }
     out["ky_error_pct"] = {
-        "map": _map_err(maps, "ky_star_B" if s.primary_stiffness == "kz_star" else "ky_B",
-                        "ky_star_true" if s.primary_stiffness == "kz_star" else "ky_true"),
-        "map_kind": s.primary_stiffness.replace("kz", "ky"),
+        "map": _map_err(maps, "ky_B", "ky_true"),
+        "map_kind": "flat-surface k_y = -F_ty/d (B) vs true_ky",
         "flat_map": _map_err(maps, "ky_B", "ky_true"),
         "pair_map": _map_err(maps, "ky_star_B", "ky_star_true"),
         "flat_T_map": _map_err(maps, "ky_T", "ky_true"),
@@ -649,6 +748,147 @@ def _metrics(core_runs, pairs, maps, table, pair_table, nodule, true_nodule, s) 
     return out
 
 
+def _detect_one(mname: str, profiles, pairs, maps: Maps, s: ImagingSettings) -> NoduleDetection:
+    ky_name = mname.replace("kz", "ky")
+    src = mname.rsplit("_", 1)[-1]
+    if mname.startswith("kz_star"):
+        if src == "R":
+            use = [p for p in pairs if p.name == s.rigid_scenario]
+            chn = "kz_star_T"
+        else:
+            use = ([p for p in pairs if p.name == ALL_SCENARIOS]
+                   or [p for p in pairs if p.name != s.rigid_scenario])
+            chn = mname
+        rp = [(p.pass_index, row) for p in use if chn in p.channels for row in p.channels[chn]]
+    else:
+        chn, probe = (("kz_T", "rigid") if src == "R" else (mname, "continuum"))
+        rp = [(r.pass_index, r.channels[chn]) for r in profiles
+              if r.used and r.run.probe == probe and chn in r.channels]
+    return detect_nodule(maps.values[mname], maps.x, maps.y, maps.values.get(ky_name), rp,
+                         maps.values.get(f"sem_{mname}"), sigma=s.detection_sigma,
+                         min_rel=s.detection_min_rel, ky_lead_max=s.ky_lead_max,
+                         map_name=mname)
+
+
+def _hump_at(maps: Maps, ename: str, y0: float, s: ImagingSettings) -> str | None:
+    """Does the surface map show a hump (a dip of the depth e) that explains a k_z rise
+    at ``y0``? Returns a description, or None."""
+    if ename not in maps.values or not np.isfinite(maps.values[ename]).any():
+        return None
+    E = maps.values[ename]
+    se = maps.values.get(f"sem_{ename}")
+    noise = float(np.nanmedian(se)) if se is not None and np.isfinite(se).any() else 0.0
+    base = float(np.nanmedian(E))
+    prof = nanmean(E, axis=0)  # over passes: humps are broad compared with the pass spacing
+    if not np.isfinite(prof).any():
+        return None
+    j = int(np.nanargmin(prof))
+    height = base - float(prof[j])
+    if height < max(s.hump_min_height, 3.0 * noise):
+        return None
+    inside = prof <= base - 0.5 * height
+    # contiguous half-height region around the dip
+    lo = j
+    while lo > 0 and inside[lo - 1]:
+        lo -= 1
+    hi = j
+    while hi < len(prof) - 1 and inside[hi + 1]:
+        hi += 1
+    half_width = 0.5 * (maps.y[hi] - maps.y[lo]) + s.grid_step
+    if abs(maps.y[j] - y0) > max(2e-3, half_width):
+        return None
+    return (f"the surface map shows a {1e3 * height:.2f} mm hump at y_t = {1e3 * maps.y[j]:.1f} mm")
+
+
+def _detect(profiles, pairs, maps: Maps, s: ImagingSettings, src: str | None = None
+            ) -> NoduleDetection:
+    """Nodule detection on the k_z maps of the best source (B, else T, else R).
+
+    ``detection_map = both`` (default): a stiffer inclusion raises the flat-surface
+    ``k_z`` and, where the scenarios' indentations differ enough, the two-run ``k*_z``;
+    a surface hump raises only the flat ``k_z`` (less indentation below the plane is
+    needed for the same force) and shows in the surface map. So:
+
+    * flat and ``k*_z`` agree in place and in size (log-contrast ratio
+      ``log(1+c*)/log(1+c) >= confirm_ratio``) -> nodule; centre = inverse-variance (z²)
+      weighted mean of the two, extent of the flat map, confidence the geometric mean;
+    * they agree in place but k* rises much less -> a hump on Hertzian tissue (flat k
+      grows as (1+η/δ)^1.5, k* as (1+η/δ)^0.5 for a hump η over indentation δ), none;
+    * flat only -> none (a hump cannot be ruled out; the surface map is quoted when it
+      shows one, but is itself biased over stiff tissue, so it does not decide);
+    * ``k*_z`` only -> noise, none.
+    """
+    has = lambda m: m in maps.values and np.isfinite(maps.values[m]).any()  # noqa: E731
+    for cand in ((src,) if src else ("B", "T", "R")):
+        flat, star = f"kz_{cand}", f"kz_star_{cand}"
+        if has(flat) or has(star):
+            src = cand
+            break
+    else:
+        return detect_nodule(np.zeros((0, 0)), np.zeros(0), np.zeros(0), map_name="none")
+    mode = s.detection_map
+    ename = f"e_{src}"
+    if mode == "kz" or (mode == "both" and not has(star)):
+        n = _detect_one(flat, profiles, pairs, maps, s)
+        if mode == "both":
+            n = replace(n, reason=n.reason + " (no two-run k*_z map to confirm it: flat "
+                        "k_z alone cannot tell a stiff inclusion from a surface hump)")
+        return n
+    if mode == "kz_star" or not has(flat):
+        return _detect_one(star, profiles, pairs, maps, s)
+    a = _detect_one(flat, profiles, pairs, maps, s)
+    b = _detect_one(star, profiles, pairs, maps, s)
+    name = f"{flat}+{star}"
+    if a.detected and b.detected:
+        tol = 0.5 * max(a.extent[1], b.extent[1])
+        dy = b.centre[1] - a.centre[1]
+        # stiffer tissue raises both alike; a hump on Hertzian tissue raises the flat
+        # k_z as (1 + η/δ)^1.5 but k* only as (1 + η/δ)^0.5: compare log contrasts
+        ratio = (math.log1p(max(b.contrast, 0.0)) / math.log1p(a.contrast)
+                 if a.contrast > 0 else 0.0)
+        if abs(dy) <= tol and ratio < s.confirm_ratio:
+            return replace(a, detected=False, centre=None, extent=None, map_name=name,
+                           confidence=min(a.confidence, b.confidence),
+                           reason=f"flat k_z rises {100 * a.contrast:.0f} % at y_t = "
+                           f"{1e3 * a.centre[1]:.1f} mm but k*_z only {100 * b.contrast:.0f} % "
+                           f"(log-contrast ratio {ratio:.2f} < {s.confirm_ratio:g}): what a "
+                           "surface hump on Hertzian tissue does (flat k ~ (1+η/δ)^1.5, "
+                           "k* ~ (1+η/δ)^0.5), not stiffer tissue (both alike); no nodule")
+        if abs(dy) <= tol:
+            conf = math.sqrt(a.confidence * b.confidence)
+            # two estimates of one position: weigh by inverse variance, the centroid's
+            # uncertainty scaling as width / z
+            wa, wb = a.z**2, b.z**2
+            cen = tuple((wa * pa + wb * pb) / (wa + wb) for pa, pb in zip(a.centre, b.centre))
+            return replace(a, centre=cen, confidence=conf, map_name=name,
+                           reason=a.reason + f"; confirmed by k*_z ({100 * b.contrast:.0f} %, "
+                           f"{b.z:.1f} σ, {1e3 * dy:+.1f} mm away); combined centre "
+                           f"(x_t, y_t) = ({1e3 * cen[0]:.1f}, {1e3 * cen[1]:.1f}) mm")
+    if a.detected:
+        hump = _hump_at(maps, ename, a.centre[1], s)
+        why = (f"k*_z peaks elsewhere ({1e3 * b.centre[1]:.1f} mm)" if b.detected
+               else f"k*_z does not rise there ({b.z:.1f} σ)")
+        return replace(a, detected=False, centre=None, extent=None, map_name=name,
+                       confidence=min(a.confidence, b.confidence),
+                       reason=f"flat k_z rises {100 * a.contrast:.0f} % ({a.z:.1f} σ) at "
+                       f"y_t = {1e3 * a.centre[1]:.1f} mm but {why}: flat k_z alone cannot "
+                       "tell a stiffer inclusion from a surface hump"
+                       + (f" ({hump})" if hump else "") + "; no nodule from this probe")
+    if b.detected:
+        return replace(a, map_name=name, confidence=min(a.confidence, b.confidence),
+                       reason=f"k*_z peaks ({b.z:.1f} σ) at y_t = {1e3 * b.centre[1]:.1f} mm "
+                       f"but flat k_z does not ({a.z:.1f} σ): noise, no nodule")
+    return replace(a, map_name=name, reason=a.reason)
+
+
+def _truth_maps(maps: Maps) -> Maps:
+    """The truth maps under the estimate's names, for the ideal-sensor detection."""
+    v = maps.values
+    ren = {"kz_true": "kz_B", "ky_true": "ky_B", "kz_star_true": "kz_star_B",
+           "ky_star_true": "ky_star_B", "e_true": "e_B"}
+    return Maps(maps.x, maps.y, {new: v[old] for old, new in ren.items() if old in v})
+
+
 def process_runs(runs: list[RunData], settings: ImagingSettings | None = None, *,
                  surface_height: float = 0.089,
                  true_nodule: tuple[float, float] | None = None,
@@ -673,9 +913,9 @@ def process_runs(runs: list[RunData], settings: ImagingSettings | None = None, *
     warns: list[str] = list(warnings or [])
     excluded = {"sim_status": 0, "est_status": 0, "non_finite": 0, "trimmed": 0,
                 "samples": 0}
-    passes, pidx = _pass_groups([r.pass_x for r in runs])
     prepared = []
-    for r, pi in zip(runs, pidx):
+    keys = []
+    for r in runs:
         valid, counts, win, y_t, ch, y_true, tr, notes = _prepare(r, s, h)
         warns.extend(notes)
         for k in ("sim_status", "est_status", "non_finite", "trimmed"):
@@ -683,7 +923,14 @@ def process_runs(runs: list[RunData], settings: ImagingSettings | None = None, *
         excluded["samples"] += len(r.t)
         fin = np.isfinite(y_t)
         rng = (float(y_t[fin].min()), float(y_t[fin].max())) if fin.sum() >= 2 else (math.nan,) * 2
-        prepared.append((r, pi, valid, counts, win, y_t, ch, y_true, tr, rng))
+        # the phantom line this run follows: the manifest's line_x, else its median x_t
+        xs = ch["x"][np.isfinite(ch["x"])]
+        keys.append(r.line_x if r.line_x is not None else
+                    (float(np.median(xs)) if xs.size else r.pass_x))
+        prepared.append([r, 0, valid, counts, win, y_t, ch, y_true, tr, rng])
+    passes, pidx = _pass_groups(keys)
+    for p, pi in zip(prepared, pidx):
+        p[1] = pi
     gc = common_grid([p[-1] for p in prepared], s.grid_step, s.grid_range, s.min_overlap,
                      s.y_range, [p[0].name for p in prepared])
     warns.extend(gc.notes)
@@ -704,7 +951,7 @@ def process_runs(runs: list[RunData], settings: ImagingSettings | None = None, *
                 res = resample(y_t, np.stack([ch[k] for k in names], 1), grid, s.max_gap)
                 gch = {k: res[:, j] for j, k in enumerate(names)}
             tnames = [k for k in tr if k not in ("true_px", "true_py", "true_pz",
-                                                 "true_surface")]
+                                                 "true_surface", "true_indentation")]
             if tnames:
                 res = resample(y_true, np.stack([tr[k] for k in tnames], 1), grid, s.max_gap)
                 for j, k in enumerate(tnames):
@@ -713,6 +960,12 @@ def process_runs(runs: list[RunData], settings: ImagingSettings | None = None, *
                           "true_kz": "kz_true", "true_ky": "ky_true"}.get(k, k)
                     gch[nm] = res[:, j]
             _flat(gch, s)
+            # judge the flat-surface k like with like: the truth gets the same d mask
+            if "d_true" in gch:
+                low = ~(gch["d_true"] >= s.min_indentation)
+                for k in ("kz_true", "ky_true"):
+                    if k in gch:
+                        gch[k] = np.where(low, np.nan, gch[k])
         used = i not in gc.excluded and G > 0
         profiles.append(RunProfile(r, win, len(r.t), counts, gch, rng, [], used, pi))
     if G == 0:
@@ -727,34 +980,45 @@ def process_runs(runs: list[RunData], settings: ImagingSettings | None = None, *
             k = p.channels["kz_B"]
             frac = 1 - np.isfinite(k).mean()
             if frac > 0.5:
-                warns.append(f"{p.run.name}: k_z undefined at {100 * frac:.0f} % of the y_t grid "
-                             f"(indentation below {1e3 * s.min_indentation:.2f} mm or no data)")
+                dmed = float(np.nanmedian(p.channels["d"])) if np.isfinite(p.channels["d"]).any() \
+                    else math.nan
+                why = (" — the contact point lies above the nominal plane; for a tilted tip "
+                       "the sphere's axis point (model.md §7) is not its lowest point"
+                       if dmed < 0 else "")
+                warns.append(f"{p.run.name}: flat-surface k_z = -F_tz/d undefined at "
+                             f"{100 * frac:.0f} % of the y_t grid: d below "
+                             f"{1e3 * s.min_indentation:.2f} mm (median d = {1e3 * dmed:.2f} mm)"
+                             f"{why}")
     pairs = _pair_profiles(profiles, s, G, len(passes), passes, warns)
     scen = list(dict.fromkeys(sorted({r.scenario for r in runs},
                                      key=lambda x: (len(x), x))))
     table = _table(profiles, scen, G, len(passes))
     ptable = _pair_table(pairs)
     maps = _maps(profiles, pairs, passes, grid, s)
-    # detection: the primary k_z map, else what there is
-    order = (["kz_star_B", "kz_B"] if s.primary_stiffness == "kz_star" else ["kz_B", "kz_star_B"])
-    order += ["kz_star_T", "kz_T", "kz_R"]
-    mname = next((m for m in order if m in maps.values and np.isfinite(maps.values[m]).any()),
-                 None)
-    if mname is None:
-        nod = detect_nodule(np.zeros((0, 0)), np.zeros(0), np.zeros(0), map_name="none")
-    else:
-        ky_name = mname.replace("kz", "ky")
-        if mname.startswith("kz_star"):
-            rp = [(p.pass_index, row) for p in pairs if p.name != s.rigid_scenario
-                  and mname in p.channels for row in p.channels[mname]]
-        else:
-            rp = [(r.pass_index, r.channels[mname]) for r in profiles
-                  if r.used and mname in r.channels]
-        nod = detect_nodule(maps.values[mname], maps.x, maps.y, maps.values.get(ky_name),
-                            rp, maps.values.get(f"spread_{mname}"), sigma=s.detection_sigma,
-                            min_rel=s.detection_min_rel, ky_lead_max=s.ky_lead_max,
-                            map_name=mname)
+    # per probe: the continuum probe from its base readings (B, the method), its tip
+    # sensor (T, a reference only), the rigid probe (R); the headline is the more
+    # confident confirmed detection of B and R (B on a tie)
+    by_src = {src: _detect(profiles, pairs, maps, s, src) for src in ("B", "T", "R")
+              if f"kz_{src}" in maps.values or f"kz_star_{src}" in maps.values}
+    found = [by_src[k] for k in ("B", "R") if k in by_src and by_src[k].detected]
+    nod = max(found, key=lambda n: n.confidence) if found else None
+    if nod is None:
+        nod = next((by_src[k] for k in ("B", "R", "T") if k in by_src),
+                   _detect(profiles, pairs, maps, s))
     metrics = _metrics(profiles, pairs, maps, table, ptable, nod, true_nodule, s)
+    metrics["nodule"]["probe"] = nod.map_name.split("+")[0].rsplit("_", 1)[-1]
+    # diagnostics: each probe's detection, and the same detection with ideal sensors
+    extra = {f"nodule_{k}": v for k, v in by_src.items()}
+    tm = _truth_maps(maps)
+    if "kz_B" in tm.values:
+        extra["nodule_ideal_sensors"] = _detect([], [], tm, s, "B")
+    for key, n in extra.items():
+        d = {"detected": n.detected, "centre_m": n.centre, "confidence": n.confidence,
+             "reason": n.reason, "error_mm": None}
+        if n.detected and true_nodule is not None:
+            d["error_mm"] = 1e3 * math.hypot(n.centre[0] - true_nodule[0],
+                                             n.centre[1] - true_nodule[1])
+        metrics[key] = d
     metrics["excluded_samples"] = dict(excluded)
     return ImagingCore(s, h, grid, passes, profiles, pairs, table, ptable, maps, nod,
                        true_nodule, metrics, warns, excluded)

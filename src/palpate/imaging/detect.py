@@ -9,8 +9,8 @@ confidence, but a nodule is never declared from ``k_y`` alone.
 Algorithm (all thresholds in :class:`~palpate.imaging.settings.ImagingSettings`):
 
 1. background ``b`` = median of the map; noise ``σ`` = the larger of the map's robust
-   spread (1.4826 MAD about ``b``) and the run-to-run spread of the mean map
-   (std over runs / sqrt(runs), median over the map);
+   spread (1.4826 MAD about ``b``) and the median standard error of the map values
+   (from the spread of the repeats);
 2. the peak must exceed ``b`` by ``detection_sigma·σ`` *and* by ``detection_min_rel·b``,
    and must not sit on the edge of the scanned ``y_t`` range;
 3. the nodule region is the connected set of map cells above half the peak contrast;
@@ -86,7 +86,7 @@ def _none(map_name: str, reason: str, **kw) -> NoduleDetection:
 def detect_nodule(kz_map: np.ndarray, x: np.ndarray, y: np.ndarray,
                   ky_map: np.ndarray | None = None,
                   run_profiles: list[tuple[int, np.ndarray]] | None = None,
-                  run_spread: np.ndarray | None = None, *,
+                  sem: np.ndarray | None = None, *,
                   sigma: float = 5.0, min_rel: float = 0.08, ky_lead_max: float = 0.015,
                   map_name: str = "kz") -> NoduleDetection:
     """Detect and localise a stiff inclusion on a ``k_z`` map.
@@ -97,7 +97,7 @@ def detect_nodule(kz_map: np.ndarray, x: np.ndarray, y: np.ndarray,
     x : (P,) m, x_t of each pass;  y : (G,) m, the y_t grid
     ky_map : (P, G) N/m or None
     run_profiles : list of (pass index, (G,) profile) of the single runs behind the map
-    run_spread : (P, G) N/m, std over runs at each cell, or None
+    sem : (P, G) N/m, standard error of each map value (from the repeats), or None
     sigma, min_rel, ky_lead_max : thresholds (see module docstring)
     """
     K = np.asarray(kz_map, float)
@@ -109,11 +109,10 @@ def detect_nodule(kz_map: np.ndarray, x: np.ndarray, y: np.ndarray,
     b = float(np.median(K[fin]))
     mad = 1.4826 * float(np.median(np.abs(K[fin] - b)))
     noise = mad
-    if run_spread is not None and run_profiles:
-        n_runs = max(1, len(run_profiles) // max(1, K.shape[0]))
-        rs = np.asarray(run_spread, float)
-        if np.isfinite(rs).any():
-            noise = max(noise, float(np.nanmedian(rs)) / math.sqrt(n_runs))
+    if sem is not None:
+        se = np.asarray(sem, float)
+        if np.isfinite(se).any():
+            noise = max(noise, float(np.nanmedian(se)))
     noise = max(noise, 1e-12 * max(abs(b), 1.0))
     ip, ig = np.unravel_index(np.nanargmax(np.where(fin, K, -np.inf)), K.shape)
     peak_v = float(K[ip, ig])

@@ -17,6 +17,8 @@ __all__ = [
     "pair_stiffness",
     "surface_depth",
     "indentation_fit",
+    "surface_fit",
+    "sphere_contact",
     "tip_sensor_to_base",
 ]
 
@@ -144,6 +146,69 @@ def indentation_fit(forces: np.ndarray, d: np.ndarray, min_delta: float = 0.0
     with np.errstate(invalid="ignore", divide="ignore"):
         e = md + my / kz
     return ky, kz, e
+
+
+def surface_fit(fz: np.ndarray, d: np.ndarray, exponent: float = 1.0,
+                min_delta: float = 0.0) -> np.ndarray:
+    """Undeformed surface depth ``e`` from K >= 2 runs at different indentations.
+
+    Fits ``-F_tz = C (d - e)^n`` per grid point by least squares on the linearised form
+    ``(-F_tz)^(1/n) = C^(1/n) (d - e)``. With ``n = 1`` this is exactly the paper's
+    ``e = d + F_tz / k*_z`` (model.md §9; for two runs the pair formula). ``n = 1.5`` is
+    Hertz's law for a sphere on an elastic half-space, which removes the bias of the
+    linear extrapolation on tissue that stiffens with indentation.
+
+    Parameters
+    ----------
+    fz : (K, G) N, tip force z (negative when pressing)
+    d : (K, G) m, indentation below the nominal plane
+    exponent : n (> 0)
+    min_delta : m, smallest indentation spread for a fit
+
+    Returns
+    -------
+    e : (G,) m (NaN where fewer than two runs press, or the spread is too small)
+    """
+    f = np.asarray(fz, float)
+    d = np.asarray(d, float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        y = np.where(f < 0, (-f) ** (1.0 / exponent), np.nan)
+    m = np.isfinite(y) & np.isfinite(d)
+    n = m.sum(0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        md = np.where(m, d, 0).sum(0) / n
+        my = np.where(m, y, 0).sum(0) / n
+        sdd = np.where(m, (d - md) ** 2, 0).sum(0)
+        sdy = np.where(m, (d - md) * (y - my), 0).sum(0)
+        spread = np.where(m, d, -np.inf).max(0) - np.where(m, d, np.inf).min(0)
+        ok = (n >= 2) & (spread >= max(min_delta, np.finfo(float).tiny)) & (sdy > 0)
+        slope = sdy / np.where(ok, sdd, 1.0)
+        return np.where(ok, md - my / slope, np.nan)
+
+
+def sphere_contact(contact: np.ndarray, tip_frame: np.ndarray, radius: float,
+                   down: np.ndarray | None = None) -> np.ndarray:
+    """Lowest point of the tip sphere, from model.md's contact point ``c``.
+
+    model.md §7 puts ``c`` on the tip axis, ``c = ρ(l_m) + R [0, 0, l_t]``. A tilted
+    sphere of radius ``r`` (centre ``o = c - r d3``) touches a level surface at
+    ``o + r ẑ`` instead, where ``ẑ`` points into the tissue (+z in the base frame);
+    for a 40° tilt and r = 5 mm that point is 1.2 mm deeper and 3 mm off along y.
+
+    Parameters
+    ----------
+    contact : (N, 3) m, ``c`` in the base frame
+    tip_frame : (N, 3, 3) R(l_m)
+    radius : m, tip sphere radius
+    down : (3,) unit vector into the tissue (default [0, 0, 1])
+
+    Returns
+    -------
+    (N, 3) m
+    """
+    z = np.array([0.0, 0.0, 1.0]) if down is None else np.asarray(down, float)
+    R = np.asarray(tip_frame, float)
+    return np.asarray(contact, float) + radius * (z[None, :] - R[:, :, 2])
 
 
 def tip_sensor_to_base(reading: np.ndarray, tip_frame: np.ndarray, tip_length: float,

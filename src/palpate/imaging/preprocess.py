@@ -7,6 +7,7 @@ skipped by the smoothing and the resampling, never filled in silently.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -124,10 +125,12 @@ class ContactWindow:
 
 def _baseline_stats(sig: np.ndarray, nb: int) -> tuple[np.ndarray, np.ndarray]:
     base = sig[:nb]
-    mu = np.nanmedian(base, axis=0)
-    # robust sigma (MAD), floored by the plain std so quantised signals are not 0
-    mad = 1.4826 * np.nanmedian(np.abs(base - mu), axis=0)
-    sd = np.nanstd(base, axis=0)
+    with warnings.catch_warnings():  # an all-NaN baseline gives NaN: no departure found
+        warnings.simplefilter("ignore", RuntimeWarning)
+        mu = np.nanmedian(base, axis=0)
+        # robust sigma (MAD), floored by the plain std so quantised signals are not 0
+        mad = 1.4826 * np.nanmedian(np.abs(base - mu), axis=0)
+        sd = np.nanstd(base, axis=0)
     return mu, np.maximum(mad, 0.5 * sd)
 
 
@@ -151,7 +154,7 @@ def detect_contact(
     force: np.ndarray,
     pressures: np.ndarray | None = None,
     *,
-    baseline_s: float = 1.0,
+    baseline_s: float = 0.3,
     sigma: float = 6.0,
     force_floor: float = 0.01,
     pressure_floor: float = 500.0,
@@ -207,17 +210,24 @@ def detect_contact(
         return ContactWindow(None, 0, 0, n, "none",
                              f"run too short ({n} samples) for a {baseline_s:g} s baseline; "
                              "no trimming")
-    fl_f = departs(f, force_floor)
-    on_f = _first_persistent(fl_f, persist, nb)
-    on_p = None
-    if p is not None and np.isfinite(p).any():
-        on_p = _first_persistent(departs(p, pressure_floor), persist, nb)
+    # a departure right at the end of the baseline means contact began inside it:
+    # shrink the baseline until the onset lies clearly after it
+    while True:
+        fl_f = departs(f, force_floor)
+        on_f = _first_persistent(fl_f, persist, nb)
+        on_p = None
+        if p is not None and np.isfinite(p).any():
+            on_p = _first_persistent(departs(p, pressure_floor), persist, nb)
+        first_on = min((i for i in (on_f, on_p) if i is not None), default=None)
+        if first_on is None or first_on > nb + 1 or nb <= 6:
+            break
+        nb = max(6, nb // 2)
     cands = [(i, m) for i, m in ((on_p, "pressure"), (on_f, "force")) if i is not None]
     if not cands:
         return ContactWindow(None, 0, 0, n, "none",
                              "no contact onset found (no pressure jump or force rise after "
                              f"the first {baseline_s:g} s): the run is used whole")
-    onset, method = min(cands)
+    onset, method = min(cands, key=lambda c: c[0])  # a tie goes to the pressure (paper)
     # end of the transient: the settle signal stops changing
     sig, tol = (p, settle_pressure_tol) if on_p is not None else (f, settle_force_tol)
     s = moving_average(sig, win)
@@ -238,10 +248,8 @@ def detect_contact(
     # contact end: the last sample of persistent departure
     last = np.flatnonzero(fl_f[onset:])
     stop = n if not last.size else min(n, onset + int(last[-1]) + 1)
-    if stop < n - persist:
-        pass  # contact lost before the end of the run: keep only the contact part
-    else:
-        stop = n
+    if stop >= n - persist:
+        stop = n  # in contact to the end (a short dip at the very end is noise)
     stop = max(start, stop - int(round(trim_end_s / dt)))
     note = (f"onset at t = {t[onset]:.2f} s (from the {method}), transient until "
             f"t = {t[settled]:.2f} s{note_settle}; kept t = {t[start] if start < n else t[-1]:.2f}"

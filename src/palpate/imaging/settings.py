@@ -46,7 +46,7 @@ class ImagingSettings(BaseModel):
     # --- contact onset and transient (paper §III: pressure jumps and force) ---------
     contact_detection: bool = Field(True, description="detect and trim the approach, "
                                     "contact onset and the transient after it")
-    baseline_s: float = Field(1.0, gt=0, description="[s] initial span taken as the "
+    baseline_s: float = Field(0.3, gt=0, description="[s] initial span taken as the "
                               "no-contact baseline of pressures and force")
     onset_sigma: float = Field(6.0, gt=0, description="departure from the baseline, in "
                                "baseline standard deviations, that marks the onset")
@@ -72,10 +72,21 @@ class ImagingSettings(BaseModel):
         default_factory=dict, description="run file -> (t_start, t_end) [s] used instead "
         "of the detection")
 
+    # --- tare (ours; the paper does not say) ------------------------------------------
+    tare: Literal["full", "force", "none"] = Field(
+        "full", description="remove each run's sensor bias from its pre-contact samples: "
+        "full = base reading vs the solved free-hanging appendage (forces and moments, "
+        "needs palpate.rod.solve), force = base force vs the weight only, none = as read; "
+        "the tip sensors are tared to zero (no tip load before contact) unless none")
+    tare_margin_s: float = Field(0.06, ge=0, description="[s] samples this close before "
+                                 "the contact onset are left out of the tare")
+    tare_min_samples: int = Field(5, ge=1, description="fewest pre-contact samples for a tare")
+
     # --- smoothing (paper: Matlab smooth, moving average, 100 samples at 50 Hz) -----
     smoothing: Literal["moving_average", "savgol", "none"] = "moving_average"
-    smoothing_window: int = Field(100, ge=1, description="[samples] an even window "
-                                  "uses window-1, centred, like Matlab smooth")
+    smoothing_window: int = Field(25, ge=1, description="[samples] an even window "
+                                  "uses window-1, centred, like Matlab smooth; the paper "
+                                  "used 100 (2 s, 14 mm of slide: it flattens the nodule)")
     savgol_order: int = Field(2, ge=0, le=6, description="polynomial order for savgol")
     smooth_truth: bool = Field(False, description="also smooth the ground-truth columns "
                                "(False: estimates are judged against the raw truth)")
@@ -93,19 +104,34 @@ class ImagingSettings(BaseModel):
     # --- estimates (model.md §9) ----------------------------------------------------
     min_indentation: float = Field(0.2e-3, ge=0, description="[m] points with indentation "
                                    "d below this give no flat-surface k (k = -F/d blows up)")
-    min_delta_indentation: float = Field(0.1e-3, gt=0, description="[m] points where two "
+    min_delta_indentation: float = Field(0.3e-3, gt=0, description="[m] points where two "
                                          "runs' indentations differ by less give no k*")
+    contact_point: Literal["sphere", "axis"] = Field(
+        "sphere", description="axis = model.md §7's c on the tip axis (the paper); "
+        "sphere = the lowest point of the tip sphere, where a tilted tip really touches "
+        "a level surface (uses the estimated tip frame and tip.sphere_radius)")
+    surface_exponent: float = Field(
+        1.5, gt=0, le=3, description="n in -F_tz = C (d - e)^n for the surface e from "
+        "several indentations: 1 = the paper's e = d + F_tz/k*_z, 1.5 = Hertz")
     pairs: tuple[tuple[str, str], ...] = Field(
         (("I", "II"), ("I", "III"), ("II", "III")), description="scenario pairs for k*, e")
+    combine_scenarios: bool = Field(True, description="also fit k*, e over all continuum "
+                                    "scenarios at once (least squares, 'all'); the maps use it")
     rigid_scenario: str = Field("IV", description="scenario label of rigid-probe runs")
 
     # --- maps and nodule detection --------------------------------------------------
-    primary_stiffness: Literal["kz_star", "kz"] = Field(
-        "kz_star", description="k_z map used for detection and the headline k_z error")
+    detection_map: Literal["both", "kz_star", "kz"] = Field(
+        "both", description="maps the nodule detection uses: both = flat-surface k_z and "
+        "two-run k*_z must agree (a surface hump raises only k_z), or one of them")
     detection_sigma: float = Field(5.0, gt=0, description="peak contrast needed, in units "
                                    "of the map's robust noise level")
     detection_min_rel: float = Field(0.08, ge=0, description="peak contrast needed, as a "
                                      "fraction of the background stiffness")
+    confirm_ratio: float = Field(0.6, ge=0, description="k*_z must rise at least this much "
+                                 "of the flat k_z's rise (log contrasts) to confirm a nodule: "
+                                 "1 for stiffer tissue, ~1/3 for a hump on Hertzian tissue")
+    hump_min_height: float = Field(0.1e-3, ge=0, description="[m] smallest surface hump "
+                                   "taken to explain a flat-k_z rise that k*_z does not share")
     ky_lead_max: float = Field(0.015, gt=0, description="[m] how far before the k_z peak a "
                                "k_y peak counts as 'just before' (paper §III, Fig. 9)")
 

@@ -1,0 +1,487 @@
+"""Figures of an imaging result: counterparts of the paper's Figs 4, 6, 7, 8, 9 and maps.
+
+Matplotlib is used through :class:`matplotlib.figure.Figure` directly (Agg canvas, no
+pyplot), so drawing here never changes the caller's backend or global state. Lengths
+are shown in mm, forces in N, stiffness in N/m, pressures in atm.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import textwrap
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from ..imaging.core import ImagingCore, RunProfile
+from ..imaging.stats import mstd, nanmean
+
+__all__ = ["fig_raw_run", "fig_tip_force", "fig_stiffness", "fig_error_analysis",
+           "fig_surface_3d", "fig_maps", "save_figure", "make_figures", "FIGURES"]
+
+ATM = 101325.0
+_SC_COLORS = {"I": "tab:blue", "II": "tab:orange", "III": "tab:green", "IV": "tab:red",
+              "I-II": "tab:purple", "I-III": "tab:brown", "II-III": "tab:olive"}
+
+
+def _new(w: float, h: float) -> Figure:
+    fig = Figure(figsize=(w, h), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _color(name: str, i: int = 0) -> str:
+    return _SC_COLORS.get(name, f"C{i % 10}")
+
+
+def _example_runs(core: ImagingCore, probe: str = "continuum") -> list[RunProfile]:
+    sc = core.settings.example_scenario
+    pi = _focus_pass(core)
+    cands = [p for p in core.runs if p.used and p.run.probe == probe]
+    for filt in (lambda p: p.run.scenario == sc and p.pass_index == pi,
+                 lambda p: p.run.scenario == sc, lambda p: p.pass_index == pi, lambda p: True):
+        sel = [p for p in cands if filt(p)]
+        if sel:
+            sc0 = sel[0].run.scenario
+            return [p for p in sel if p.run.scenario == sc0 and p.pass_index == sel[0].pass_index]
+    return []
+
+
+def _focus_pass(core: ImagingCore) -> int:
+    """The pass shown in the line plots: nearest the true or detected nodule, else middle."""
+    x = core.maps.x
+    if len(x) == 0:
+        return 0
+    ref = core.true_nodule or (core.nodule.centre if core.nodule.detected else None)
+    if ref is not None:
+        return int(np.argmin(np.abs(x - ref[0])))
+    return len(x) // 2
+
+
+def _mm(a):
+    return 1e3 * np.asarray(a, float)
+
+
+def _nodule_lines(ax, core: ImagingCore, vertical: bool = True) -> None:
+    if core.true_nodule is not None:
+        ax.axvline(1e3 * core.true_nodule[1], color="k", ls=":", lw=1, label="true nodule")
+    if core.nodule.detected:
+        ax.axvline(1e3 * core.nodule.centre[1], color="m", ls="--", lw=1, label="detected")
+
+
+# ---------------------------------------------------------------------------- Fig. 4
+
+
+def fig_raw_run(core: ImagingCore) -> Figure:
+    """Fig. 4: a raw run (pressures, base reading, tip load), contact window shaded."""
+    prof = (_example_runs(core) or _example_runs(core, "rigid") or [None])[0]
+    fig = _new(9, 8)
+    if prof is None:
+        fig.text(0.5, 0.5, "no run to show", ha="center")
+        return fig
+    r, w = prof.run, prof.window
+    t = r.t
+    panels = []
+    if r.pressures is not None:
+        panels.append(("pressure [atm]", r.pressures / ATM, ["p1", "p2", "p3"]))
+    if r.base_wrench is not None:
+        panels.append(("base force [N]", r.base_wrench[:, :3], ["F_bx", "F_by", "F_bz"]))
+        panels.append(("base moment [N·m]", r.base_wrench[:, 3:], ["τ_bx", "τ_by", "τ_bz"]))
+    if r.load_B is not None:
+        panels.append(("tip force B [N]", r.load_B[:, :3], ["F_tx", "F_ty", "F_tz"]))
+    if r.load_T is not None:
+        panels.append(("tip force T [N]", r.load_T[:, :3], ["F_tx", "F_ty", "F_tz"]))
+    axs = fig.subplots(len(panels), 1, sharex=True, squeeze=False)[:, 0]
+    for ax, (lab, data, names) in zip(axs, panels):
+        for j, nm in enumerate(names):
+            ax.plot(t, data[:, j], lw=0.8, label=nm)
+        ax.set_ylabel(lab)
+        if w.onset is not None:
+            ax.axvspan(t[0], t[w.onset], color="0.85", lw=0)
+            ax.axvspan(t[w.onset], t[min(w.start, len(t) - 1)], color="#fde68a", lw=0)
+        if w.stop < len(t):
+            ax.axvspan(t[w.stop - 1], t[-1], color="0.85", lw=0)
+        ax.legend(loc="upper right", fontsize=7, ncol=3)
+        ax.grid(alpha=0.3)
+    axs[-1].set_xlabel("t [s]")
+    tared = " (base and tip readings tared)" if r.tare_note.count("tared on") else ""
+    fig.suptitle(f"Raw run {r.name} (scenario {r.scenario}){tared}: grey = no contact / "
+                 f"trimmed, yellow = contact transient\n{w.note}", fontsize=9)
+    return fig
+
+
+# ---------------------------------------------------------------------------- Fig. 6
+
+
+def fig_tip_force(core: ImagingCore) -> Figure:
+    """Fig. 6: tip force B vs T (and truth) along y_t, and the errors with MSTD."""
+    profs = _example_runs(core)
+    fig = _new(11, 8)
+    axs = fig.subplots(3, 2, sharex=True)
+    y = _mm(core.grid)
+    if not profs:
+        fig.text(0.5, 0.5, "no continuum run to show", ha="center")
+        return fig
+    for i, comp in enumerate(("fx", "fy", "fz")):
+        ax, ae = axs[i, 0], axs[i, 1]
+        for src, ls, col in (("B", "-", "tab:blue"), ("T", "--", "tab:orange"),
+                             ("true", ":", "k")):
+            key = f"{comp}_{src}"
+            rows = [p.channels[key] for p in profs if key in p.channels]
+            if not rows:
+                continue
+            R = np.array(rows)
+            ms = mstd(R)
+            for k, row in enumerate(R):
+                ax.plot(y, row, ls=ls, color=col, lw=0.8,
+                        label=f"f_{comp[1]}{src}, MSTD={ms:.2g} N" if k == 0 else None)
+            for ref, rc in (("T", "tab:orange"), ("true", "k")):
+                if src != "B":
+                    continue
+                rk = f"{comp}_{ref}"
+                if all(rk in p.channels for p in profs):
+                    E = R - np.array([p.channels[rk] for p in profs])
+                    me = nanmean(np.abs(E))
+                    scale = nanmean(np.abs(np.array([p.channels[rk] for p in profs])))
+                    pct = 100 * me / scale if scale > 0 else math.nan
+                    for k, row in enumerate(E):
+                        ae.plot(y, row, color=rc, lw=0.8, label=(
+                            f"B − {ref}: MSTD={mstd(E):.2g} N, Err={me:.2g} N ({pct:.1f} %)"
+                            if k == 0 else None))
+        ax.set_ylabel(f"F_t{comp[1]} [N]")
+        ae.set_ylabel(f"error F_t{comp[1]} [N]")
+        for a in (ax, ae):
+            _nodule_lines(a, core)
+            a.grid(alpha=0.3)
+            a.legend(fontsize=7)
+    axs[-1, 0].set_xlabel("y_t [mm]")
+    axs[-1, 1].set_xlabel("y_t [mm]")
+    fig.suptitle(f"Tip force, scenario {profs[0].run.scenario}, pass x = "
+                 f"{1e3 * profs[0].run.pass_x:.1f} mm ({len(profs)} runs)", fontsize=10)
+    return fig
+
+
+# ---------------------------------------------------------------------------- Fig. 7
+
+
+def fig_stiffness(core: ImagingCore) -> Figure:
+    """Fig. 7: flat-surface k_y, k_z from B and T (and truth), and B − T."""
+    profs = _example_runs(core)
+    fig = _new(11, 6)
+    axs = fig.subplots(2, 2, sharex=True)
+    y = _mm(core.grid)
+    if not profs:
+        fig.text(0.5, 0.5, "no continuum run to show", ha="center")
+        return fig
+    for i, comp in enumerate(("ky", "kz")):
+        ax, ae = axs[i, 0], axs[i, 1]
+        for src, ls, col in (("B", "-", "tab:blue"), ("T", "--", "tab:orange"),
+                             ("true", ":", "k")):
+            key = f"{comp}_{src}"
+            rows = [p.channels[key] for p in profs if key in p.channels]
+            if not rows:
+                continue
+            R = np.array(rows)
+            for k, row in enumerate(R):
+                ax.plot(y, row, ls=ls, color=col, lw=0.8,
+                        label=f"k_{comp[1]}{src}, M={nanmean(R):.3g} N/m" if k == 0 else None)
+        if all(f"{comp}_T" in p.channels and f"{comp}_B" in p.channels for p in profs):
+            E = np.array([p.channels[f"{comp}_B"] - p.channels[f"{comp}_T"] for p in profs])
+            for k, row in enumerate(E):
+                ae.plot(y, row, color="tab:purple", lw=0.8, label=(
+                    f"k_{comp[1]}B − k_{comp[1]}T, MSTD={mstd(E):.2g}, "
+                    f"Err={nanmean(np.abs(E)):.2g} N/m" if k == 0 else None))
+        ax.set_ylabel(f"k_{comp[1]} [N/m]")
+        ae.set_ylabel(f"error k_{comp[1]} [N/m]")
+        for a in (ax, ae):
+            _nodule_lines(a, core)
+            a.grid(alpha=0.3)
+            a.legend(fontsize=7)
+    for a in axs[-1]:
+        a.set_xlabel("y_t [mm]")
+    fig.suptitle(f"Flat-surface stiffness k = −F_t/d, scenario {profs[0].run.scenario}",
+                 fontsize=10)
+    return fig
+
+
+# ---------------------------------------------------------------------------- Fig. 8
+
+
+def _band(ax, y, R, color, label, scale=1.0):
+    R = np.atleast_2d(np.asarray(R, float)) * scale
+    m = nanmean(R, axis=0)
+    ax.plot(y, m, color=color, lw=1.2, label=label)
+    if R.shape[0] >= 2:
+        with np.errstate(invalid="ignore"):
+            sd = np.nanstd(R, axis=0, ddof=1)
+        ax.fill_between(y, m - sd, m + sd, color=color, alpha=0.2, lw=0)
+
+
+def fig_error_analysis(core: ImagingCore) -> Figure:
+    """Fig. 8: indentation and k_z per scenario, k* and e per pair, rigid probe."""
+    fig = _new(12, 10)
+    axs = fig.subplots(3, 2, sharex=True)
+    y = _mm(core.grid)
+    pi = _focus_pass(core)
+    runs = [p for p in core.runs if p.used and p.pass_index == pi]
+    cont = [p for p in runs if p.run.probe == "continuum"]
+    scen = list(dict.fromkeys(p.run.scenario for p in cont))
+    for i, sc in enumerate(scen):
+        pr = [p for p in cont if p.run.scenario == sc]
+        c = _color(sc, i)
+        _band(axs[0, 0], y, [p.channels["d"] for p in pr], c, f"d_B {sc}", 1e3)
+        if all("d_true" in p.channels for p in pr):
+            axs[0, 0].plot(y, _mm(nanmean(np.array([p.channels["d_true"] for p in pr]), 0)),
+                           color=c, ls=":", lw=1)
+        if all("kz_B" in p.channels for p in pr):
+            R = np.array([p.channels["kz_B"] for p in pr])
+            _band(axs[0, 1], y, R, c, f"k_zB {sc} (MSTD {mstd(R):.2g})")
+    axs[0, 0].set_ylabel("indentation d [mm]")
+    axs[0, 1].set_ylabel("flat k_z [N/m]")
+    pairs = [p for p in core.pairs if p.pass_index == pi and p.name != core.settings.rigid_scenario]
+    for i, p in enumerate(pairs):
+        c = _color(p.name, i)
+        if "kz_star_B" in p.channels:
+            R = p.channels["kz_star_B"]
+            _band(axs[1, 0], y, R, c, f"k*_zB {p.name} (MSTD {mstd(R):.2g})")
+        if "e_B" in p.channels:
+            R = p.channels["e_B"]
+            _band(axs[1, 1], y, R, c, f"e_B {p.name} (MSTD {1e3 * mstd(R):.2g} mm)", 1e3)
+    tr_k = [p.channels["kz_true"] for p in pairs if "kz_true" in p.channels]
+    if tr_k:
+        axs[1, 0].plot(y, nanmean(np.concatenate(tr_k), 0), "k:", lw=1,
+                       label="truth (k* of the true loads)")
+    tr_e = [p.channels["surface_true"] for p in pairs if "surface_true" in p.channels]
+    if tr_e:
+        axs[1, 1].plot(y, _mm(nanmean(np.concatenate(tr_e), 0)), "k:", lw=1, label="truth")
+    axs[1, 0].set_ylabel("k*_z [N/m]")
+    axs[1, 1].set_ylabel("surface depth e [mm]")
+    rig = [p for p in runs if p.run.probe == "rigid"]
+    for i, p in enumerate(rig):
+        if "kz_T" in p.channels:
+            axs[2, 0].plot(y, p.channels["kz_T"], lw=0.6, color=f"C{i % 10}", alpha=0.6,
+                           label=f"k_zR d={1e3 * (p.run.indentation or math.nan):.2g} mm"
+                           if p.run.repeat == 1 else None)
+    rp = [p for p in core.pairs if p.pass_index == pi and p.name == core.settings.rigid_scenario]
+    for p in rp:
+        if "kz_star_T" in p.channels:
+            R = p.channels["kz_star_T"]
+            _band(axs[2, 0], y, R, "tab:red", f"k*_zR (MSTD {mstd(R):.2g})")
+        if "e_T" in p.channels:
+            R = p.channels["e_T"]
+            _band(axs[2, 1], y, R, "tab:red", f"e_R (MSTD {1e3 * mstd(R):.2g} mm)", 1e3)
+            if "surface_true" in p.channels:
+                axs[2, 1].plot(y, _mm(nanmean(p.channels["surface_true"], 0)), "k:", lw=1,
+                               label="truth")
+    if not rig:
+        axs[2, 0].text(0.5, 0.5, "no rigid-probe runs", ha="center", transform=axs[2, 0].transAxes)
+    axs[2, 0].set_ylabel("rigid probe k_z [N/m]")
+    axs[2, 1].set_ylabel("rigid probe e [mm]")
+    for a in axs.flat:
+        _nodule_lines(a, core)
+        a.grid(alpha=0.3)
+        if a.get_legend_handles_labels()[0]:
+            a.legend(fontsize=7)
+    for a in axs[-1]:
+        a.set_xlabel("y_t [mm]")
+    fig.suptitle(f"Error analysis, pass x = {1e3 * core.maps.x[pi]:.1f} mm"
+                 if len(core.maps.x) else "Error analysis", fontsize=10)
+    return fig
+
+
+# ---------------------------------------------------------------------------- Fig. 9
+
+
+def _surface_sets(core: ImagingCore):
+    v = core.maps.values
+    sets = []
+    for src, lab in (("B", "continuum, base sensor (B)"), ("T", "continuum, tip sensor (T)"),
+                     ("R", "rigid probe (R)")):
+        e = v.get(f"e_{src}")
+        ky, kz = v.get(f"ky_star_{src}"), v.get(f"kz_star_{src}")
+        if e is None or not np.isfinite(e).any():
+            if src == "R":
+                continue
+            d = v.get("d_B")
+            ky, kz = v.get(f"ky_{src}"), v.get(f"kz_{src}")
+            if d is None or kz is None:
+                continue
+            e = d  # no pairs: show the probe's indentation, flat-surface k
+        if kz is None or not np.isfinite(kz).any():
+            continue
+        sets.append((lab, e, ky, kz))
+    return sets
+
+
+def fig_surface_3d(core: ImagingCore) -> Figure:
+    """Fig. 9: the surface (height above the plane = −e) coloured by k_y and k_z."""
+    sets = _surface_sets(core)
+    fig = _new(4.2 * max(1, len(sets)), 7)
+    if not sets:
+        fig.text(0.5, 0.5, "no surface/stiffness maps to show", ha="center")
+        return fig
+    from matplotlib import colormaps
+    from matplotlib.colors import Normalize
+    from matplotlib.cm import ScalarMappable
+
+    x, y = core.maps.x, core.maps.y
+    if len(x) == 1:  # one pass: draw a 2 mm wide ribbon
+        xs = np.array([x[0] - 1e-3, x[0] + 1e-3])
+        rep = lambda a: np.repeat(a, 2, axis=0)  # noqa: E731
+    else:
+        xs = x
+        rep = lambda a: a  # noqa: E731
+    X, Y = np.meshgrid(_mm(xs), _mm(y), indexing="ij")
+    cmap = colormaps["viridis"]
+    for j, (lab, e, ky, kz) in enumerate(sets):
+        for i, (k, kname) in enumerate(((ky, "k_y"), (kz, "k_z"))):
+            ax = fig.add_subplot(2, len(sets), i * len(sets) + j + 1, projection="3d")
+            if k is None:
+                continue
+            Z = rep(-_mm(e))
+            K = rep(np.asarray(k, float))
+            fin = np.isfinite(K)
+            if not fin.any():
+                continue
+            lo, hi = np.nanpercentile(K[fin], [2, 98])
+            norm = Normalize(lo, hi if hi > lo else lo + 1)
+            col = cmap(norm(np.where(fin, K, lo)))
+            Zp = np.where(np.isfinite(Z), Z, np.nan)
+            ax.plot_surface(X, Y, Zp, facecolors=col, rstride=1, cstride=1, linewidth=0,
+                            antialiased=False, shade=False)
+            if core.true_nodule is not None:
+                ax.scatter([1e3 * core.true_nodule[0]], [1e3 * core.true_nodule[1]],
+                           [np.nanmax(Zp) if np.isfinite(Zp).any() else 0], color="r", s=30,
+                           marker="o")
+            zf = Zp[np.isfinite(Zp)]
+            if zf.size:  # at least 1 mm of height range, so mm-sized bumps read as bumps
+                zc, zr = 0.5 * (zf.max() + zf.min()), max(0.5, 0.6 * (zf.max() - zf.min()))
+                ax.set_zlim(zc - zr, zc + zr)
+            ax.set_box_aspect((1.0, 2.5, 0.7))
+            ax.view_init(elev=30, azim=-55)
+            ax.set_xlabel("x_t [mm]", fontsize=7)
+            ax.set_ylabel("y_t [mm]", fontsize=7)
+            ax.set_zlabel("height [mm]", fontsize=7)
+            ax.tick_params(labelsize=6)
+            ax.set_title(f"{lab}\ncolour: {kname} [N/m]", fontsize=8)
+            fig.colorbar(ScalarMappable(norm, cmap), ax=ax, shrink=0.6, pad=0.1)
+    fig.suptitle("Surface profile (height above the plane, −e) coloured by stiffness",
+                 fontsize=10)
+    return fig
+
+
+# ---------------------------------------------------------------------------- maps
+
+
+def _edges(c: np.ndarray, default: float) -> np.ndarray:
+    c = np.asarray(c, float)
+    if len(c) == 1:
+        return np.array([c[0] - default / 2, c[0] + default / 2])
+    mid = 0.5 * (c[1:] + c[:-1])
+    return np.concatenate([[c[0] - (mid[0] - c[0])], mid, [c[-1] + (c[-1] - mid[-1])]])
+
+
+def fig_maps(core: ImagingCore) -> Figure:
+    """Maps over (x_t, y_t) with the detected and the true nodule."""
+    v = core.maps.values
+    first = core.nodule.map_name.split("+")[0]
+    kz = first if first in v else "kz_B"
+    src_true = {"kz_star_B": "kz_star_true", "kz_B": "kz_true", "kz_star_T": "kz_star_true",
+                "kz_T": "kz_true", "kz_R": "kz_R_true"}
+    esrc = {"kz_R": ("e_R", "e_R_true")}.get(kz, ("e_B", "e_true"))
+    names = [kz, src_true.get(kz, ""), kz.replace("kz", "ky"),
+             src_true.get(kz, "").replace("kz", "ky"), *esrc]
+    names = [n for n in names if n in v and np.isfinite(v[n]).any()]
+    fig = _new(12, 2.2 + 1.6 * math.ceil(max(1, len(names)) / 2))
+    if not names:
+        fig.text(0.5, 0.5, "no maps", ha="center")
+        return fig
+    axs = fig.subplots(math.ceil(len(names) / 2), 2, squeeze=False)
+    xe = _mm(_edges(core.maps.x, 4e-3))
+    ye = _mm(_edges(core.maps.y, core.settings.grid_step))
+    for ax, nm in zip(axs.flat, names):
+        a = v[nm] * (1e3 if nm.startswith("e_") else 1.0)
+        unit = "mm" if nm.startswith("e_") else "N/m"
+        m = ax.pcolormesh(ye, xe, np.ma.masked_invalid(a), shading="flat", cmap="viridis")
+        fig.colorbar(m, ax=ax, label=unit)
+        ax.set_title(nm, fontsize=9)
+        ax.set_xlabel("y_t [mm]")
+        ax.set_ylabel("x_t [mm]")
+        n = core.nodule
+        if n.detected:
+            ax.plot(1e3 * n.centre[1], 1e3 * n.centre[0], "m+", ms=12, mew=2)
+            ex = n.extent
+            if ex is not None:
+                wx = 1e3 * (ex[0] if ex[0] else 2e-3)
+                ax.add_patch(__import__("matplotlib.patches", fromlist=["Rectangle"]).Rectangle(
+                    (1e3 * n.centre[1] - 0.5e3 * ex[1], 1e3 * n.centre[0] - wx / 2),
+                    1e3 * ex[1], wx, fill=False, ec="m", lw=1))
+        if core.true_nodule is not None:
+            ax.plot(1e3 * core.true_nodule[1], 1e3 * core.true_nodule[0], "o", mfc="none",
+                    mec="r", ms=10, mew=1.5)
+    for ax in list(axs.flat)[len(names):]:
+        ax.set_visible(False)
+    fig.suptitle(textwrap.fill(f"Maps; nodule: {core.nodule.reason}", 150), fontsize=9)
+    return fig
+
+
+# ---------------------------------------------------------------------------- saving
+
+FIGURES: dict[str, Callable[[ImagingCore], Figure]] = {
+    "fig4_raw_run": fig_raw_run,
+    "fig6_tip_force": fig_tip_force,
+    "fig7_stiffness": fig_stiffness,
+    "fig8_error_analysis": fig_error_analysis,
+    "fig9_surface_3d": fig_surface_3d,
+    "fig_maps": fig_maps,
+}
+
+
+def save_figure(fig: Figure, stem: Path, formats=("png",), dpi: int = 110) -> list[Path]:
+    """Save ``fig`` as ``stem.<fmt>`` for each format, each atomically (temp + rename)."""
+    stem = Path(stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    out = []
+    for f in formats:
+        path = stem.with_suffix(f".{f}")
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f".{f}", dir=path.parent)
+        os.close(fd)
+        try:
+            fig.savefig(tmp, format=f, dpi=dpi)
+            os.chmod(tmp, 0o644)  # mkstemp makes 0600; figures are ordinary files
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+        out.append(path)
+    return out
+
+
+def make_figures(core: ImagingCore, out_dir: Path, formats=("png",), dpi: int = 110
+                 ) -> tuple[dict[str, list[Path]], list[str]]:
+    """Draw and save every figure; a failing figure becomes a warning, not an error.
+
+    Returns
+    -------
+    (figures, warnings): name -> saved paths; messages for figures that failed.
+    """
+    import warnings as _w
+
+    figs: dict[str, list[Path]] = {}
+    warns: list[str] = []
+    for name, fn in FIGURES.items():
+        try:
+            with _w.catch_warnings():
+                _w.simplefilter("ignore", RuntimeWarning)
+                _w.simplefilter("ignore", UserWarning)
+                fig = fn(core)
+                figs[name] = save_figure(fig, Path(out_dir) / name, formats, dpi)
+        except Exception as err:
+            warns.append(f"figure {name} could not be drawn: {type(err).__name__}: {err}")
+    return figs, warns

@@ -1,0 +1,237 @@
+"""End-to-end tests of the imaging shell (manifest + CSVs -> tables, figures, report).
+
+The runs come from the linear-spring tissue of :mod:`palpate.imaging.synthetic`, written
+in the run-file format of docs/interfaces.md. The Cosserat estimator is replaced by a
+test double (``fake_estimator``) that decodes the tip load and contact point we encoded
+in the base columns, so these tests exercise the imaging alone and run without the
+numba core. The tip-sensor columns are written with the forward map of model.md §7
+(R = I), so the shell's inverse transform is exercised too.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import tomllib
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from palpate.config import builtin_robot_path
+from palpate.imaging import ImagingSettings, image_experiment
+from palpate.imaging.cli import add_image_parser, run_image
+from palpate.imaging.synthetic import gaussian_nodule, linear_spring_experiment
+
+ROBOT = tomllib.loads(builtin_robot_path("stiff-flop").read_text())
+L_T, L_S = ROBOT["tip"]["length"], ROBOT["tip"]["sensor_offset"]
+
+
+def fake_estimator(robot, bw, p):
+    """Test double of palpate.rod.estimate: base_f* = F_t, base_m* = contact point."""
+    n = len(bw)
+    return SimpleNamespace(contact=bw[:, 3:6].copy(),
+                           tip_wrench=np.hstack([bw[:, :3], np.zeros((n, 3))]),
+                           tip_frame=np.broadcast_to(np.eye(3), (n, 3, 3)).copy(),
+                           status=np.zeros(n, np.int8))
+
+
+def _write_csv(path: Path, cols: dict[str, np.ndarray]) -> None:
+    names = list(cols)
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(names)
+        for i in range(len(cols[names[0]])):
+            w.writerow([repr(float(cols[k][i])) if k != "sim_status" else int(cols[k][i])
+                        for k in names])
+
+
+def write_experiment(root: Path, runs, nodule=None, skip=()) -> Path:
+    root.mkdir(parents=True, exist_ok=True)
+    entries = []
+    for r in runs:
+        n = len(r.t)
+        cols: dict[str, np.ndarray] = {"t": r.t}
+        # tip-sensor reading in its own frame (R = I): f = F, tau = (c - o_s) x F (model.md §7)
+        FT = r.load_T[:, :3]
+        lever = np.array([0.0, 0.0, L_T - L_S]) if r.probe == "continuum" else np.zeros(3)
+        tau = np.cross(lever, FT)
+        if r.probe == "continuum":
+            for j in range(3):
+                cols[f"p{j + 1}"] = r.pressures[:, j]
+            for j, c in enumerate(("fx", "fy", "fz")):
+                cols[f"base_{c}"] = r.load_B[:, j]
+            for j, c in enumerate(("mx", "my", "mz")):
+                cols[f"base_{c}"] = r.contact[:, j]
+        else:
+            for j, c in enumerate("xyz"):
+                cols[f"probe_{c}"] = r.contact[:, j]
+        for j, c in enumerate(("fx", "fy", "fz")):
+            cols[f"tip_{c}"] = FT[:, j]
+        for j, c in enumerate(("mx", "my", "mz")):
+            cols[f"tip_{c}"] = tau[:, j]
+        cols["slider_y"] = r.slider_y
+        cols["sim_status"] = r.sim_status if r.sim_status is not None else np.zeros(n, int)
+        cols.update(r.truth)
+        if r.name not in skip:
+            _write_csv(root / r.name, cols)
+        e = {"file": r.name, "scenario": r.scenario, "repeat": r.repeat, "probe": r.probe,
+             "pass_x": r.pass_x}
+        if r.probe == "rigid":
+            e["indentation"] = r.indentation
+        entries.append(e)
+    man = {"format": "palpate-experiment/1", "seed": 0, "noise": True, "robot": ROBOT,
+           "phantom": None, "surface_height": 0.089, "slider_speed": 0.007,
+           "sample_rate": 50.0, "nodule": nodule, "runs": entries}
+    (root / "manifest.json").write_text(json.dumps(man))
+    return root / "manifest.json"
+
+
+NOD = (0.0, 0.06)
+
+
+@pytest.fixture(scope="module")
+def imaged(tmp_path_factory):
+    """One imaging of a small noisy experiment with a nodule, a missing run file and
+    invalid samples; shared by the tests below (the imaging is the slow part)."""
+    root = tmp_path_factory.mktemp("exp")
+    kz = gaussian_nodule(300.0, 0.5, NOD[0], NOD[1], 0.004)
+    ky = gaussian_nodule(90.0, 0.5, NOD[0], NOD[1] - 0.005, 0.003)
+    runs = linear_spring_experiment(kz=kz, ky=ky, repeats=2, passes=(-0.004, 0.0, 0.004),
+                                    noise_force=0.005, noise_T=0.002, noise_contact=1e-5,
+                                    rigid_indentations=(0.5e-3, 1.0e-3), t_contact=12.0)
+    bad = runs[0]
+    bad.sim_status = bad.sim_status.copy()
+    bad.sim_status[400:410] = 3      # ten invalid samples, must be excluded and counted
+    for k in bad.truth:
+        bad.truth[k] = bad.truth[k].copy()
+    man = write_experiment(root / "in", runs, nodule={"x_t": NOD[0], "y_t": NOD[1]},
+                           skip=(runs[5].name,))
+    out = root / "out"
+    # tare off: the test double's base columns are not real base readings;
+    # surface_exponent 1: the tissue is a linear spring, not Hertzian
+    st = ImagingSettings(figure_formats=("png", "svg"), tare="none", surface_exponent=1.0)
+    res = image_experiment(man, out, st, progress=False, estimator=fake_estimator)
+    return res, out, runs
+
+
+def test_report_and_every_figure_written(imaged):
+    res, out, _ = imaged
+    assert res.complete
+    html = (out / "index.html").read_text()
+    assert "INCOMPLETE" not in html and "FAILED" not in html
+    assert "Table I" in html and "Settings used" in html
+    names = {"fig4_raw_run", "fig6_tip_force", "fig7_stiffness", "fig8_error_analysis",
+             "fig9_surface_3d", "fig_maps"}
+    assert set(res.figures) == names, res.warnings
+    for name, paths in res.figures.items():
+        assert {p.suffix for p in paths} == {".png", ".svg"}
+        for p in paths:
+            assert p.is_file() and p.stat().st_size > 1000, p
+    assert html.count("data:image/png;base64,") == len(names)
+    for f in ("table1.md", "table1.csv", "pairs.csv", "settings.json", "imaging.json",
+              "maps.npz"):
+        assert (out / f).stat().st_size > 0, f
+    assert not list(out.rglob("*.tmp")), "temporary files left behind"
+
+
+def test_missing_run_and_excluded_samples_reported(imaged):
+    res, out, runs = imaged
+    missing = runs[5].name
+    assert any(missing in w and "not found" in w for w in res.warnings)
+    html = (out / "index.html").read_text()
+    assert missing in html
+    ex = res.summary()["excluded_samples"]
+    assert ex["sim_status"] == 10
+    first = next(p for p in res.core.runs if p.run.name == runs[0].name)
+    assert first.n_excluded["sim_status"] == 10
+    assert any("10 of" in w and "sim_status" in w for w in res.warnings)
+
+
+def test_summary_fields_and_accuracy_on_linear_tissue(imaged):
+    res, _, _ = imaged
+    s = res.summary()
+    json.dumps(s)  # JSON-ready
+    for key in ("tip_force_error_pct", "tip_force_error_pct_vs_T", "surface_error_mm",
+                "kz_error_pct", "ky_error_pct", "nodule", "nodule_error_mm"):
+        assert key in s
+    assert set(s["tip_force_error_pct"]) == {"I", "II", "III"}
+    for d in s["tip_force_error_pct"].values():
+        assert d["norm"] < 3.0
+    assert s["surface_error_mm"]["map"] < 0.05
+    assert s["nodule"]["detected"]
+    assert s["nodule_error_mm"] < 1.5
+    # T from the tip-sensor columns inverted exactly (model.md §7): moments about c vanish
+    p = next(p for p in res.core.runs if p.run.probe == "continuum" and p.used)
+    assert np.nanmax(np.abs(p.run.load_T[:, 3:])) < 1e-12
+
+
+def test_table1_layout(imaged):
+    res, out, _ = imaged
+    md = (out / "table1.md").read_text()
+    assert "| quantity | I | II | III | IV |" in md
+    for q in ("f_tyB [N]", "f_tzB [N]", "k_zB [N/m]", "k_yB [N/m]", "k*_zB [N/m]", "e_B [mm]"):
+        assert q in md, q
+    rows = list(csv.DictReader((out / "table1.csv").open()))
+    kz = [r for r in rows if r["quantity"] == "k_zB" and r["scenario"] == "I"][0]
+    assert kz["unit"] == "N/m" and float(kz["M"]) > 250
+
+
+def _cli(argv):
+    ap = argparse.ArgumentParser()
+    sub = ap.add_subparsers()
+    add_image_parser(sub)
+    return ap.parse_args(["image", *argv])
+
+
+def test_cli_refuses_non_empty_dir_and_names_bad_setting(imaged, tmp_path, capsys):
+    res, out, _ = imaged
+    man = Path(res.manifest["_path"])
+    before = (out / "index.html").stat().st_mtime_ns
+    assert run_image(_cli([str(man), "-o", str(out), "--no-progress"])) == 2
+    assert "--force" in capsys.readouterr().err
+    assert (out / "index.html").stat().st_mtime_ns == before
+    rc = run_image(_cli([str(man), "-o", str(tmp_path / "o"), "--set", "smoothing_window=0"]))
+    err = capsys.readouterr().err
+    assert rc == 2 and "smoothing_window" in err
+    rc = run_image(_cli([str(man), "-o", str(tmp_path / "o"), "--set", "no_such_key=1"]))
+    assert rc == 2 and "no_such_key" in capsys.readouterr().err
+    rc = run_image(_cli([str(tmp_path / "nope.json"), "-o", str(tmp_path / "o")]))
+    assert rc == 2 and "manifest not found" in capsys.readouterr().err
+
+
+def test_bad_inputs_give_messages_and_the_rest(tmp_path):
+    """Equal indentations (no k*), a run without y_t overlap, NaN estimates."""
+    runs = linear_spring_experiment(kz=300.0, repeats=2,
+                                    indentations={"I": 2e-3, "II": 2e-3, "III": 1.2e-3},
+                                    t_contact=8.0)
+    # a run that starts 300 mm further along: no overlap with the others
+    far = runs[-1]
+    far.slider_y = far.slider_y + 0.3
+    far.name = "III-far.csv"
+    # a run whose estimates are all NaN
+    nan_run = runs[0]
+    nan_run.load_B = np.full_like(nan_run.load_B, np.nan)
+    man = write_experiment(tmp_path / "in", runs)
+    res = image_experiment(man, tmp_path / "out", ImagingSettings(tare="none"), progress=False,
+                           estimator=fake_estimator, figures=False)
+    text = "\n".join(res.warnings)
+    assert "pair I-II" in text and "nearly equal" in text
+    assert "III-far.csv" in text and "overlap" in text
+    assert nan_run.name in text
+    html = (tmp_path / "out" / "index.html").read_text()
+    assert "nearly equal" in html and "III-far.csv" in html
+    # the rest is still produced: I-III and II-III give k* = 300 N/m
+    good = [r for r in res.core.pair_table if r.quantity == "k*_zB" and r.scenario == "II-III"]
+    assert good and abs(good[0].stat.M - 300.0) < 1e-6
+
+
+def test_failure_leaves_a_report_that_says_so(tmp_path):
+    (tmp_path / "in").mkdir()
+    (tmp_path / "in" / "manifest.json").write_text("{not json")
+    with pytest.raises(ValueError):
+        image_experiment(tmp_path / "in" / "manifest.json", tmp_path / "out", progress=False)
+    html = (tmp_path / "out" / "index.html").read_text()
+    assert "FAILED" in html and "not valid JSON" in html
