@@ -1,12 +1,19 @@
 """The imaging pipeline on the digital twin (palpate.sim) with its default sensor noise.
 
 Issue 4's accuracy targets, checked on a small version of the twin's default experiment
-(scenarios I, II, III and the rigid probe IV, two repeats, one pass): tip force from
-the base readings within 5 % of the truth, the flat-surface k_z map within 10 % of the
-truth map, the nodule centre within 2 mm, and no detection on a phantom without one.
-The surface target (0.1 mm) is out of reach with this noise (see docs/imaging.md,
-"Accuracy on the twin"): the test holds the pipeline to what it reaches, 0.25 mm, and
-to the ideal-sensor floor of the method.
+(scenarios I, II, III and the rigid probe IV, two repeats, one pass), for both settings
+the demo reports: the model.md §9 definitions (the defaults: contact point on the tip
+axis, e = d + F_tz/k*_z) and the refined options (contact at the lowest point of the
+tip sphere, Hertz surface fit).
+
+- tip force from the base readings within 5 % of the truth (both);
+- the flat-surface k_z map within 10 % of the truth map (refined; with the model.md
+  definitions the axis point of a tilted tip is not where it touches, which biases
+  d = c_z - h, and the error is larger: asserted, so a change there is seen);
+- the nodule centre within 2 mm, and no detection on a phantom without one;
+- the surface target (0.1 mm) is out of reach (see docs/imaging.md, "Accuracy on the
+  twin"): the test holds the pipeline to what it reaches, 0.25 mm, and shows that with
+  the model.md definitions the error is the method's own (ideal-sensor) floor.
 """
 
 from __future__ import annotations
@@ -28,16 +35,25 @@ def _simulate(root: Path, phantom=None, seed=0):
     return root / "manifest.json"
 
 
+REFINED = ImagingSettings(contact_point="sphere", surface_exponent=1.5)
+
+
 @pytest.fixture(scope="module")
-def twin(tmp_path_factory):
+def twin_both(tmp_path_factory):
     root = tmp_path_factory.mktemp("twin")
     man = _simulate(root / "exp")
-    return image_experiment(man, root / "out", ImagingSettings(), progress=False,
-                            figures=False)
+    return {name: image_experiment(man, root / name, settings, progress=False, figures=False)
+            for name, settings in (("model", ImagingSettings()), ("refined", REFINED))}
 
 
-def test_tip_force_within_5_percent_of_truth(twin):
-    s = twin.summary()
+@pytest.fixture(scope="module")
+def twin(twin_both):
+    return twin_both["refined"]
+
+
+@pytest.mark.parametrize("which", ["model", "refined"])
+def test_tip_force_within_5_percent_of_truth(twin_both, which):
+    s = twin_both[which].summary()
     assert set(s["tip_force_error_pct"]) == {"I", "II", "III"}
     for sc, d in s["tip_force_error_pct"].items():
         assert d["norm"] <= 5.0, (sc, d)
@@ -47,6 +63,19 @@ def test_flat_kz_map_within_10_percent_and_rigid_probe_better(twin):
     s = twin.summary()
     assert s["kz_error_pct"]["map"] <= 10.0
     assert s["kz_error_pct"]["rigid_map"] <= s["kz_error_pct"]["map"]
+
+
+def test_model_definitions_are_the_default_and_their_bias_shows(twin_both):
+    model, refined = (twin_both[k].summary() for k in ("model", "refined"))
+    assert twin_both["model"].settings.contact_point == "axis"
+    assert twin_both["model"].settings.surface_exponent == 1.0
+    # the axis point of a tilted tip sits above where the sphere touches: larger errors
+    assert model["kz_error_pct"]["map"] > refined["kz_error_pct"]["map"]
+    assert model["surface_error_mm"]["map"] > refined["surface_error_mm"]["map"]
+    # ... and they are the method's, not the sensors': ideal sensors do no better
+    se = model["surface_error_mm"]
+    assert abs(se["ideal_sensors_map"] - se["map"]) <= 0.1 * se["map"]
+    assert model["nodule"]["detected"] and model["nodule_error_mm"] <= 2.0
 
 
 def test_nodule_found_within_2_mm(twin):

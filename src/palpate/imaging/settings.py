@@ -107,11 +107,11 @@ class ImagingSettings(BaseModel):
     min_delta_indentation: float = Field(0.3e-3, gt=0, description="[m] points where two "
                                          "runs' indentations differ by less give no k*")
     contact_point: Literal["sphere", "axis"] = Field(
-        "sphere", description="axis = model.md §7's c on the tip axis (the paper); "
+        "axis", description="axis = model.md §7's c on the tip axis (model.md §9, the default); "
         "sphere = the lowest point of the tip sphere, where a tilted tip really touches "
         "a level surface (uses the estimated tip frame and tip.sphere_radius)")
     surface_exponent: float = Field(
-        1.5, gt=0, le=3, description="n in -F_tz = C (d - e)^n for the surface e from "
+        1.0, gt=0, le=3, description="n in -F_tz = C (d - e)^n for the surface e from "
         "several indentations: 1 = the paper's e = d + F_tz/k*_z, 1.5 = Hertz")
     pairs: tuple[tuple[str, str], ...] = Field(
         (("I", "II"), ("I", "III"), ("II", "III")), description="scenario pairs for k*, e")
