@@ -177,24 +177,25 @@ def _stretch_poly(P, chambered, N3, S):
 
 
 @kernel
-def _monotone_on(c, a, b):
-    """True if G' (from G's coefficients c) has one strict sign on [a, b].
+def _monotone_sign(c1, c2, c3, c4, a, b):
+    """+1 / -1 if G' (G with coefficients c0..c4) is strictly positive / negative on
+    [a, b], else 0.
 
     Bernstein control points of the cubic G' on [a, b] from its end values and
     slopes; one sign for all four excludes a root (convex-hull property).
     """
-    d1a = c[1] + a * (2.0 * c[2] + a * (3.0 * c[3] + a * 4.0 * c[4]))
-    d2a = 2.0 * c[2] + a * (6.0 * c[3] + a * 12.0 * c[4])
-    d1b = c[1] + b * (2.0 * c[2] + b * (3.0 * c[3] + b * 4.0 * c[4]))
-    d2b = 2.0 * c[2] + b * (6.0 * c[3] + b * 12.0 * c[4])
+    d1a = c1 + a * (2.0 * c2 + a * (3.0 * c3 + a * 4.0 * c4))
+    d2a = 2.0 * c2 + a * (6.0 * c3 + a * 12.0 * c4)
+    d1b = c1 + b * (2.0 * c2 + b * (3.0 * c3 + b * 4.0 * c4))
+    d2b = 2.0 * c2 + b * (6.0 * c3 + b * 12.0 * c4)
     w3 = (b - a) / 3.0
-    p0 = d1a
     p1 = d1a + w3 * d2a
     p2 = d1b - w3 * d2b
-    p3 = d1b
-    if p0 > 0.0 and p1 > 0.0 and p2 > 0.0 and p3 > 0.0:
-        return True
-    return p0 < 0.0 and p1 < 0.0 and p2 < 0.0 and p3 < 0.0
+    if d1a > 0.0 and p1 > 0.0 and p2 > 0.0 and d1b > 0.0:
+        return 1
+    if d1a < 0.0 and p1 < 0.0 and p2 < 0.0 and d1b < 0.0:
+        return -1
+    return 0
 
 
 @kernel
@@ -246,8 +247,8 @@ def solve_stretch(P, chambered, N3, S, lam_guess):
         a = max(lo, 1.0 - d)
         b = min(hi, 1.0 + d)
         if _area_positive_on(P, chambered, a, b):
-            c = _stretch_poly(P, chambered, N3, S)
-            if _monotone_on(c, a, b):
+            _, c1, c2, c3, c4 = _stretch_poly(P, chambered, N3, S)
+            if _monotone_sign(c1, c2, c3, c4, a, b) != 0:
                 return x
     return _scan_stretch(P, chambered, N3, S, lam_guess)
 
@@ -371,25 +372,15 @@ def prepare_stretch(P, pk, n0, lam_work):
         b = min(P[LAM_HI], 1.0 + d)
         if not _area_positive_on(P, chambered, a, b):
             continue
-        c0, c1, c2, c3, c4 = _stretch_poly(P, chambered, -nmax, S)
-        if not _increasing_on(c1, c2, c3, c4, a, b):
+        _, c1, c2, c3, c4 = _stretch_poly(P, chambered, -nmax, S)
+        if _monotone_sign(c1, c2, c3, c4, a, b) != 1:
             continue
-        c0, c1, c2, c3, c4 = _stretch_poly(P, chambered, nmax, S)
-        if not _increasing_on(c1, c2, c3, c4, a, b):
+        _, c1, c2, c3, c4 = _stretch_poly(P, chambered, nmax, S)
+        if _monotone_sign(c1, c2, c3, c4, a, b) != 1:
             continue
         lam_work[base] = nmax
         lam_work[base + 1] = la
         lam_work[base + 2] = lb
-
-
-@kernel
-def _increasing_on(c1, c2, c3, c4, a, b):
-    d1a = c1 + a * (2.0 * c2 + a * (3.0 * c3 + a * 4.0 * c4))
-    d2a = 2.0 * c2 + a * (6.0 * c3 + a * 12.0 * c4)
-    d1b = c1 + b * (2.0 * c2 + b * (3.0 * c3 + b * 4.0 * c4))
-    d2b = 2.0 * c2 + b * (6.0 * c3 + b * 12.0 * c4)
-    w3 = (b - a) / 3.0
-    return d1a > 0.0 and d1a + w3 * d2a > 0.0 and d1b - w3 * d2b > 0.0 and d1b > 0.0
 
 
 @kernel
