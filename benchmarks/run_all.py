@@ -1,0 +1,132 @@
+"""Run every benchmark (each in its own process) and write benchmarks/results.md.
+
+    python benchmarks/run_all.py [--quick]
+
+The output of each benchmark is shown as it runs; results.md gets the latest figures
+and the machine, for the README.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+HERE = Path(__file__).parent
+BENCHES = ["bench_estimate", "bench_stream", "bench_shooting", "bench_startup"]
+
+
+def run_bench(name: str, quick: bool, tmp: Path, extra=()) -> dict | None:
+    out = tmp / f"{name}.json"
+    cmd = [sys.executable, str(HERE / f"{name}.py"), "--json", str(out), *extra]
+    if quick:
+        cmd.append("--quick")
+    print(f"\n$ {' '.join(cmd[1:])}", flush=True)
+    t0 = time.perf_counter()
+    rc = subprocess.run(cmd).returncode
+    print(f"({name}: {time.perf_counter() - t0:.0f} s, exit {rc})", flush=True)
+    if rc != 0 or not out.exists():
+        return None
+    return json.loads(out.read_text())
+
+
+def _e(x, unit=""):
+    return f"{x:.1e}{unit}"
+
+
+def write_md(res: dict, quick: bool, path: Path) -> None:
+    some = next(r for r in res.values() if r)
+    m = some["machine"]
+    L = ["# Benchmark results", "",
+         f"Latest run: {datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}"
+         f"{' (--quick: small sizes, indicative only)' if quick else ''}, `python benchmarks/run_all.py`.", "",
+         f"Machine: {m['cpu']}" + (f" @ {m['mhz']:.0f} MHz" if m.get("mhz") else "")
+         + f", {m['cores']} cores (benchmarks pinned to one); {m['platform']}; "
+         f"Python {m['python']}, numpy {m['numpy']}, scipy {m['scipy']}, numba {m['numba']}"
+         + (f"; load average at the start {m['loadavg'][0]:.2f} (the machine was shared, so "
+            "timings carry some noise)" if m.get("loadavg") and m["loadavg"][0] > 0.3 else "") + ".", "",
+         "STIFF-FLOP config (`configs/stiff-flop.toml`), default tolerances (rtol 1e-6, atol 1e-9). "
+         "Inputs: base readings made by shooting random tip loads |F| ≤ 1 N at random pressures "
+         "in [−0.1, 0.7] atm per pair; non-converged cases (the section balloons when "
+         "p1+p2+p3 ≳ 1.6 atm) dropped. Baseline: `palpate.rod.reference` (plain "
+         "`scipy.integrate.solve_ivp`, Python right-hand side, literal walk-out stretch rule), "
+         "run in the same process at the fastest setting whose max errors against a tight "
+         "(rtol 1e-12) reference are all at most ours.", "",
+         "| quantity | palpate | target | scipy baseline | ratio |", "|---|---|---|---|---|"]
+    e = res.get("bench_estimate")
+    if e:
+        b = e["baseline"]
+        L.append(f"| batch forward estimation | **{e['rate']:,.0f} samples/s** ({e['us_per_sample']:.1f} µs) "
+                 f"| ≥ 50,000 (goal 200,000) | {e['baseline_rate']:,.0f} samples/s ({b['method']} rtol "
+                 f"{b['rtol']:g}) | **{e['ratio']:,.0f}×** ({e['baseline_newton']['ratio']:,.0f}× vs a "
+                 f"warm-Newton stretch baseline) |")
+    s = res.get("bench_stream")
+    if s:
+        u, b = s["update_us"], s["baseline"]["us"]
+        L.append(f"| streaming `Estimator.update` | median **{u['median']:.1f} µs**, p90 {u['p90']:.1f}, "
+                 f"p99 {u['p99']:.1f} | ≤ 100 µs (goal 20) | median {b['median'] / 1e3:.2f} ms, p90 "
+                 f"{b['p90'] / 1e3:.2f}, p99 {b['p99'] / 1e3:.2f} | {s['ratio_median']:,.0f}× |")
+    sh = res.get("bench_shooting")
+    if sh:
+        w, c, b = sh["warm"], sh["cold_newton"] or sh["cold"], sh["baseline"]
+        L.append(f"| shooting `solve`, warm start | median **{w['median']:.2f} ms**, p99 {w['p99']:.2f} "
+                 f"({sh['warm_iterations']:.1f} Newton its) | ≤ 2 ms | median {b['warm']['median']:.0f} ms "
+                 f"(`root` hybr, {b['method']} rtol {b['rtol']:g}, {b['warm_nfev']:.0f} forward evals) | {sh['ratio_warm']:,.0f}× |")
+        L.append(f"| shooting `solve`, cold | median {c['median']:.2f} ms (Newton cases), all cases "
+                 f"mean {sh['cold']['mean']:.2f} ms; {sh['cold_converged']}/{sh['cold_n']} converged | – "
+                 f"| median {b['cold']['median']:.0f} ms ({b.get('cold_converged', '?')}/{b.get('cold_n', '?')} "
+                 f"converged) | {sh['ratio_cold']:,.0f}× |")
+    st = res.get("bench_startup")
+    if st:
+        L.append(f"| kernel compile (no numba cache) | {st['compile_s']:.1f} s (process {st['no_cache']['wall_s']:.1f} s) "
+                 f"| reported | – | – |")
+        L.append(f"| fresh process to first estimate + solve, cache present | {st['cache']['wall_s']:.2f} s | – "
+                 f"| {st['baseline']['wall_s']:.2f} s to one reference sample | {st['ratio']:.2f}× |")
+        L.append(f"| `palpate estimate` on {st['cli']['rows']} samples, start to finish | "
+                 f"**{st['cli']['warm_s']:.2f} s** (first ever: {st['cli']['cold_s']:.1f} s) | about 1 s | – | – |")
+    L += [""]
+    if e:
+        L += ["Accuracy (max over the accuracy samples, against the tight reference): "
+              f"ours at defaults contact {_e(e['ours_errors']['contact_max'], ' m')}, force "
+              f"{_e(e['ours_errors']['force_max'], ' N')}, moment {_e(e['ours_errors']['moment_max'], ' N·m')}; "
+              f"baseline contact {_e(e['baseline']['errors']['contact_max'], ' m')}, moment "
+              f"{_e(e['baseline']['errors']['moment_max'], ' N·m')}. Tight compiled vs tight scipy "
+              f"reference: {_e(e['cross_check']['contact'], ' m')}, {_e(e['cross_check']['moment'], ' N·m')}.", ""]
+    if sh:
+        L += [f"Shooting base-reading error: ours {_e(sh['ours_errors']['moment_max'], ' N·m')}, baseline "
+              f"{_e(sh['baseline']['cold_errors']['moment_max'], ' N·m')} (force errors ~1e-16 N: the "
+              f"force balance is exact).", ""]
+    if st:
+        c, w = st["no_cache"], st["cache"]
+        L += [f"Start-up phases (fresh process): no cache — import {c['import_s']:.2f} s, first estimate "
+              f"{c['estimate_s']:.2f} s, first update {c['update_s']:.2f} s, first solve {c['solve_s']:.2f} s; "
+              f"cache present — import {w['import_s']:.2f} s, first estimate {w['estimate_s']:.2f} s, "
+              f"first update {w['update_s']:.3f} s, first solve {w['solve_s']:.3f} s.", ""]
+    missing = [k for k, v in res.items() if not v]
+    if missing:
+        L += [f"Failed or skipped: {', '.join(missing)}.", ""]
+    path.write_text("\n".join(L))
+    print(f"\nwrote {path}")
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--quick", action="store_true", help="pass --quick to every benchmark")
+    p.add_argument("--only", nargs="*", choices=BENCHES, help="run only these")
+    p.add_argument("-o", "--output", default=str(HERE / "results.md"))
+    args = p.parse_args(argv)
+    res = {}
+    with tempfile.TemporaryDirectory() as d:
+        for name in args.only or BENCHES:
+            res[name] = run_bench(name, args.quick, Path(d))
+    write_md(res, args.quick, Path(args.output))
+    return 0 if all(res.values()) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
