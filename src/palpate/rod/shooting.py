@@ -39,6 +39,8 @@ _MESH_MAX = 4096
 #: forward-difference steps on (F_b [N], M_b [N·m])
 _FD_FORCE = 1e-6
 _FD_MOMENT = 1e-8
+#: largest change of the base force in one Newton step [N] (moments: times L)
+_MAX_STEP_FORCE = 10.0
 
 
 class ShootingError(RuntimeError):
@@ -195,7 +197,11 @@ def _newton(prob: _Problem, p3, target: Callable, x0, scale, tol_f, tol_m, max_i
         except np.linalg.LinAlgError:
             dx = None
         if dx is not None and np.all(np.isfinite(dx)):
-            alpha = 1.0
+            # trust bound: a base reading never changes by more than _MAX_STEP_FORCE (and
+            # that times L in moment) in one step; beyond it the linear model means nothing
+            big = max(np.max(np.abs(dx[:3])) / _MAX_STEP_FORCE,
+                      np.max(np.abs(dx[3:])) / (_MAX_STEP_FORCE * prob.L))
+            alpha = 1.0 / big if big > 1.0 else 1.0
             for _ in range(10):
                 trial = _trial(prob, p3, target, scale, x + alpha * dx)
                 # Armijo on f = |D r|^2, whose Newton slope is -2 f
