@@ -49,6 +49,10 @@ def _headline(m: dict[str, Any]) -> dict[str, Any]:
         "ky_error_pct": _num((m.get("ky_error_pct") or {}).get("map")),
         "nodule_error_mm": _num(m.get("nodule_error_mm")),
         "nodule_detected": bool((m.get("nodule") or {}).get("detected")),
+        # which probe's maps gave the headline detection, and the continuum probe alone
+        "nodule_probe": (m.get("nodule") or {}).get("probe"),
+        "nodule_detected_continuum": bool((m.get("nodule_B") or {}).get("detected")),
+        "nodule_error_mm_continuum": _num((m.get("nodule_B") or {}).get("error_mm")),
     }
 
 
@@ -145,6 +149,9 @@ def _print(s: dict[str, Any], out: Path) -> None:
         tgt = f"≤ {TARGETS[key]}{unit}" if key in TARGETS else ""
         t.add_row(label, f(s[key], unit) + mark(s["meets_target"].get(key)),
                   f(r[key], unit) + mark(r["meets_target"].get(key)), tgt)
+    t.add_row("nodule found by the continuum probe alone",
+              "yes" if s["nodule_detected_continuum"] else "no",
+              "yes" if r["nodule_detected_continuum"] else "no", "")
     con.print(t)
     con.print(f"report: {out / 'index.html'}   summary: {out / 'summary.json'}   "
               f"elapsed: {s['elapsed_s']:.1f} s")
