@@ -126,6 +126,13 @@ def _error_norm(y, ynew, K, h, rtol, atol):
 
 
 @kernel
+def _count(counters, nacc, nrej, nfev):
+    counters[0] = nacc
+    counters[1] = nrej
+    counters[2] = nfev
+
+
+@kernel
 def integrate_adaptive(P, bp, chambered, out_index, pk, y, rtol, atol, h0, shape_out,
                        mesh_h, mesh_seg, counters, lam_io, K, ytmp, ynew):
     """Integrate y in place over the pieces ``bp`` with error control.
@@ -175,9 +182,7 @@ def integrate_adaptive(P, bp, chambered, out_index, pk, y, rtol, atol, h0, shape
                 st = rhs(P, ch, pk, y, lam_io, K[0])
                 nfev += 1
                 if st != 0:
-                    counters[0] = nacc
-                    counters[1] = nrej
-                    counters[2] = nfev
+                    _count(counters, nacc, nrej, nfev)
                     return st, h
                 have_k0 = True
             st = dp_step(P, ch, pk, y, h, K, True, lam_io, ytmp, ynew)
@@ -187,9 +192,7 @@ def integrate_adaptive(P, bp, chambered, out_index, pk, y, rtol, atol, h0, shape
                 nrej += 1
                 h *= 0.25
                 if h < hmin:
-                    counters[0] = nacc
-                    counters[1] = nrej
-                    counters[2] = nfev
+                    _count(counters, nacc, nrej, nfev)
                     return (_NO_ROOT if st == _NO_ROOT else st), h
                 continue
             err = _error_norm(y, ynew, K, h, rtol, atol)
@@ -198,17 +201,13 @@ def integrate_adaptive(P, bp, chambered, out_index, pk, y, rtol, atol, h0, shape
                 nrej += 1
                 h *= 0.25
                 if h < hmin:
-                    counters[0] = nacc
-                    counters[1] = nrej
-                    counters[2] = nfev
+                    _count(counters, nacc, nrej, nfev)
                     return _NONFINITE, h
                 continue
             if err <= 1.0:
                 if record:
                     if nacc >= mesh_h.shape[0]:
-                        counters[0] = nacc
-                        counters[1] = nrej
-                        counters[2] = nfev
+                        _count(counters, nacc, nrej, nfev)
                         return _MAXSTEPS, h
                     mesh_h[nacc] = h
                     mesh_seg[nacc] = seg
@@ -222,9 +221,7 @@ def integrate_adaptive(P, bp, chambered, out_index, pk, y, rtol, atol, h0, shape
                 # a step clipped to the piece end says little about the next one
                 h = h * fac if not last else min(h_prop, h * fac) if fac < 1.0 else max(h_prop, h * fac)
                 if nacc > MAX_STEPS:
-                    counters[0] = nacc
-                    counters[1] = nrej
-                    counters[2] = nfev
+                    _count(counters, nacc, nrej, nfev)
                     return _MAXSTEPS, h
             else:
                 nrej += 1
@@ -232,16 +229,12 @@ def integrate_adaptive(P, bp, chambered, out_index, pk, y, rtol, atol, h0, shape
                 # K[0] still holds f(y)
                 have_k0 = True
                 if h < hmin:
-                    counters[0] = nacc
-                    counters[1] = nrej
-                    counters[2] = nfev
+                    _count(counters, nacc, nrej, nfev)
                     return _UNDERFLOW, h
         if out_index[seg + 1] >= 0:
             for d in range(3):
                 shape_out[out_index[seg + 1], d] = y[d]
-    counters[0] = nacc
-    counters[1] = nrej
-    counters[2] = nfev
+    _count(counters, nacc, nrej, nfev)
     return _OK, h
 
 
