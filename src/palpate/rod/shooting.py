@@ -257,16 +257,16 @@ def _solve_case(prob, p3, target, x0, tol_f, tol_m, max_iter, homotopy):
     warm = x0 is not None
     out = _newton(prob, p3, target, x0 if warm else _cold_guess(prob, target), 1.0,
                   tol_f, tol_m, max_iter)
+    total = out[2]
     if out[1] != 0 and warm:
         # the warm start's branch may have ended (a fold): try the straight start
         cold = _newton(prob, p3, target, _cold_guess(prob, target), 1.0, tol_f, tol_m, max_iter)
-        cold = (cold[0], cold[1], cold[2] + out[2]) + cold[3:]
+        total += cold[2]
         if cold[1] == 0:
-            return cold + (False,)
+            return (cold[0], 0, total) + cold[3:] + (False,)
     if out[1] == 0 or not homotopy:
-        return out + (False,)
+        return (out[0], out[1], total) + out[3:] + (False,)
     # homotopy: pressures and load scaled by a from 0 to 1, each step warm-started
-    total = out[2]
     a, da = 0.0, 0.25
     x = prob.straight_guess(np.zeros(6))
     last = None
