@@ -48,6 +48,8 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default=None, help="output directory (default: a temporary one)")
+    ap.add_argument("--baseline-samples", type=int, default=10,
+                    help="samples for the plain-scipy baseline (0: skip)")
     args = ap.parse_args(argv)
 
     t_import = time.perf_counter()
@@ -104,7 +106,57 @@ def main(argv=None) -> int:
           f"continuum sample; import {t_import:.2f} s, warm-up/JIT {warm:.2f} s not counted)")
     target = 20.0
     print(f"target:   <= {target:g} s -> {'PASS' if elapsed <= target else 'FAIL'}")
+    if args.baseline_samples > 0:
+        ours_ms, base_ms, n_ok = _baseline(robot, ph, args.baseline_samples)
+        print(f"baseline: plain scipy (root/hybr over solve_ivp DOP853 rtol 1e-7, the same contact "
+              f"law), {n_ok}/{args.baseline_samples} samples converged: {base_ms:.1f} ms per "
+              f"sample vs ours {ours_ms:.2f} ms on the same samples -> {base_ms / ours_ms:.0f}x; "
+              f"the whole set would take ~{base_ms * cont_samples / 6e4:.0f} min")
     return 0 if elapsed <= target else 1
+
+
+def _baseline(robot, ph, n):
+    """Per-sample time of one quasi-static contact solve, ours vs plain scipy, on ``n``
+    consecutive samples of scenario III crossing the nut (settled pressures, warm starts)."""
+    import numpy as np
+    from scipy.optimize import root
+
+    from palpate.rod import solve
+    from palpate.rod.reference import ReferenceModel, reference_forward
+    from palpate.sim import ContactLaw
+
+    su = ph.setup
+    p = np.array([-0.1, 0.0, 0.05]) * 101325.0  # III*, model.md §10
+    law = ContactLaw.from_phantom(ph, robot.tip.sphere_radius)
+    # over the nut (y_t = c_y + s_y near its centre), where every sample changes the solution
+    laws = [law.at(slider_y=0.092 + su.slider_speed * k / su.sample_rate) for k in range(n)]
+    x = solve(robot, p, contact_law=laws[0]).base_wrench[0]
+    ours, X = [], []
+    for b in laws:
+        t0 = time.perf_counter()
+        r = solve(robot, p, contact_law=b, x0=x)
+        ours.append(time.perf_counter() - t0)
+        x = r.base_wrench[0]
+        X.append(x)
+    mdl = ReferenceModel(robot)
+    base, n_ok = [], 0
+    x = X[0]
+    for k, b in enumerate(laws):
+        x0 = np.asarray(x, dtype=float)
+
+        def f(z, b=b, x0=x0):
+            out = reference_forward(robot, x0 + z, p, rtol=1e-7, atol=1e-10, method="DOP853",
+                                    model=mdl)
+            if out["status"] != "ok":
+                return np.full(6, 1e3)
+            return out["tip_wrench"] - b(out["contact"], out["tip_frame"])
+
+        t0 = time.perf_counter()
+        sol = root(f, np.zeros(6), method="hybr", options=dict(xtol=1e-12, eps=1e-14))
+        base.append(time.perf_counter() - t0)
+        x = x0 + sol.x
+        n_ok += bool(np.abs(x - X[k]).max() < 1e-6)
+    return 1e3 * float(np.median(ours)), 1e3 * float(np.median(base)), n_ok
 
 
 if __name__ == "__main__":
