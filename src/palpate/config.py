@@ -10,6 +10,7 @@ error names the file (when there is one) and the key.
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -221,14 +222,26 @@ def builtin_robot_path(name: str = "stiff-flop") -> Path:
     return p
 
 
-def _format_validation(err: ValidationError, source: str) -> str:
+_KEY_PREFIX = re.compile(r"^([A-Za-z_][A-Za-z0-9_.]*): (.*)$", re.DOTALL)
+
+
+def format_validation(err: ValidationError, source: str) -> str:
+    """One line per problem, ``SOURCE: [table.key] message``, for every config model.
+
+    A validator names the key it is about by raising :class:`_KeyProblem`, or by
+    starting its message with ``key: ``.
+    """
     lines = []
     for e in err.errors():
         loc = [str(x) for x in e["loc"]]
         msg = e["msg"].removeprefix("Value error, ")
         problem = (e.get("ctx") or {}).get("error")
+        prefixed = _KEY_PREFIX.match(msg) if e["type"] == "value_error" else None
         if isinstance(problem, _KeyProblem):
             loc.append(problem.key)
+        elif prefixed:
+            loc.append(prefixed.group(1))
+            msg = prefixed.group(2)
         elif e["type"] not in ("missing", "extra_forbidden") and not isinstance(
             e.get("input"), (dict, list, tuple)
         ):
@@ -243,7 +256,7 @@ def robot_from_dict(data: dict[str, Any], source: str = "<dict>") -> RobotConfig
     try:
         return RobotConfig.model_validate(data)
     except ValidationError as err:
-        raise ConfigError(_format_validation(err, source)) from None
+        raise ConfigError(format_validation(err, source)) from None
 
 
 def load_robot(path: str | Path = "stiff-flop") -> RobotConfig:

@@ -16,14 +16,13 @@ built; every error names the file (when there is one) and the key.
 from __future__ import annotations
 
 import math
-import re
 import tomllib
 from pathlib import Path
 from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from ..config import ConfigError
+from ..config import ConfigError, format_validation
 
 __all__ = [
     "ATM",
@@ -336,30 +335,12 @@ class PhantomConfig(_Strict):
         return self.model_dump(mode="json", exclude_none=True)
 
 
-_KEY_PREFIX = re.compile(r"^([A-Za-z_][A-Za-z0-9_.]*): (.*)$", re.DOTALL)
-
-
-def _format_validation(err: ValidationError, source: str) -> str:
-    lines = []
-    for e in err.errors():
-        loc = [str(x) for x in e["loc"]]
-        msg = e["msg"].removeprefix("Value error, ")
-        # our validators start their messages with the key they are about
-        m = _KEY_PREFIX.match(msg)
-        if m:
-            loc.append(m.group(1))
-            msg = m.group(2)
-        key = ".".join(loc) or "(top level)"
-        lines.append(f"{source}: [{key}] {msg}")
-    return "\n".join(lines)
-
-
 def phantom_from_dict(data: dict[str, Any], source: str = "<dict>") -> PhantomConfig:
     """Validate a parsed TOML mapping; raise :class:`ConfigError` naming ``source`` and key."""
     try:
         return PhantomConfig.model_validate(data)
     except ValidationError as err:
-        raise ConfigError(_format_validation(err, source)) from None
+        raise ConfigError(format_validation(err, source)) from None
 
 
 def builtin_phantom_path(name: str = "phantom") -> Path:
