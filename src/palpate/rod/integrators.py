@@ -54,6 +54,8 @@ SAFETY = 0.9
 FAC_MIN = 0.2
 FAC_MAX = 10.0
 MAX_STEPS = 100_000
+#: largest bending angle [rad] of the first step into a piece, at rtol 1e-6
+TURN_PER_STEP = 0.15
 
 # status codes (palpate.rod.state.Status)
 _OK, _NO_ROOT, _UNDERFLOW, _MAXSTEPS, _NONFINITE = 0, 2, 3, 4, 5
@@ -159,6 +161,7 @@ def integrate_adaptive(P, bp, chambered, out_index, pk, y, rtol, atol, h0, shape
     nrej = 0
     nfev = 0
     h = h0
+    turn = TURN_PER_STEP * (rtol / 1e-6) ** 0.2
     for i in range(NY):
         if not np.isfinite(y[i]):
             return _NONFINITE, h
@@ -172,11 +175,8 @@ def integrate_adaptive(P, bp, chambered, out_index, pk, y, rtol, atol, h0, shape
         have_k0 = False
         span = s_end - s
         hmin = 1e-12 * span
+        fresh = True
         while s < s_end:
-            h_prop = h
-            last = s + h >= s_end - 1e-12 * span
-            if last:
-                h = s_end - s
             if not have_k0:
                 # no stretch root at an accepted point: the section has truly failed
                 st = rhs(P, ch, pk, y, lam_io, K[0])
@@ -185,6 +185,20 @@ def integrate_adaptive(P, bp, chambered, out_index, pk, y, rtol, atol, h0, shape
                     _count(counters, nacc, nrej, nfev)
                     return st, h
                 have_k0 = True
+            if fresh:
+                # entering a piece: the last piece's step knows nothing of this one's
+                # curvature |u| = |R'|_F / sqrt 2; bend at most TURN_PER_STEP per step
+                u2 = 0.0
+                for k in range(3, 12):
+                    u2 += K[0, k] * K[0, k]
+                u = np.sqrt(0.5 * u2)
+                if u * h > turn:
+                    h = turn / u
+                fresh = False
+            h_prop = h
+            last = s + h >= s_end - 1e-12 * span
+            if last:
+                h = s_end - s
             st = dp_step(P, ch, pk, y, h, K, True, lam_io, ytmp, ynew)
             nfev += 6
             if st != 0:
