@@ -213,13 +213,40 @@ def chamber_angles(pair_half_angle_deg: float) -> np.ndarray:
     return math.pi / 2 - 2 * j * math.pi / 3 + sign * phi
 
 
-def builtin_robot_path(name: str = "stiff-flop") -> Path:
-    """Path of a robot config shipped with the package (``stiff-flop``)."""
+def builtin_config_path(name: str, kind: str = "robot", pattern: str = "*.toml") -> Path:
+    """Path of a config shipped with the package; ``kind`` and ``pattern`` name the family."""
     p = _CONFIG_DIR / f"{name}.toml"
     if not p.exists():
-        avail = ", ".join(sorted(q.stem for q in _CONFIG_DIR.glob("*.toml")))
-        raise ConfigError(f"no built-in robot named {name!r}; available: {avail}")
+        avail = ", ".join(sorted(q.stem for q in _CONFIG_DIR.glob(pattern)))
+        raise ConfigError(f"no built-in {kind} named {name!r}; available: {avail}")
     return p
+
+
+def builtin_robot_path(name: str = "stiff-flop") -> Path:
+    """Path of a robot config shipped with the package (``stiff-flop``)."""
+    return builtin_config_path(name, "robot")
+
+
+def read_config_toml(path: str | Path, kind: str) -> tuple[dict[str, Any], Path]:
+    """Parse a config TOML file, or a built-in one given by name; errors name the file.
+
+    Returns the parsed mapping and the path it came from.
+    """
+    p = Path(path)
+    if not p.exists() and p.suffix == "" and (_CONFIG_DIR / f"{p.name}.toml").exists():
+        p = _CONFIG_DIR / f"{p.name}.toml"
+    if not p.exists():
+        raise ConfigError(f"{path}: {kind} config file not found")
+    if p.is_dir():
+        raise ConfigError(f"{p}: is a directory, expected a {kind} config (.toml) file")
+    try:
+        return tomllib.loads(p.read_text(encoding="utf-8")), p
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"{p}: not valid TOML: {err}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{p}: not a UTF-8 text file, expected a {kind} config (.toml)") from None
+    except OSError as err:
+        raise ConfigError(f"{p}: cannot read {kind} config: {err.strerror}") from None
 
 
 _KEY_PREFIX = re.compile(r"^([A-Za-z_][A-Za-z0-9_.]*): (.*)$", re.DOTALL)
@@ -273,19 +300,5 @@ def load_robot(path: str | Path = "stiff-flop") -> RobotConfig:
         Missing file, TOML syntax error, or a key that is missing or out of range;
         the message names the file and the key.
     """
-    p = Path(path)
-    if not p.exists() and p.suffix == "" and (_CONFIG_DIR / f"{p.name}.toml").exists():
-        p = _CONFIG_DIR / f"{p.name}.toml"
-    if not p.exists():
-        raise ConfigError(f"{path}: robot config file not found")
-    if p.is_dir():
-        raise ConfigError(f"{p}: is a directory, expected a robot config (.toml) file")
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"{p}: not valid TOML: {err}") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"{p}: not a UTF-8 text file, expected a robot config (.toml)") from None
-    except OSError as err:
-        raise ConfigError(f"{p}: cannot read robot config: {err.strerror}") from None
+    data, p = read_config_toml(path, "robot")
     return robot_from_dict(data, str(p))

@@ -16,13 +16,12 @@ built; every error names the file (when there is one) and the key.
 from __future__ import annotations
 
 import math
-import tomllib
 from pathlib import Path
 from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from ..config import ConfigError, format_validation
+from ..config import ConfigError, builtin_config_path, format_validation, read_config_toml
 
 __all__ = [
     "ATM",
@@ -50,7 +49,6 @@ ATM = 101325.0
 #: the scenario name reserved for the rigid probe (paper scenario IV)
 RIGID_SCENARIO = "IV"
 
-_CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
 
 Vec2 = tuple[float, float]
 Vec3 = tuple[float, float, float]
@@ -345,11 +343,7 @@ def phantom_from_dict(data: dict[str, Any], source: str = "<dict>") -> PhantomCo
 
 def builtin_phantom_path(name: str = "phantom") -> Path:
     """Path of a phantom config shipped with the package (``phantom``)."""
-    p = _CONFIG_DIR / f"{name}.toml"
-    if not p.exists():
-        avail = ", ".join(sorted(q.stem for q in _CONFIG_DIR.glob("phantom*.toml")))
-        raise ConfigError(f"no built-in phantom named {name!r}; available: {avail}")
-    return p
+    return builtin_config_path(name, "phantom", "phantom*.toml")
 
 
 def load_phantom(path: str | Path = "phantom") -> PhantomConfig:
@@ -368,13 +362,5 @@ def load_phantom(path: str | Path = "phantom") -> PhantomConfig:
         physically impossible (a nodule outside the block, a negative modulus...);
         the message names the file and the key.
     """
-    p = Path(path)
-    if not p.exists() and p.suffix == "" and (_CONFIG_DIR / f"{p.name}.toml").exists():
-        p = _CONFIG_DIR / f"{p.name}.toml"
-    if not p.exists():
-        raise ConfigError(f"{path}: phantom config file not found")
-    try:
-        data = tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"{p}: not valid TOML: {err}") from None
+    data, p = read_config_toml(path, "phantom")
     return phantom_from_dict(data, str(p))
