@@ -32,9 +32,9 @@ from dataclasses import replace
 import numpy as np
 
 from .confidence import detection_scatter
+from .hump import depth_test, map_level, region_cells, surface_hump_at
 from .maps import build_maps
 from .settings import ImagingSettings
-from .stats import nanmean
 from .types import ALL_SCENARIOS, Maps, NoduleDetection, PairProfile, RunProfile, Source, sem_key
 
 __all__ = ["NoduleDetection", "detect_nodule", "detect_probe", "bootstrap_centre"]
@@ -73,16 +73,33 @@ def detect_nodule(kz_map: np.ndarray, x: np.ndarray, y: np.ndarray,
     fin = np.isfinite(K)
     if K.size == 0 or fin.sum() < 5:
         return _none(map_name, "no usable stiffness map (too few finite points)")
-    b = float(np.median(K[fin]))
-    mad = 1.4826 * float(np.median(np.abs(K[fin] - b)))
-    noise = mad
+    from scipy import ndimage
+
+    se_med = None
     if sem is not None:
         se = np.asarray(sem, float)
         if np.isfinite(se).any():
-            noise = max(noise, float(np.nanmedian(se)))
-    noise = max(noise, 1e-12 * max(abs(b), 1.0))
+            se_med = float(np.nanmedian(se))
+
+    def level(cells):
+        bb = float(np.median(K[cells]))
+        nn = 1.4826 * float(np.median(np.abs(K[cells] - bb)))
+        if se_med is not None:
+            nn = max(nn, se_med)
+        return bb, max(nn, 1e-12 * max(abs(bb), 1.0))
+
+    b, noise = level(fin)
     ip, ig = np.unravel_index(np.nanargmax(np.where(fin, K, -np.inf)), K.shape)
     peak_v = float(K[ip, ig])
+    # the background and its noise from outside the peak's region (grown by a row and
+    # by an eighth of the y span each way): a wide inclusion would otherwise lift the
+    # median and the spread of a map not much larger than itself
+    lab, _ = ndimage.label(fin & (K >= b + 0.5 * (peak_v - b)))
+    grow = max(1, K.shape[1] // 8)
+    near = ndimage.binary_dilation(lab == lab[ip, ig], np.ones((3, 2 * grow + 1), bool))
+    outside = fin & ~near
+    if outside.sum() >= max(5, fin.sum() // 4):
+        b, noise = level(outside)
     contrast = (peak_v - b) / abs(b) if b != 0 else math.inf
     z = (peak_v - b) / noise
     logistic = 1.0 / (1.0 + math.exp(-(z - sigma) / (0.25 * sigma)))
@@ -99,7 +116,6 @@ def detect_nodule(kz_map: np.ndarray, x: np.ndarray, y: np.ndarray,
         return _none(map_name, f"the maximum ({100 * contrast:.1f} %, {z:.1f} σ) lies on the "
                      f"edge of the scanned y_t range at {1e3 * y[ig]:.1f} mm: a trend, not a "
                      "localised nodule", confidence=logistic * 0.5, **common)
-    from scipy import ndimage
 
     half = b + 0.5 * (peak_v - b)
     above = fin & (K >= half)
@@ -192,36 +208,6 @@ def _detect_one(star: bool, src: Source, profiles: list[RunProfile],
                          map_name=mname)
 
 
-def _hump_at(maps: Maps, ename: str, y0: float, s: ImagingSettings) -> str | None:
-    """Does the surface map show a hump (a dip of the depth e) that explains a k_z rise
-    at ``y0``? Returns a description, or None."""
-    if ename not in maps.values or not np.isfinite(maps.values[ename]).any():
-        return None
-    E = maps.values[ename]
-    se = maps.values.get(sem_key(ename))
-    noise = float(np.nanmedian(se)) if se is not None and np.isfinite(se).any() else 0.0
-    base = float(np.nanmedian(E))
-    prof = nanmean(E, axis=0)  # over passes: humps are broad compared with the pass spacing
-    if not np.isfinite(prof).any():
-        return None
-    j = int(np.nanargmin(prof))
-    height = base - float(prof[j])
-    if height < max(s.hump_min_height, 3.0 * noise):
-        return None
-    inside = prof <= base - 0.5 * height
-    # contiguous half-height region around the dip
-    lo = j
-    while lo > 0 and inside[lo - 1]:
-        lo -= 1
-    hi = j
-    while hi < len(prof) - 1 and inside[hi + 1]:
-        hi += 1
-    half_width = 0.5 * (maps.y[hi] - maps.y[lo]) + s.grid_step
-    if abs(maps.y[j] - y0) > max(2e-3, half_width):
-        return None
-    return (f"the surface map shows a {1e3 * height:.2f} mm hump at y_t = {1e3 * maps.y[j]:.1f} mm")
-
-
 def detect_probe(profiles: list[RunProfile], pairs: list[PairProfile], maps: Maps,
                  s: ImagingSettings, src: Source | None = None
                  ) -> tuple[NoduleDetection, Source | None]:
@@ -299,7 +285,7 @@ def _policy(src: Source, flat: str, star: str, has, profiles, pairs, maps: Maps,
                            f"{b.z:.1f} σ, {1e3 * dy:+.1f} mm away); combined centre "
                            f"(x_t, y_t) = ({1e3 * cen[0]:.1f}, {1e3 * cen[1]:.1f}) mm")
     if a.detected:
-        hump = _hump_at(maps, ename, a.centre[1], s)
+        hump = surface_hump_at(maps, ename, a.centre[1], s)
         why = (f"k*_z peaks elsewhere ({1e3 * b.centre[1]:.1f} mm)" if b.detected
                else f"k*_z does not rise there ({b.z:.1f} σ)")
         return replace(a, detected=False, centre=None, extent=None, map_name=name,
@@ -315,36 +301,14 @@ def _policy(src: Source, flat: str, star: str, has, profiles, pairs, maps: Maps,
     return replace(a, map_name=name, reason=a.reason)
 
 
-def _region_cells(maps: Maps, n: NoduleDetection) -> np.ndarray:
-    """(P, G) bool: the cells of a detection's extent (rows within its x extent, or the
-    row nearest its centre; y within half its y extent)."""
-    x, y = np.asarray(maps.x, float), np.asarray(maps.y, float)
-    xc, yc = n.centre
-    ex, ey = n.extent
-    rows = np.abs(x - xc) <= (0.5 * ex if ex else 0.0)
-    if not rows.any():
-        rows = np.arange(len(x)) == int(np.nanargmin(np.abs(x - xc)))
-    return rows[:, None] & (np.abs(y - yc) <= 0.5 * ey)[None, :]
-
-
-def _level(V: np.ndarray, se: np.ndarray | None) -> tuple[float, float]:
-    """(background, noise) of a map as :func:`detect_nodule` takes them."""
-    fin = np.isfinite(V)
-    b = float(np.median(V[fin]))
-    noise = 1.4826 * float(np.median(np.abs(V[fin] - b)))
-    if se is not None and np.isfinite(se).any():
-        noise = max(noise, float(np.nanmedian(se)))
-    return b, max(noise, 1e-12 * max(abs(b), 1.0))
-
-
 def _ky_before(maps: Maps, ky_name: str, a: NoduleDetection, s: ImagingSettings):
     """The k_y peak before the k_z centre on the nodule's rows: (z, lead [m]); z = -inf
     when k_y has no peak there (still rising into the centre); None without a k_y map."""
     if ky_name not in maps.values or not np.isfinite(maps.values[ky_name]).any():
         return None
     Y = maps.values[ky_name]
-    b, noise = _level(Y, maps.values.get(sem_key(ky_name)))
-    cells = _region_cells(maps, a)
+    b, noise = map_level(Y, maps.values.get(sem_key(ky_name)))
+    cells = region_cells(maps, a)
     rows = np.flatnonzero(cells.any(1))
     y = np.asarray(maps.y, float)
     win = (y >= a.centre[1] - s.ky_lead_max) & (y < a.centre[1])
@@ -362,6 +326,34 @@ def _ky_before(maps: Maps, ky_name: str, a: NoduleDetection, s: ImagingSettings)
     return best if best is not None else (-math.inf, math.nan)
 
 
+def _kstar_verdict(a: NoduleDetection, src: Source, flat: str, star: str, maps: Maps,
+                   s: ImagingSettings) -> tuple[str, str]:
+    """The two-run k*_z hump test on detection ``a``'s region: ("stiff" | "hump" |
+    "inconclusive", a description). Over a hump k*_z rises as (1+η/δ)^0.5, a contrast
+    of at most (1+c)^(1/3) − 1 for a flat contrast c; its mean rise over the region
+    must clear that bound by twice its standard error (or stay below it by as much)."""
+    K, Ks = maps.values[flat], maps.values[star]
+    cells = region_cells(maps, a) & np.isfinite(K) & np.isfinite(Ks)
+    if not cells.any():
+        return "inconclusive", "k*_z has no value over it"
+    bf, _ = map_level(K, None)
+    bs, ns = map_level(Ks, maps.values.get(sem_key(star)))
+    cf = float(np.mean(K[cells])) / bf - 1.0
+    cs = float(np.mean(Ks[cells])) / bs - 1.0
+    hump_max = (1.0 + max(cf, 0.0)) ** (1.0 / 3.0) - 1.0
+    sig = ns / abs(bs)
+    what = (f"k*_z {'rises' if cs >= 0 else 'falls'} {100 * abs(cs):.0f} % ± "
+            f"{100 * sig:.0f} % over it where flat k_z rises {100 * cf:.0f} % (a hump "
+            f"gives at most {100 * hump_max:.0f} %, stiffer tissue about as much as k_z)")
+    if cs - 2.0 * sig > hump_max:
+        return "stiff", what + ": not a hump"
+    if cs < -2.0 * sig:
+        return "inconclusive", what + ": k*_z falls, which neither predicts"
+    if cs + 2.0 * sig <= hump_max:
+        return "hump", what + ": what a surface hump does"
+    return "inconclusive", what + ": too noisy to rule out a surface hump"
+
+
 def _paper_policy(src: Source, flat: str, star: str, has, profiles, pairs, maps: Maps,
                   s: ImagingSettings) -> NoduleDetection:
     """The paper's reading of its Fig. 9 (§III): k_z peaks almost on top of the nodule,
@@ -372,11 +364,13 @@ def _paper_policy(src: Source, flat: str, star: str, has, profiles, pairs, maps:
       ``ky_lead_max`` before that centre, on the region's rows — a rise of k_z alone is
       not the paper's signature;
     * the rise must not be a surface hump: a hump of height η over indentation δ raises
-      the flat k as (1+η/δ)^1.5 but the two-run ``k*_z`` only as (1+η/δ)^0.5 (a k*
-      contrast of at most (1+c)^(1/3) − 1 for a flat contrast c), stiffer tissue both
-      alike. Where a ``k*_z`` map exists, its mean rise over the region must exceed
-      that hump bound by twice its standard error; a k*_z too noisy for that, or one
-      that falls (which neither predicts), declines the detection and says why.
+      the flat k as (1+η/δ)^1.5, stiffer tissue about alike at every indentation. The
+      two-run ``k*_z`` rises only as (1+η/δ)^0.5 over a hump (:func:`_kstar_verdict`);
+      where it has no value over the region or is too noisy to decide (the sideways
+      push of the tip over a hard nodule leaves few same-point pairs there), the
+      continuum probe (``hump_test = depth``, the default) asks whether the rise holds
+      at the deepest scenario's indentation as at the shallowest
+      (:func:`.hump.depth_test`). Undecided declines the detection and says why.
     """
     a = _detect_one(False, src, profiles, pairs, maps, s)
     ky_name = src.key("ky")
@@ -390,35 +384,20 @@ def _paper_policy(src: Source, flat: str, star: str, has, profiles, pairs, maps:
                        reason=a.reason + f"; but the region is {1e3 * a.extent[1]:.1f} mm wide "
                        f"(< {1e3 * s.detection_min_extent:g} mm, narrower than the smoothing "
                        "makes any real feature): a spike, no nodule")
-    if has(star):
-        K, Ks = maps.values[flat], maps.values[star]
-        cells = _region_cells(maps, a) & np.isfinite(K) & np.isfinite(Ks)
-        if cells.any():
-            bf, _ = _level(K, None)
-            bs, ns = _level(Ks, maps.values.get(sem_key(star)))
-            cf = float(np.mean(K[cells])) / bf - 1.0
-            cs = float(np.mean(Ks[cells])) / bs - 1.0
-            # a hump on Hertzian tissue: k* contrast (1 + c)^(1/3) − 1 at most
-            hump_max = (1.0 + max(cf, 0.0)) ** (1.0 / 3.0) - 1.0
-            sig = ns / abs(bs)
-            what = (f"k*_z {'rises' if cs >= 0 else 'falls'} {100 * abs(cs):.0f} % ± "
-                    f"{100 * sig:.0f} % over it where flat k_z rises {100 * cf:.0f} % (a hump "
-                    f"gives at most {100 * hump_max:.0f} %, stiffer tissue about as much as k_z)")
-            if cs - 2.0 * sig <= hump_max:
-                hump = _hump_at(maps, src.key("e"), a.centre[1], s)
-                why = ("k*_z falls, which neither predicts: inconclusive" if cs < -2.0 * sig
-                       else "what a surface hump does" if cs + 2.0 * sig <= hump_max
-                       else "too noisy to rule out a surface hump")
-                return replace(a, detected=False, centre=None, extent=None,
-                               confidence=0.5 * a.confidence,
-                               reason=a.reason + f"; but {what}: {why}"
-                               + (f" ({hump})" if hump else "") + "; no nodule")
-            a = replace(a, reason=a.reason + f"; {what}: not a hump")
-        else:
-            return replace(a, detected=False, centre=None, extent=None,
-                           confidence=0.5 * a.confidence,
-                           reason=a.reason + "; but k*_z has no value over it: a surface hump "
-                           "cannot be ruled out; no nodule")
+    # a surface hump or stiffer tissue? k*_z decides where it can; the continuum
+    # probe's scenario depths where it cannot (hump_test = depth)
+    verdict, text = _kstar_verdict(a, src, flat, star, maps, s) if has(star) else (
+        "inconclusive", "there is no k*_z map")
+    if verdict == "inconclusive" and src is not Source.R and s.hump_test == "depth":
+        dt = depth_test(profiles, maps, src, a, s)
+        verdict, text = dt.verdict, f"{text}; {dt.text}"
+    if verdict != "stiff":
+        hump = surface_hump_at(maps, src.key("e"), a.centre[1], s) if verdict == "hump" else None
+        return replace(a, detected=False, centre=None, extent=None, confidence=0.5 * a.confidence,
+                       reason=a.reason + f"; but {text}" + (f" ({hump})" if hump else "")
+                       + ("; no nodule" if verdict == "hump" else
+                          ": a surface hump cannot be ruled out; no nodule"))
+    a = replace(a, reason=a.reason + f"; {text}")
     kyz = _ky_before(maps, ky_name, a, s)
     if kyz is None:
         return replace(a, detected=False, centre=None, extent=None,

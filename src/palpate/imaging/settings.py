@@ -195,6 +195,15 @@ class ImagingSettings(StrictModel):
     confirm_ratio: float = Field(0.6, ge=0, description="k*_z must rise at least this much "
                                  "of the flat k_z's rise (log contrasts) to confirm a nodule: "
                                  "1 for stiffer tissue, ~1/3 for a hump on Hertzian tissue")
+    hump_test: Literal["depth", "kstar"] = Field(
+        "depth", description="how the continuum probe tells a stiffer inclusion from a "
+        "surface hump (imaging/hump.py): depth = the flat k_z rise must hold at the deepest "
+        "scenario's indentation as at the shallowest (a hump's fades with depth); kstar = "
+        "the two-run k*_z must rise over the region (needs same-point pairs there)")
+    depth_ratio_min: float = Field(
+        0.5, gt=0, description="hump_test = depth: log(1+c_deep)/log(1+c_shallow) of the "
+        "scenarios' flat k_z rises needed to call a rise stiffer tissue (about 1; a hump's "
+        "rise fades with depth; 0.5 = the midpoint)")
     hump_min_height: float = Field(0.1e-3, ge=0, description="[m] smallest surface hump "
                                    "taken to explain a flat-k_z rise that k*_z does not share")
     ky_lead_max: float = Field(0.015, gt=0, description="[m] how far before the k_z peak a "
