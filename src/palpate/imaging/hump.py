@@ -115,6 +115,7 @@ def depth_test(profiles: list[RunProfile], maps: Maps, src: Source, det: NoduleD
     half = max(0.5 * det.extent[1], 2e-3)
     win = np.abs(y - yc) <= half
     rises: dict[str, tuple[float, float, float]] = {}
+    prec: dict[str, float] = {}  # 1 / variance of log(1 + c): (mean / noise)^2
     pi = _nearest_pass(cont, y, win, xc) if win.any() else None
     for sc in dict.fromkeys(r.run.scenario for r in cont if r.pass_index == pi):
         runs = [r for r in cont if r.pass_index == pi and r.run.scenario == sc]
@@ -130,6 +131,7 @@ def depth_test(profiles: list[RunProfile], maps: Maps, src: Source, det: NoduleD
         mean = float(np.nanmean(k[win]))
         d = float(np.nanmedian(np.concatenate([r.channels["d"] for r in runs])))
         rises[sc] = (d, mean / b - 1.0, (mean - b) / noise)
+        prec[sc] = (mean / noise) ** 2
     dp = max(rises, key=lambda k: rises[k][0]) if rises else None
     shallow = [k for k in rises if rises[k][0] <= SHALLOWER * rises[dp][0]] if dp else []
     if not shallow:
@@ -139,7 +141,7 @@ def depth_test(profiles: list[RunProfile], maps: Maps, src: Source, det: NoduleD
     d_d, c_d, z_d = rises[dp]
     # the shallower scenarios' log rises, weighted by their precision (the noisy,
     # barely touching scenario counts little)
-    w = {k: (rises[k][2] / max(rises[k][1], 1e-9)) ** 2 * (1.0 + rises[k][1]) ** 2 for k in shallow}
+    w = {k: prec[k] for k in shallow}
     tot = sum(w.values())
     L_s = sum(w[k] * math.log1p(max(rises[k][1], -0.99)) for k in shallow) / tot
     d_s = sum(w[k] * rises[k][0] for k in shallow) / tot
