@@ -77,7 +77,7 @@ def main(argv=None):
     # kernel signature; skipped if it has changed.
     s_k, batch_us = None, None
     try:
-        from palpate.rod.forward import forward_sample
+        from palpate.rod.forward import WORK_SIZE, forward_sample
 
         Pv = est._P
         bp, ch, oi = est._bp, est._ch, est._oi
@@ -86,6 +86,7 @@ def main(argv=None):
         mh, ms = np.empty(0), np.empty(0, dtype=np.int64)
         cnt = np.zeros(3, dtype=np.int64)
         y = np.empty(18)
+        work = np.empty(WORK_SIZE)
         n_k = min(n_stream, 20_000)
         dk = np.empty(n_k, dtype=np.int64)
         rtol, atol = float(DEFAULT_RTOL), float(DEFAULT_ATOL)
@@ -93,7 +94,7 @@ def main(argv=None):
             pi, wi = Ps[i], Ws[i]
             a = clock()
             forward_sample(Pv, bp, ch, oi, pi, wi, rtol, atol, contact, wrench, frame, shape, mh, ms,
-                           cnt, y)
+                           cnt, y, work)
             dk[i] = clock() - a
         s_k = stats_us(dk)
         estimate(rob, Ws[:2], Ps[:2])  # load the batch kernel first

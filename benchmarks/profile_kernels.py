@@ -22,7 +22,7 @@ from numba import njit  # noqa: E402
 
 import _common as cm  # noqa: E402
 from palpate.rod import model as M  # noqa: E402
-from palpate.rod.forward import forward_sample  # noqa: E402
+from palpate.rod.forward import WORK_SIZE, forward_sample  # noqa: E402
 from palpate.rod.integrators import integrate_adaptive  # noqa: E402
 from palpate.rod.params import breakpoints, pack_params  # noqa: E402
 
@@ -168,9 +168,10 @@ def _batch_time(P, bp, ch, oi, Pr, W, rtol, atol, counts):
     ms = np.empty(0, dtype=np.int64)
     cnt = np.zeros(3, dtype=np.int64)
     y = np.empty(18)
+    work = np.empty(WORK_SIZE)
     for i in range(Pr.shape[0]):
         forward_sample(P, bp, ch, oi, Pr[i], W[i], rtol, atol, contact, wrench, frame, shape, mh, ms,
-                       cnt, y)
+                       cnt, y, work)
         counts[i, 0] = cnt[0]
         counts[i, 1] = cnt[1]
         counts[i, 2] = cnt[2]

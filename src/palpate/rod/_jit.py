@@ -1,4 +1,4 @@
-"""The one compilation setting for every kernel in :mod:`palpate.rod`.
+"""The one compilation setting for every kernel in :mod:`palpate.rod`, and :func:`borrowed`.
 
 ``cache=True`` keeps compiled code on disk between runs (numba only notices edits
 to the kernel's own file: delete ``__pycache__/*.nb?`` after editing a dependency).
@@ -7,8 +7,31 @@ exception check on every division); failures are caught as non-finite state.
 """
 
 from numba import njit, prange  # noqa: F401 - prange is re-exported for the parallel kernel
+from numba.core import cgutils, types
+from numba.extending import intrinsic
 
 kernel = njit(cache=True, error_model="numpy")
 
 #: the same setting for the one multi-threaded kernel (numba ``prange``)
 parallel_kernel = njit(cache=True, error_model="numpy", parallel=True)
+
+
+@intrinsic
+def borrowed(typingctx, arr):
+    """The array ``arr`` without its reference count: same data, shape and strides.
+
+    Numba increments and decrements an array's reference count (an atomic operation)
+    whenever a compiled function receives it or makes a view of it; in the forward
+    kernel's inner loop that was ~40 % of the time. Views of a borrowed array, and
+    calls that take one, skip the count. Use it only inside a kernel, on an array
+    its caller keeps alive for the whole call, and never return or store it.
+    """
+    if not isinstance(arr, types.Array):
+        return None
+
+    def codegen(context, builder, signature, args):
+        ary = context.make_array(arr)(context, builder, value=args[0])
+        ary.meminfo = cgutils.get_null_value(ary.meminfo.type)
+        return ary._getvalue()
+
+    return arr(arr), codegen

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..config import RobotConfig
-from ._jit import kernel, parallel_kernel, prange
+from ._jit import borrowed, kernel, parallel_kernel, prange
 from .integrators import integrate_adaptive
 from .model import LAM_WORK, base_state, orthonormalize_frame, prepare_stretch, pressure_terms, tip_outputs
 from .params import L_M, breakpoints, pack_params
@@ -22,12 +22,17 @@ from .state import ST_BAD_INPUT, ST_OK, Status
 from .validate import as_samples, check_tolerances, copy_sample, shape_points_s
 
 __all__ = ["estimate", "Estimator", "EstimateResult", "SampleEstimate", "EstimationError",
-           "DEFAULT_RTOL", "DEFAULT_ATOL"]
+           "DEFAULT_RTOL", "DEFAULT_ATOL", "WORK_SIZE"]
 
 #: default relative tolerance of the error-controlled integration
 DEFAULT_RTOL = 1e-6
 #: default absolute tolerance (SI units of each state component)
 DEFAULT_ATOL = 1e-9
+
+
+#: size of the work array of :func:`forward_sample`: K (7, 18), ytmp, ynew (18,) each,
+#: pressure terms (3,), stretch work (LAM_WORK,)
+WORK_SIZE = 9 * 18 + 3 + LAM_WORK
 
 
 class EstimationError(RuntimeError):
@@ -42,26 +47,31 @@ def _first_step(P, rtol):
 
 @kernel
 def forward_sample(P, bp, chambered, out_index, p3, wb, rtol, atol,
-                   contact, wrench, frame, shape_out, mesh_h, mesh_seg, counters, y):
+                   contact, wrench, frame, shape_out, mesh_h, mesh_seg, counters, y, work):
     """One sample of the forward problem. Writes contact (3,), wrench (6,), frame (9,),
-    shape_out (M,3), the final state y (18,) and counters (3,); returns the status."""
+    shape_out (M,3), the final state y (18,) and counters (3,); returns the status.
+    ``work`` (WORK_SIZE,) is scratch space, reused from sample to sample."""
     for k in range(3):
         if not np.isfinite(p3[k]):
             return ST_BAD_INPUT
     for k in range(6):
         if not np.isfinite(wb[k]):
             return ST_BAD_INPUT
-    pk = np.empty(3)
-    pressure_terms(P, p3, pk)
-    base_state(P, wb, y)
-    lam_io = np.empty(LAM_WORK)
+    # the caller holds every array for the whole call: pass them on without reference counts
+    P = borrowed(P)
+    y = borrowed(y)
+    w = borrowed(work)
+    K = w[:126].reshape((7, 18))
+    ytmp = w[126:144]
+    ynew = w[144:162]
+    pk = w[162:165]
+    lam_io = w[165:165 + LAM_WORK]
+    pressure_terms(P, borrowed(p3), pk)
+    base_state(P, borrowed(wb), y)
     prepare_stretch(P, pk, y[12:15], lam_io)
-    K = np.empty((7, 18))
-    ytmp = np.empty(18)
-    ynew = np.empty(18)
-    st, _ = integrate_adaptive(P, bp, chambered, out_index, pk, y, rtol, atol,
-                               _first_step(P, rtol), shape_out, mesh_h, mesh_seg,
-                               counters, lam_io, K, ytmp, ynew)
+    st, _ = integrate_adaptive(P, borrowed(bp), borrowed(chambered), borrowed(out_index), pk, y, rtol, atol,
+                               _first_step(P, rtol), borrowed(shape_out), borrowed(mesh_h),
+                               borrowed(mesh_seg), borrowed(counters), lam_io, K, ytmp, ynew)
     if st != ST_OK:
         return st
     orthonormalize_frame(y)
@@ -84,10 +94,11 @@ def forward_batch(P, bp, chambered, out_index, pressures, wrenches, rtol, atol,
     mesh_seg = np.empty(0, dtype=np.int64)
     counters = np.zeros(3, dtype=np.int64)
     y = np.empty(18)
+    work = np.empty(WORK_SIZE)
     for i in range(n):
         st = forward_sample(P, bp, chambered, out_index, pressures[i], wrenches[i], rtol, atol,
                             contact[i], tip_wrench[i], frame[i], shape[i], mesh_h, mesh_seg,
-                            counters, y)
+                            counters, y, work)
         status[i] = st
         nsteps[i] = counters[0]
         if st != ST_OK:
@@ -113,10 +124,11 @@ def forward_batch_parallel(P, bp, chambered, out_index, pressures, wrenches, rto
         mesh_seg = np.empty(0, dtype=np.int64)
         counters = np.zeros(3, dtype=np.int64)
         y = np.empty(18)
+        work = np.empty(WORK_SIZE)
         for i in range(lo, hi):
             st = forward_sample(P, bp, chambered, out_index, pressures[i], wrenches[i], rtol, atol,
                                 contact[i], tip_wrench[i], frame[i], shape[i], mesh_h, mesh_seg,
-                                counters, y)
+                                counters, y, work)
             status[i] = st
             nsteps[i] = counters[0]
             if st != ST_OK:
@@ -287,6 +299,7 @@ class Estimator:
         self._mesh_seg = np.empty(0, dtype=np.int64)
         self._counters = np.zeros(3, dtype=np.int64)
         self._y = np.empty(18)
+        self._work = np.empty(WORK_SIZE)
         self._p = np.empty(3)
         self._w = np.empty(6)
         self.last_t: float | None = None
@@ -318,7 +331,7 @@ class Estimator:
         frame = np.empty(9)
         st = forward_sample(self._P, self._bp, self._ch, self._oi, self._p, self._w,
                             self.rtol, self.atol, contact, wrench, frame, self._shape,
-                            self._mesh_h, self._mesh_seg, self._counters, self._y)
+                            self._mesh_h, self._mesh_seg, self._counters, self._y, self._work)
         self.last_t = t
         if st != 0:
             contact[:] = np.nan

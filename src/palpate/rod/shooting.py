@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike
 
 from ..config import RobotConfig
 from ._jit import kernel
-from .forward import DEFAULT_ATOL, DEFAULT_RTOL, forward_sample
+from .forward import DEFAULT_ATOL, DEFAULT_RTOL, WORK_SIZE, forward_sample
 from .integrators import integrate_mesh
 from .model import LAM_WORK, base_state, orthonormalize_frame, prepare_stretch, pressure_terms, tip_outputs
 from .params import GX, GZ, L_B, L_C, L_COM, L_M, L_T, M_B, M_T, W_CAP, W_CH, breakpoints, pack_params
@@ -166,6 +166,7 @@ class _Problem:
         self.mesh_seg = np.empty(_MESH_MAX, dtype=np.int64)
         self.counters = np.zeros(3, dtype=np.int64)
         self.y = np.empty(18)
+        self.work = np.empty(WORK_SIZE)
         self.shape = np.empty((0, 3))
         self.deltas = np.array([_FD_FORCE] * 3 + [_FD_MOMENT] * 3)
         self.res_scale = np.array([1.0, 1.0, 1.0, 1.0 / self.L, 1.0 / self.L, 1.0 / self.L])
@@ -177,7 +178,7 @@ class _Problem:
         frame = np.empty(9)
         st = forward_sample(self.P, self.bp, self.ch, self.oi, p3, x, self.rtol, self.atol,
                             contact, wrench, frame, self.shape, self.mesh_h, self.mesh_seg,
-                            self.counters, self.y)
+                            self.counters, self.y, self.work)
         return st, contact, wrench, frame.reshape(3, 3), int(self.counters[0])
 
     def frozen(self, p3, x, nsteps):

@@ -34,7 +34,7 @@ from ..config import RobotConfig
 from ..io.columns import CONTACT_COLUMNS, STD_COLUMNS, TIP_LOAD_COLUMNS
 from ..noise import NoiseConfig
 from ._jit import kernel
-from .forward import DEFAULT_ATOL, DEFAULT_RTOL, forward_sample
+from .forward import DEFAULT_ATOL, DEFAULT_RTOL, WORK_SIZE, forward_sample
 from .integrators import dp_step
 from .model import LAM_WORK, base_state, orthonormalize_frame, prepare_stretch, pressure_terms, tip_outputs
 from .params import breakpoints, pack_params
@@ -141,10 +141,11 @@ def jacobian_batch(P, bp, chambered, out_index, pressures, wrenches, rtol, atol,
     v = np.empty(9)
     w = np.empty(9)
     d = np.empty(9)
+    work = np.empty(WORK_SIZE)
     for s in range(n):
         st = forward_sample(P, bp, chambered, out_index, pressures[s], wrenches[s], rtol, atol,
                             values[s, 0:3], values[s, 3:9], frame, shape, mesh_h, mesh_seg,
-                            counters, y)
+                            counters, y, work)
         status[s] = st
         nonlin[s] = np.nan
         if st != 0:
