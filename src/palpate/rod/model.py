@@ -73,9 +73,21 @@ def pressure_terms(P, p3, pk):
 
 
 @kernel
-def _areas(P, lam, chambered):
-    """(q, dq, a_p, da_p, a_m, da_m) at stretch lam (docs/model.md §3–§4)."""
-    if P[HYPER] > 0.5:
+def stretch_law(P, chambered):
+    """The stretch law of one piece type as a tuple of scalars (docs/model.md §3–§4):
+    (hyper, chamber rule, a0, cos²g, sin²g, A, E, beta), chamber rule 0 = no chambers,
+    1 = braided, 2 = plain. The inner loops take this instead of ``P``: no arrays, so
+    no reference counting, and the compiler can inline them."""
+    kind = 0.0
+    if chambered:
+        kind = 1.0 if P[HAS_BRAID] > 0.5 else 2.0
+    return (P[HYPER], kind, PI * P[R_P] * P[R_P], P[COS2G], P[SIN2G],
+            PI * (P[R_M2] * P[R_M2] - P[R_M1] * P[R_M1]), P[E_], P[STIFF])
+
+
+@kernel
+def _law_areas(law, lam):
+    if law[0] > 0.5:
         q = 1.0 / lam
         dq = -q * q
     else:
@@ -83,19 +95,40 @@ def _areas(P, lam, chambered):
         dq = 0.0
     ap = 0.0
     dap = 0.0
-    if chambered:
-        a0 = PI * P[R_P] * P[R_P]
-        if P[HAS_BRAID] > 0.5:
+    if law[1] > 0.5:
+        a0 = law[2]
+        if law[1] < 1.5:
             # r_p* = r_p sqrt(1 - lam^2 cos^2 g) / sin g
-            ap = a0 * (1.0 - lam * lam * P[COS2G]) / P[SIN2G]
-            dap = -2.0 * a0 * P[COS2G] * lam / P[SIN2G]
+            ap = a0 * (1.0 - lam * lam * law[3]) / law[4]
+            dap = -2.0 * a0 * law[3] * lam / law[4]
         else:
             ap = a0 * q
             dap = a0 * dq
-    A = PI * (P[R_M2] * P[R_M2] - P[R_M1] * P[R_M1])
+    A = law[5]
     am = A * q - 6.0 * ap
     dam = A * dq - 6.0 * dap
     return q, dq, ap, dap, am, dam
+
+
+@kernel
+def _areas(P, lam, chambered):
+    """(q, dq, a_p, da_p, a_m, da_m) at stretch lam (docs/model.md §3–§4)."""
+    return _law_areas(stretch_law(P, chambered), lam)
+
+
+@kernel
+def _law_residual(law, lam, N3, S):
+    q, dq, ap, dap, am, dam = _law_areas(law, lam)
+    E = law[6]
+    beta = law[7]
+    if beta != 0.0:  # optional strain-stiffening: E* times f = 1 + beta (lam - 1)^2
+        f = 1.0 + beta * (lam - 1.0) * (lam - 1.0)
+        q, dq = q * f, dq * f + q * 2.0 * beta * (lam - 1.0)
+    lhs = (lam - 1.0) * E * q * am
+    F = lhs - N3 - ap * S
+    dF = E * q * am + (lam - 1.0) * E * (dq * am + q * dam) - dap * S
+    scale = abs(lhs) + abs(N3) + abs(ap * S)
+    return F, dF, am, scale
 
 
 @kernel
@@ -105,16 +138,7 @@ def stretch_residual(P, lam, chambered, N3, S):
     Returns (F, dF/dlam, a_m, scale) with ``scale`` the size of the terms, for a
     relative tolerance.
     """
-    q, dq, ap, dap, am, dam = _areas(P, lam, chambered)
-    E = P[E_]
-    if P[STIFF] != 0.0:  # optional strain-stiffening: E* times f = 1 + beta (lam - 1)^2
-        f = 1.0 + P[STIFF] * (lam - 1.0) * (lam - 1.0)
-        q, dq = q * f, dq * f + q * 2.0 * P[STIFF] * (lam - 1.0)
-    lhs = (lam - 1.0) * E * q * am
-    F = lhs - N3 - ap * S
-    dF = E * q * am + (lam - 1.0) * E * (dq * am + q * dam) - dap * S
-    scale = abs(lhs) + abs(N3) + abs(ap * S)
-    return F, dF, am, scale
+    return _law_residual(stretch_law(P, chambered), lam, N3, S)
 
 
 @kernel
@@ -128,8 +152,9 @@ def _refine(P, chambered, N3, S, a, Fa, b, Fb, x0):
         x = a - Fa * (b - a) / (Fb - Fa)
         if not (a < x < b):
             x = 0.5 * (a + b)
+    law = stretch_law(P, chambered)
     for _ in range(100):
-        F, dF, am, scale = stretch_residual(P, x, chambered, N3, S)
+        F, dF, am, scale = _law_residual(law, x, N3, S)
         if abs(F) <= LAMBDA_RTOL * scale or F == 0.0:
             return x
         if (F < 0.0) == (Fa < 0.0):
@@ -233,8 +258,9 @@ def solve_stretch(P, chambered, N3, S, lam_guess):
     lo = P[LAM_LO]
     hi = P[LAM_HI]
     x = min(max(lam_guess, lo + 1e-9), hi - 1e-9)
+    law = stretch_law(P, chambered)
     for _ in range(12):
-        F, dF, am, scale = stretch_residual(P, x, chambered, N3, S)
+        F, dF, am, scale = _law_residual(law, x, N3, S)
         if abs(F) <= LAMBDA_RTOL * scale:
             break
         if dF == 0.0:
@@ -259,7 +285,8 @@ def solve_stretch(P, chambered, N3, S, lam_guess):
 
 @kernel
 def _scan_stretch(P, chambered, N3, S, lam_guess):
-    F1, _, _, _ = stretch_residual(P, 1.0, chambered, N3, S)
+    law = stretch_law(P, chambered)
+    F1, _, _, _ = _law_residual(law, 1.0, N3, S)
     if F1 == 0.0:
         return 1.0
     lo = P[LAM_LO]
@@ -284,7 +311,7 @@ def _scan_stretch(P, chambered, N3, S, lam_guess):
             if x <= xr:
                 go_r = False
             else:
-                F, _, am, _ = stretch_residual(P, x, chambered, N3, S)
+                F, _, am, _ = _law_residual(law, x, N3, S)
                 if am <= 0.0:
                     go_r = False
                 elif (F < 0.0) != (Fr < 0.0) or F == 0.0:
@@ -299,7 +326,7 @@ def _scan_stretch(P, chambered, N3, S, lam_guess):
             if x >= xl:
                 go_l = False
             else:
-                F, _, am, _ = stretch_residual(P, x, chambered, N3, S)
+                F, _, am, _ = _law_residual(law, x, N3, S)
                 if am <= 0.0:
                     go_l = False
                 elif (F < 0.0) != (Fl < 0.0) or F == 0.0:
@@ -321,12 +348,12 @@ LAM_WORK = 7
 
 
 @kernel
-def _newton_in_bracket(P, chambered, N3, S, x, lo, hi):
+def _newton_in_bracket(law, N3, S, x, lo, hi):
     """Root of the stretch equation in [lo, hi], where it is known to be the unique one."""
     if not (lo < x < hi):
         x = 0.5 * (lo + hi)
     for _ in range(100):
-        F, dF, am, scale = stretch_residual(P, x, chambered, N3, S)
+        F, dF, am, scale = _law_residual(law, x, N3, S)
         if abs(F) <= LAMBDA_RTOL * scale:
             return x
         if F < 0.0:
@@ -416,7 +443,7 @@ def rhs(P, chambered, pk, y, lam_io, dy):
     S = pk[0] if chambered else 0.0
     base = 1 if chambered else 4
     if lam_io.shape[0] >= LAM_WORK and lam_io[base] > 0.0 and abs(nl2) <= lam_io[base]:
-        lam = _newton_in_bracket(P, chambered, nl2, S, lam_io[0], lam_io[base + 1], lam_io[base + 2])
+        lam = _newton_in_bracket(stretch_law(P, chambered), nl2, S, lam_io[0], lam_io[base + 1], lam_io[base + 2])
     else:
         lam = solve_stretch(P, chambered, nl2, S, lam_io[0])
     if lam < 0.0:
