@@ -63,7 +63,7 @@ def _time_bracket(P, ch, N3, S, G, LW, reps):
         for i in range(N3.shape[0]):
             b = 1 if ch[i] else 4
             acc += M._newton_in_bracket(M.stretch_law(P, ch[i]), N3[i], S[i], G[i], LW[i, b + 1],
-                                           LW[i, b + 2])
+                                           LW[i, b + 2])[0]
     return acc
 
 

@@ -343,19 +343,25 @@ def _scan_stretch(P, chambered, N3, S, lam_guess):
     return -1.0
 
 
-#: size of the stretch work array: [guess, (certified, lo, hi) chambered, (certified, lo, hi) cap]
-LAM_WORK = 7
+#: size of the stretch work array: [guess, (certified, lo, hi) chambered, (certified, lo, hi) cap,
+#: (piece type, N3, dF/dlam) of the last bracketed solve, for the next warm start]
+LAM_WORK = 10
+#: slot of the piece type of the last bracketed solve (-1: none) in the stretch work array
+LAM_LAST = 7
 
 
 @kernel
 def _newton_in_bracket(law, N3, S, x, lo, hi):
-    """Root of the stretch equation in [lo, hi], where it is known to be the unique one."""
+    """Root of the stretch equation in [lo, hi], where it is known to be the unique one.
+
+    Returns (root, dF/dlam at the last point evaluated)."""
     if not (lo < x < hi):
         x = 0.5 * (lo + hi)
+    dF = 0.0
     for _ in range(100):
         F, dF, am, scale = _law_residual(law, x, N3, S)
         if abs(F) <= LAMBDA_RTOL * scale:
-            return x
+            return x, dF
         if F < 0.0:
             lo = x
         else:
@@ -364,9 +370,9 @@ def _newton_in_bracket(law, N3, S, x, lo, hi):
         if not (lo < xn < hi):
             xn = 0.5 * (lo + hi)
         if hi - lo <= 4e-16 * x:
-            return xn
+            return xn, dF
         x = xn
-    return x
+    return x, dF
 
 
 @kernel
@@ -382,6 +388,7 @@ def prepare_stretch(P, pk, n0, lam_work):
     Uncertified piece types fall back to the full search. ``lam_work`` (LAM_WORK,).
     """
     lam_work[0] = 1.0
+    lam_work[LAM_LAST] = -1.0
     nmax = math.sqrt(n0[0] * n0[0] + n0[1] * n0[1] + n0[2] * n0[2])
     g = math.sqrt(P[GX] * P[GX] + P[GY] * P[GY] + P[GZ] * P[GZ])
     from_w = max(P[W_CH], P[W_CAP]) * P[L_M] * g
@@ -443,9 +450,18 @@ def rhs(P, chambered, pk, y, lam_io, dy):
     S = pk[0] if chambered else 0.0
     base = 1 if chambered else 4
     if lam_io.shape[0] >= LAM_WORK and lam_io[base] > 0.0 and abs(nl2) <= lam_io[base]:
-        lam = _newton_in_bracket(stretch_law(P, chambered), nl2, S, lam_io[0], lam_io[base + 1], lam_io[base + 2])
+        guess = lam_io[0]
+        if lam_io[LAM_LAST] == chambered:
+            # first-order predictor along the root: dlam/dN3 = 1 / (dF/dlam)
+            guess += (nl2 - lam_io[LAM_LAST + 1]) / lam_io[LAM_LAST + 2]
+        lam, dF = _newton_in_bracket(stretch_law(P, chambered), nl2, S, guess, lam_io[base + 1], lam_io[base + 2])
+        lam_io[LAM_LAST] = chambered
+        lam_io[LAM_LAST + 1] = nl2
+        lam_io[LAM_LAST + 2] = dF
     else:
         lam = solve_stretch(P, chambered, nl2, S, lam_io[0])
+        if lam_io.shape[0] >= LAM_WORK:
+            lam_io[LAM_LAST] = -1.0
     if lam < 0.0:
         return ST_NO_STRETCH_ROOT
     lam_io[0] = lam
