@@ -15,8 +15,17 @@ from .errors import EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, EXIT_USER_ERROR, prin
 __all__ = ["main", "build_parser"]
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The ``palpate`` argument parser with all subcommands."""
+def _command_of(argv: Sequence[str]) -> str | None:
+    """The module of the command that ``argv`` names (its first word), or None."""
+    if not argv or argv[0].startswith("-"):
+        return None
+    name = argv[0].replace("-", "_")
+    return name if name in COMMANDS else None
+
+
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The ``palpate`` argument parser with all subcommands, or with only the command
+    module ``only`` (a command's start-up then imports nothing the others need)."""
     parser = argparse.ArgumentParser(
         prog="palpate",
         description=(
@@ -26,7 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"palpate {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMANDS:
+    for name in COMMANDS if only is None else (only,):
         mod = importlib.import_module(f"palpate.app.{name}")
         p = sub.add_parser(mod.NAME, help=mod.HELP, description=getattr(mod, "DESCRIPTION", None))
         mod.configure(p)
@@ -37,7 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit code (table in :mod:`palpate.app.cli.errors`)."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    parser = build_parser()
+    parser = build_parser(_command_of(argv))
     try:
         args = parser.parse_args(protect_negative_numbers(argv))
     except SystemExit as exc:  # --help, --version, usage errors
