@@ -278,18 +278,19 @@ def estimate_file(run_path: str | Path, out_path: str | Path | None,
                                   lag=smooth_lag, covariance_path=covariance_path, force=force,
                                   rtol=rtol, atol=atol, chunk_size=chunk_size)
 
-    codes, counts = np.unique(res.status, return_counts=True)
+    codes, inverse, counts = np.unique(res.status, return_inverse=True, return_counts=True)
     names = {int(c): status_name(int(c)) for c in codes}
     if out_path is not None:
         write_estimate(
             out_path, run.t, res.contact, res.tip_wrench, res.status,
-            status_names=[names[int(c)] for c in res.status],
+            status_names=names,
             tip_frame=res.tip_frame if tip_frame else None,
             extra=extra, force=force)
     if shape_path is not None:
         write_shape(shape_path, res.shape_s, res.shape, t=run.t, status=res.status, force=force)
+    row_names = np.array([names[int(c)] for c in codes])[inverse.reshape(-1)]
     notes = list(run.notes) + warn_pressure_units(
-        run.pressures[run.valid], [names[int(c)] for c in res.status[run.valid]],
+        run.pressures[run.valid], row_names[run.valid],
         unit=pressure_unit, source=str(run_path))
     return EstimateSummary(
         n_samples=run.n_samples,

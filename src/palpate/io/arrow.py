@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["is_parquet", "ArrowColumns", "fast_csv", "read_csv_strings", "read_parquet", "to_float",
-           "write_arrow_table"]
+           "labels_column", "write_arrow_table"]
 
 _STRUCTURAL = r'[,"\r\n]'
 
@@ -171,6 +171,21 @@ def to_float(column) -> np.ndarray | None:
     except (pa.ArrowInvalid, pa.ArrowNotImplementedError, pa.ArrowTypeError):
         return None
     return np.asarray(out.to_numpy(zero_copy_only=False), dtype=np.float64)
+
+
+def labels_column(codes: np.ndarray, labels: Mapping[int, str]):
+    """A string column ``labels[codes[i]]``, built in C (a dictionary array cast to strings):
+    one Python string per distinct code, not one per row."""
+    import pyarrow as pa
+
+    codes = np.asarray(codes).reshape(-1).astype(np.int64, copy=False)
+    keys = np.array(sorted(labels), dtype=np.int64)
+    index = np.searchsorted(keys, codes)
+    if codes.size and (index.max() >= keys.size or np.any(keys[np.minimum(index, keys.size - 1)] != codes)):
+        missing = sorted(set(np.unique(codes).tolist()) - set(keys.tolist()))
+        raise ValueError(f"no label for code(s) {missing[:5]}")
+    names = pa.array([labels[int(k)] for k in keys], type=pa.string())
+    return pa.DictionaryArray.from_arrays(pa.array(index.astype(np.int32)), names).cast(pa.string())
 
 
 def _arrow_column(name: str, values):

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .arrow import labels_column
 from .atomic import write_bytes_atomic
 from .columns import CONTACT_COLUMNS, ESTIMATE_COLUMNS, TIP_FRAME_COLUMNS, TIP_LOAD_COLUMNS
 from .errors import RowProblem, RunFileError
@@ -72,7 +73,7 @@ class EstimateTable:
 
 
 def write_estimate(path: str | Path, t, contact, tip_wrench, status, *,
-                   status_names: Sequence[str] | None = None, tip_frame=None,
+                   status_names: Sequence[str] | Mapping[int, str] | None = None, tip_frame=None,
                    extra: Mapping[str, object] | None = None, force: bool = False) -> Path:
     """Write an estimator output CSV, atomically and never over an existing file unless ``force``.
 
@@ -88,8 +89,9 @@ def write_estimate(path: str | Path, t, contact, tip_wrench, status, *,
         Tip load ``[F_t (N), M_t (N·m)]``, base frame, moment about c.
     status : (N,) int
         Status codes.
-    status_names : (N,) str, optional
-        Written as a ``status_name`` column.
+    status_names : (N,) str, or a mapping status code -> name, optional
+        Written as a ``status_name`` column (with a mapping: the name of each row's code,
+        made without one Python string per row).
     tip_frame : (N, 3, 3) float, optional
         R(l_m), written as ``r11 … r33`` (row-major).
     extra
@@ -112,7 +114,9 @@ def write_estimate(path: str | Path, t, contact, tip_wrench, status, *,
     cols.update({name: c[:, k] for k, name in enumerate(CONTACT_COLUMNS)})
     cols.update({name: w[:, k] for k, name in enumerate(TIP_LOAD_COLUMNS)})
     cols["status"] = st
-    if status_names is not None:
+    if isinstance(status_names, Mapping):
+        cols[STATUS_NAME_COLUMN] = labels_column(st, status_names)
+    elif status_names is not None:
         cols[STATUS_NAME_COLUMN] = [str(s) for s in status_names]
     if tip_frame is not None:
         r = np.asarray(tip_frame, dtype=float).reshape(n, 9)

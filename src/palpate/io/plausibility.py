@@ -55,7 +55,7 @@ def check_pressure_units(pressures: np.ndarray, status_names: Sequence[str] | No
                 "so the estimates are probably wrong. Was the file in atm, bar or kPa? "
                 "Give its pressure unit")
     if status_names is not None and len(status_names):
-        names = np.asarray(list(status_names), dtype=object)
+        names = np.asarray(status_names)  # an array as it is; a list becomes one
         n_root = int(np.count_nonzero(names == "no_stretch_root"))
         if n_root >= MOSTLY * len(names) and n_root > 0:
             top = float(np.max(np.abs(p))) if p.size else float("nan")
