@@ -12,6 +12,10 @@ from numba.extending import intrinsic
 
 kernel = njit(cache=True, error_model="numpy")
 
+#: the setting for the kernels of the integrator's inner loop, which allocate nothing:
+#: without numba's runtime (NRT) they make no reference-count calls at all
+inner_kernel = njit(cache=True, error_model="numpy", _nrt=False)
+
 #: the same setting for the one multi-threaded kernel (numba ``prange``)
 parallel_kernel = njit(cache=True, error_model="numpy", parallel=True)
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._jit import kernel
+from ._jit import inner_kernel, kernel
 from .model import rhs
 from .state import ST_MAX_STEPS, ST_NON_FINITE, ST_OK, ST_STEP_UNDERFLOW
 
@@ -59,7 +59,7 @@ MAX_STEPS = 100_000
 TURN_PER_STEP = 0.15
 
 
-@kernel
+@inner_kernel
 def dp_step(P, chambered, pk, y, h, K, have_k0, lam_io, ytmp, ynew):
     """One Dormand–Prince step of size h from y. Fills K[0..6] and ynew.
 
@@ -108,7 +108,7 @@ def dp_step(P, chambered, pk, y, h, K, have_k0, lam_io, ytmp, ynew):
 
 
 
-@kernel
+@inner_kernel
 def _error_norm(y, ynew, K, h, rtol, atol):
     k0 = K[0]
     k2 = K[2]
@@ -124,14 +124,14 @@ def _error_norm(y, ynew, K, h, rtol, atol):
     return np.sqrt(acc / NY)
 
 
-@kernel
+@inner_kernel
 def _count(counters, nacc, nrej, nfev):
     counters[0] = nacc
     counters[1] = nrej
     counters[2] = nfev
 
 
-@kernel
+@inner_kernel
 def integrate_adaptive(P, bp, chambered, out_index, pk, y, rtol, atol, h0, shape_out,
                        mesh_h, mesh_seg, counters, lam_io, K, ytmp, ynew):
     """Integrate y in place over the pieces ``bp`` with error control.

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from ._jit import kernel
+from ._jit import inner_kernel, kernel
 from .params import (
     COS2G,
     COS_PSI,
@@ -350,7 +350,7 @@ LAM_WORK = 10
 LAM_LAST = 7
 
 
-@kernel
+@inner_kernel
 def _newton_in_bracket(law, N3, S, x, lo, hi):
     """Root of the stretch equation in [lo, hi], where it is known to be the unique one.
 
@@ -421,7 +421,7 @@ def prepare_stretch(P, pk, n0, lam_work):
         lam_work[base + 2] = lb
 
 
-@kernel
+@inner_kernel
 def rhs(P, chambered, pk, y, lam_io, dy):
     """Right-hand side dy/ds of docs/model.md §2 (paper Eq. 1–3) at one point.
 
