@@ -114,3 +114,27 @@ def test_fast_and_exact_readers_agree_on_errors(tmp_path):
     assert (e1.value.row, e1.value.column) == (e2.value.row, e2.value.column) == (4, "p2")
     assert e1.value.line == 5 and e2.value.line == 6
     assert "expected a number, got 'x'" in str(e1.value)
+
+
+@pytest.mark.parametrize("n", [999, 1000, 1001, 2500])
+def test_csv_in_blocks_is_byte_identical_to_one_write(tmp_path, monkeypatch, n):
+    # large tables are formatted in blocks on several threads; the bytes must not change
+    import io
+
+    import pyarrow as pa
+    import pyarrow.csv as pcsv
+
+    import palpate.io.arrow as arrow
+
+    monkeypatch.setattr(arrow, "CSV_BLOCK_ROWS", 1000)
+    monkeypatch.setattr("os.cpu_count", lambda: 3)  # several threads even on a one-core machine
+    rng = np.random.default_rng(n)
+    cols = {"t": rng.normal(size=n), "k": rng.integers(-5, 5, n),
+            "s": np.array(["ok", "a,b", 'q"x'])[rng.integers(0, 3, n)]}
+    buf = io.BytesIO()
+    arrow.write_arrow_table(buf, cols, parquet=False)
+    table = pa.table({k: arrow._arrow_column(k, v) for k, v in cols.items()})
+    one = pa.BufferOutputStream()
+    pcsv.write_csv(table, one, pcsv.WriteOptions(include_header=False, quoting_style="needed"))
+    assert buf.getvalue() == b"t,k,s\n" + one.getvalue().to_pybytes()
+    assert buf.getvalue().count(b"\n") == n + 1

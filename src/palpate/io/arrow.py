@@ -24,6 +24,8 @@ __all__ = ["is_parquet", "ArrowColumns", "fast_csv", "read_csv_strings", "read_p
            "labels_column", "write_arrow_table"]
 
 _STRUCTURAL = r'[,"\r\n]'
+#: rows per block of a CSV written on several threads (each block formatted apart, in order)
+CSV_BLOCK_ROWS = 65_536
 
 
 class ArrowColumns(Mapping):
@@ -232,5 +234,38 @@ def write_arrow_table(f, columns: Mapping[str, object], *, parquet: bool) -> Non
         return
     needs_quotes = any(pa.types.is_string(a.type) and pc.any(pc.match_substring_regex(a, _STRUCTURAL)).as_py()
                        for a in table.columns)
-    pcsv.write_csv(table, f, pcsv.WriteOptions(include_header=False,
-                                               quoting_style="needed" if needs_quotes else "none"))
+    options = pcsv.WriteOptions(include_header=False, quoting_style="needed" if needs_quotes else "none")
+    _write_csv_blocks(table, f, options)
+
+
+def _write_csv_blocks(table, f, options) -> None:
+    """CSV rows of ``table`` to ``f``. Formatting floats is most of the time and pyarrow
+    does it on one thread: large tables are cut into blocks formatted on all cores
+    (pyarrow releases the GIL) and written in order, the same bytes as one call."""
+    import os
+
+    import pyarrow as pa
+    import pyarrow.csv as pcsv
+
+    n = table.num_rows
+    threads = min(os.cpu_count() or 1, -(-n // CSV_BLOCK_ROWS))
+    if threads < 2:
+        pcsv.write_csv(table, f, options)
+        return
+    from concurrent.futures import ThreadPoolExecutor
+
+    def block(start: int):
+        sink = pa.BufferOutputStream()
+        pcsv.write_csv(table.slice(start, CSV_BLOCK_ROWS), sink, options)
+        return sink.getvalue()
+
+    with ThreadPoolExecutor(threads) as pool:
+        # at most a few blocks wait in memory: submit ahead by the number of threads
+        starts = iter(range(0, n, CSV_BLOCK_ROWS))
+        pending = [pool.submit(block, s) for _, s in zip(range(2 * threads), starts)]
+        while pending:
+            buf = pending.pop(0).result()
+            nxt = next(starts, None)
+            if nxt is not None:
+                pending.append(pool.submit(block, nxt))
+            f.write(buf)
