@@ -10,8 +10,12 @@ layout: :mod:`palpate.rod.state`.
 - the digital twin and imaging: :mod:`palpate.sim`, :mod:`palpate.imaging`
 """
 
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING
+
 from ._version import __version__
-from .app.estimate import estimate_file
 from .config import ConfigError, RobotConfig, builtin_robot_path, load_robot, robot_from_dict
 from .io import (
                  OutputExistsError,
@@ -23,20 +27,46 @@ from .io import (
                  write_run,
                  write_shape,
 )
-from .rod import (
-                 EstimateResult,
-                 EstimationError,
-                 Estimator,
-                 SampleEstimate,
-                 ShootingError,
-                 ShootResult,
-                 Status,
-                 estimate,
-                 solve,
-                 tip_sensor_reading,
-                 tip_wrench_from_sensor,
-)
 from .units import UnitError, from_pascal, parse_pressure, to_pascal
+
+# the core loads numba: its names load on first use (PEP 562), so that importing
+# palpate, or starting a command, does not wait for the kernels
+_LAZY = {
+    "estimate_file": ".app.estimate",
+    **dict.fromkeys(("EstimateResult", "EstimationError", "Estimator", "SampleEstimate", "ShootingError",
+                     "ShootResult", "Status", "estimate", "solve", "tip_sensor_reading",
+                     "tip_wrench_from_sensor"), ".rod"),
+}
+
+if TYPE_CHECKING:
+    from .app.estimate import estimate_file
+    from .rod import (
+                     EstimateResult,
+                     EstimationError,
+                     Estimator,
+                     SampleEstimate,
+                     ShootingError,
+                     ShootResult,
+                     Status,
+                     estimate,
+                     solve,
+                     tip_sensor_reading,
+                     tip_wrench_from_sensor,
+    )
+
+
+def __getattr__(name: str):
+    where = _LAZY.get(name)
+    if where is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(where, __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __all__ = [
     "__version__",

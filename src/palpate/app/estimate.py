@@ -65,7 +65,8 @@ class EstimateSummary:
     problems
         Text of each bad-input problem (``skip_bad_rows``), in file order.
     startup_time
-        Time of the warm-up call that loads the compiled kernel [s] (0 without warm-up).
+        Time of the warm-up call that loads the compiled kernel [s] (0 without warm-up);
+        :func:`estimate_file` reads the run file meanwhile.
     warnings
         Notes of the reader (empty spreadsheet rows skipped) and plausibility warnings
         about the input (a wrong pressure unit), the latter also issued as
@@ -186,6 +187,15 @@ def estimate_run(run: RunData, robot: RobotConfig | str | Path = "stiff-flop", *
                        time.perf_counter() - t0, startup)
 
 
+def _load_kernel(robot: RobotConfig) -> None:
+    """Import and load the compiled batch kernel (the multi-threaded one where a run uses
+    it) by estimating a throw-away batch."""
+    from .. import rod
+    from ..rod.forward import PARALLEL_MIN_SAMPLES as n
+
+    rod.estimate(robot, np.zeros((n, 6)), np.zeros((n, 3)))
+
+
 def status_name(code: int) -> str:
     """Lower-case name of a status code (``"ok"``, ``"bad_input"``, …)."""
     from ..rod import Status
@@ -232,8 +242,11 @@ def estimate_file(run_path: str | Path, out_path: str | Path | None,
         estimator columns (a clashing name gets an ``input_`` prefix).
     tip_frame
         Add the tip frame R(l_m) as columns ``r11 … r33``.
-    chunk_size, progress, warm_up
+    chunk_size, progress
         See :func:`estimate_run`.
+    warm_up
+        Load the compiled kernel first, while the run file is read (on another thread),
+        and time that as ``startup_time``.
     uncertainty, covariance_path, smoothing, smooth_lag
         Add the σ columns (:data:`palpate.io.columns.UNCERTAINTY_COLUMNS`); write the
         per-sample covariance as Parquet (:mod:`palpate.io.covariance`); smooth the
@@ -268,10 +281,23 @@ def estimate_file(run_path: str | Path, out_path: str | Path | None,
         if shape_points < 2:
             raise ValueError(f"shape_points must be at least 2, got {shape_points}")
     robot = _resolve_robot(robot)
-    run = read_run(run_path, skip_bad_rows=skip_bad_rows, pressure_unit=pressure_unit)
+    preload = 0.0
+    if warm_up:
+        # pyarrow parses the file without the GIL: read it while numba loads the kernel
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(1) as pool:
+            reading = pool.submit(read_run, run_path, skip_bad_rows=skip_bad_rows, pressure_unit=pressure_unit)
+            t_up = time.perf_counter()
+            _load_kernel(robot)
+            preload = time.perf_counter() - t_up
+            run = reading.result()
+    else:
+        run = read_run(run_path, skip_bad_rows=skip_bad_rows, pressure_unit=pressure_unit)
     res = estimate_run(run, robot, rtol=rtol, atol=atol,
                        shape_points=shape_points if shape_path is not None else 0,
-                       chunk_size=chunk_size, progress=progress, warm_up=warm_up)
+                       chunk_size=chunk_size, progress=progress)
+    res.startup_time += preload
     extra = run.passthrough() if keep_columns else None
     if uncertainty or smoothing != "none" or covariance_path is not None:
         extra = apply_uncertainty(run, robot, res, extra, uncertainty=uncertainty, smoothing=smoothing,
@@ -331,8 +357,8 @@ def apply_uncertainty(run: RunData, robot: RobotConfig, res, extra, *, uncertain
 # --------------------------------------------------------------------------- command
 
 def configure(p: argparse.ArgumentParser) -> None:
-    from ..filtering.estimates import DEFAULT_LAG, SMOOTHING_METHODS
-    from ..rod import DEFAULT_ATOL, DEFAULT_RTOL
+    from ..filtering.kalman import DEFAULT_LAG, SMOOTHING_METHODS
+    from ..rod.tolerances import DEFAULT_ATOL, DEFAULT_RTOL
 
     p.add_argument("run", metavar="RUN.csv", help="run file (CSV with a header row)")
     p.add_argument("--robot", default="stiff-flop", metavar="ROBOT", help=ROBOT_HELP)

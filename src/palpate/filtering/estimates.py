@@ -10,13 +10,10 @@ from __future__ import annotations
 import numpy as np
 
 from ..rod.uncertainty import Uncertainty
-from .kalman import process_noise_for_lag, smooth
+from .kalman import DEFAULT_LAG, SMOOTHING_METHODS, process_noise_for_lag, smooth
 
 __all__ = ["smooth_estimates", "DEFAULT_LAG", "SMOOTHING_METHODS"]
 
-#: default ramp lag of the causal filter [samples]: that of a 25-sample moving average
-DEFAULT_LAG = 12.0
-SMOOTHING_METHODS = ("none", "kalman", "rts")
 
 
 def smooth_estimates(t, unc: Uncertainty, method: str, lag: float = DEFAULT_LAG

@@ -26,7 +26,12 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["SmoothResult", "kalman_filter", "rts_smoother", "smooth", "steady_state_gain",
-           "process_noise_for_lag", "lag_of_gain", "StreamingKalman"]
+           "process_noise_for_lag", "lag_of_gain", "StreamingKalman", "DEFAULT_LAG", "SMOOTHING_METHODS"]
+
+#: default ramp lag of the causal filter [samples]: that of a 25-sample moving average
+DEFAULT_LAG = 12.0
+#: the ways to smooth a run's estimates over time (``none``, causal ``kalman``, offline ``rts``)
+SMOOTHING_METHODS = ("none", "kalman", "rts")
 
 
 @dataclass(frozen=True)

@@ -19,15 +19,12 @@ from .integrators import integrate_adaptive
 from .model import LAM_WORK, base_state, orthonormalize_frame, prepare_stretch, pressure_terms, tip_outputs
 from .params import L_M, breakpoints, pack_params
 from .state import ST_BAD_INPUT, ST_OK, Status
+from .tolerances import DEFAULT_ATOL, DEFAULT_RTOL
 from .validate import as_samples, check_tolerances, copy_sample, shape_points_s
 
 __all__ = ["estimate", "Estimator", "EstimateResult", "SampleEstimate", "EstimationError",
            "DEFAULT_RTOL", "DEFAULT_ATOL", "WORK_SIZE"]
 
-#: default relative tolerance of the error-controlled integration
-DEFAULT_RTOL = 1e-6
-#: default absolute tolerance (SI units of each state component)
-DEFAULT_ATOL = 1e-9
 
 
 #: size of the work array of :func:`forward_sample`: K (7, 18), ytmp, ynew (18,) each,

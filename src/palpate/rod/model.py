@@ -104,9 +104,8 @@ def _law_areas(law, lam):
         else:
             ap = a0 * q
             dap = a0 * dq
-    A = law[5]
-    am = A * q - 6.0 * ap
-    dam = A * dq - 6.0 * dap
+    am = law[5] * q - 6.0 * ap  # law[5] = A
+    dam = law[5] * dq - 6.0 * dap
     return q, dq, ap, dap, am, dam
 
 
@@ -352,9 +351,8 @@ LAM_LAST = 7
 
 @inner_kernel
 def _newton_in_bracket(law, N3, S, x, lo, hi):
-    """Root of the stretch equation in [lo, hi], where it is known to be the unique one.
-
-    Returns (root, dF/dlam at the last point evaluated)."""
+    """Root of the stretch equation in [lo, hi], where it is known to be the unique one,
+    and dF/dlam at the last point evaluated."""
     if not (lo < x < hi):
         x = 0.5 * (lo + hi)
     dF = 0.0
