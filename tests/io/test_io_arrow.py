@@ -138,3 +138,15 @@ def test_csv_in_blocks_is_byte_identical_to_one_write(tmp_path, monkeypatch, n):
     pcsv.write_csv(table, one, pcsv.WriteOptions(include_header=False, quoting_style="needed"))
     assert buf.getvalue() == b"t,k,s\n" + one.getvalue().to_pybytes()
     assert buf.getvalue().count(b"\n") == n + 1
+
+
+def test_labels_column_names_each_row_and_rejects_unknown_codes():
+    from palpate.io.arrow import labels_column
+
+    codes = np.array([2, 0, 0, 5, 2])
+    col = labels_column(codes, {0: "ok", 2: "no_stretch_root", 5: "bad_input"})
+    assert col.to_pylist() == ["no_stretch_root", "ok", "ok", "bad_input", "no_stretch_root"]
+    with pytest.raises(ValueError, match=r"\[3\]"):
+        labels_column(np.array([0, 3]), {0: "ok", 2: "x"})
+    with pytest.raises(ValueError, match=r"\[9\]"):
+        labels_column(np.array([9]), {0: "ok"})
