@@ -151,8 +151,11 @@ class SensorCalibration:
 
     def to_si(self, counts, out: np.ndarray | None = None) -> np.ndarray:
         """(6,) counts → (6,) base reading [N, N·m], base frame, about the base origin."""
-        w = np.empty(6) if out is None else out
         cf, ct = self.counts_per_force, self.counts_per_torque
+        if out is None and self._identity:  # the per-packet path: one array, no item stores
+            return np.array((counts[0] / cf, counts[1] / cf, counts[2] / cf,
+                             counts[3] / ct, counts[4] / ct, counts[5] / ct))
+        w = np.empty(6) if out is None else out
         w[0], w[1], w[2] = counts[0] / cf, counts[1] / cf, counts[2] / cf
         w[3], w[4], w[5] = counts[3] / ct, counts[4] / ct, counts[5] / ct
         if not self._identity:

@@ -7,13 +7,16 @@
 
 Arrival times are the kernel's receive timestamps (``SO_TIMESTAMPNS``, the
 ``time.time_ns`` clock) where the platform has them, else the time ``recv`` returned.
-Each F/T packet is paired with the latest pressure line that arrived before it.
+Each F/T packet is paired with the latest pressure line that arrived before it: one
+``poll`` waits on both sockets, so lines are parsed as they come, and the lines that
+came in the same wake-up as an F/T packet are read before it.
 """
 
 from __future__ import annotations
 
 import collections
 import math
+import select
 import socket
 import struct
 import sys
@@ -221,8 +224,8 @@ class PressureListener:
         try:
             if len(parts) != 4:
                 raise ValueError(f"expected 4 comma-separated fields, got {len(parts)}")
-            v = [float(x) for x in parts]
-            if not all(math.isfinite(x) for x in v):
+            t, a, b, c = map(float, parts)
+            if not (math.isfinite(t) and math.isfinite(a) and math.isfinite(b) and math.isfinite(c)):
                 raise ValueError("non-finite value")
         except ValueError as err:
             self.stats.malformed_lines += 1
@@ -230,7 +233,9 @@ class PressureListener:
             self.stats.note(f"malformed pressure line {line[:60]!r}: {err}")
             return
         self.stats.pressure_lines += 1
-        self.pending.append((arrival, np.array(v[1:]) * self.factor))
+        f = self.factor
+        # python floats times the factor: the same IEEE products as the numpy array would give
+        self.pending.append((arrival, np.array((a * f, b * f, c * f))))
 
     def latest_before(self, arrival_ns: int, current):
         """Pop lines that arrived by ``arrival_ns``; return the latest (or ``current``)."""
@@ -293,7 +298,16 @@ class NetFTSource:
         except OSError:
             s.close()
             raise
+        s.setblocking(False)
         self.sock = s
+        # one poll over both sockets: pressure lines are taken in while waiting for the
+        # F/T packet, not after it arrived
+        self._poll = select.poll()
+        self._poll.register(s.fileno(), select.POLLIN)
+        self._pfd = -1
+        if self.pressure is not None:
+            self._pfd = self.pressure.sock.fileno()
+            self._poll.register(self._pfd, select.POLLIN)
         self._sent_start = time.monotonic()
 
     #: resend the start request this often [s] until the first record arrives (a sensor
@@ -304,9 +318,11 @@ class NetFTSource:
         s = self.sock
         if s is None:
             raise RuntimeError("NetFTSource.read before open()")
-        deadline = time.monotonic() + timeout
+        clock = time.monotonic
+        deadline = clock() + timeout
+        poll, pfd = self._poll.poll, self._pfd
         while True:
-            now = time.monotonic()
+            now = clock()
             remaining = deadline - now
             if remaining <= 0:
                 return None
@@ -318,13 +334,18 @@ class NetFTSource:
                     except OSError:
                         pass
                 remaining = min(remaining, self.START_RETRY)
-            s.settimeout(remaining)
+            ft = False
+            for fd, _ in poll(math.ceil(remaining * 1000)):
+                if fd == pfd:
+                    self.pressure.drain()
+                else:
+                    ft = True
+            if not ft:
+                continue
             try:
                 data, arrival = _recv(s, 64)
-            except TimeoutError:
-                if self._t0 is None:
-                    continue
-                return None
+            except (BlockingIOError, InterruptedError):
+                continue
             except ConnectionRefusedError:  # nobody listens at the sensor address (yet)
                 time.sleep(min(remaining, 0.01))
                 continue
@@ -340,37 +361,45 @@ class NetFTSource:
         st.received += 1
         flags = self._pflags
         self._pflags = 0
-        outcome, gap = self.tracker.observe(rec[0])
         tr = self.tracker
-        st.lost, st.duplicates, st.reordered = tr.lost, tr.duplicates, tr.reordered
+        outcome, gap = tr.observe(rec[0])
         estimate = True
-        if gap:
-            flags |= Flag.LOST_BEFORE
-        if outcome == SEQ_DUPLICATE:
-            flags |= Flag.DUPLICATE
-            estimate = False
-        elif outcome == SEQ_LATE:
-            flags |= Flag.LATE
+        if gap or outcome:
+            st.lost, st.duplicates, st.reordered = tr.lost, tr.duplicates, tr.reordered
+            if gap:
+                flags |= Flag.LOST_BEFORE
+            if outcome == SEQ_DUPLICATE:
+                flags |= Flag.DUPLICATE
+                estimate = False
+            elif outcome == SEQ_LATE:
+                flags |= Flag.LATE
         if rec[2]:
             flags |= Flag.SENSOR_STATUS
             st.sensor_status += 1
         pl = self.pressure
         age = 0.0
         if pl is not None:
-            pl.drain()
-            flags |= pl.pending_flags
-            pl.pending_flags = 0
-            self._latest = pl.latest_before(arrival, self._latest)
-            if self._latest is None:
+            # read() took in every line that had come by the poll that saw this packet
+            if pl.pending_flags:
+                flags |= pl.pending_flags
+                pl.pending_flags = 0
+            q = pl.pending
+            if q and q[0][0] <= arrival:
+                latest = q.popleft()
+                while q and q[0][0] <= arrival:
+                    latest = q.popleft()
+                self._latest = latest
+            latest = self._latest
+            if latest is None:
                 flags |= Flag.NO_PRESSURE
                 st.no_pressure += 1
                 estimate = False
                 p = self._nan_p
                 age = math.nan
             else:
-                age_ns = arrival - self._latest[0]
+                age_ns = arrival - latest[0]
                 age = age_ns * 1e-9
-                p = self._latest[1]
+                p = latest[1]
                 if age_ns > self.stale_ns:
                     flags |= Flag.PRESSURE_STALE
                     st.stale_pressure += 1
@@ -382,7 +411,7 @@ class NetFTSource:
         if not t > self._last_t:
             t = math.nextafter(self._last_t, math.inf)
         self._last_t = t
-        return LiveSample(t, arrival, rec[0], p, self.cal.to_si(rec[3:]), flags, age, estimate)
+        return LiveSample(t, arrival, rec[0], p, self.cal.to_si(rec[3:]), int(flags), age, estimate)
 
     def close(self) -> None:
         s, self.sock = self.sock, None
