@@ -123,6 +123,18 @@ def test_batch_equals_streaming_equals_single(stiff_flop, shape_points, tol):
             assert np.array_equal(batch.shape[i], st.shape, equal_nan=True)
         else:
             assert st.shape is None and batch.shape is None
+    # the allocation-free form (the live loop's) gives the same numbers into its own arrays,
+    # NaN on the failed samples and nothing left over from the sample before
+    lean = Estimator(stiff_flop, shape_points=shape_points, **tol)
+    contact_buf = lean.contact
+    for i in range(n):
+        code = lean.update_in_place(0.02 * i, P[i], W[i])
+        assert code == int(batch.status[i]) and lean.contact is contact_buf
+        assert np.array_equal(lean.contact, batch.contact[i], equal_nan=True)
+        assert np.array_equal(lean.tip_wrench, batch.tip_wrench[i], equal_nan=True)
+        assert np.array_equal(lean.tip_frame, batch.tip_frame[i], equal_nan=True)
+        if shape_points:
+            assert np.array_equal(lean.shape, batch.shape[i], equal_nan=True)
     # order does not matter either: the batch reversed is the reverse of the batch
     rev = estimate(stiff_flop, W[::-1], P[::-1], shape_points=shape_points, **tol)
     assert np.array_equal(rev.contact[::-1], batch.contact, equal_nan=True)

@@ -10,6 +10,7 @@ before the row is written) and ``write`` having returned (kept in
 from __future__ import annotations
 
 import collections
+import gc
 import math
 import threading
 import time
@@ -45,6 +46,9 @@ class CsvSink:
         Header names.
     """
 
+    #: bytes buffered between flushes (about 3 s of rows at 1 kHz)
+    BUFFER = 1 << 20
+
     def __init__(self, path: str | Path, columns: Sequence[str] = LIVE_COLUMNS, *, force: bool = False):
         from ..io.errors import OutputExistsError
 
@@ -55,7 +59,9 @@ class CsvSink:
             raise OutputExistsError(p)
         p.parent.mkdir(parents=True, exist_ok=True)
         self.path = p
-        self.f: IO[str] | None = open(p, "w", encoding="utf-8", newline="")  # noqa: SIM115
+        # a large buffer: rows are copied into it, and the loop flushes it between packets
+        # (a small one would write to the OS in the middle of some rows)
+        self.f: IO[str] | None = open(p, "w", encoding="utf-8", newline="", buffering=self.BUFFER)  # noqa: SIM115
         self.f.write(",".join(columns) + "\n")
         self.f.flush()
 
@@ -155,12 +161,20 @@ class LivePipeline:
         """Run until the duration, the sample count, an idle sender, the end of the source,
         ``stop`` being set or Ctrl-C; the sink is flushed and closed in every case."""
         st = self.stats
-        src, est, sink = self.source, self.est, self.sink
+        src, sink = self.source, self.sink
+        est, write = self.est, sink.write
+        # Estimator.update_in_place: no allocation per sample; any other estimator: update()
+        update, in_place = est.update, getattr(est, "update_in_place", None)
         clock = time.monotonic
         now_ns = time.time_ns
-        nan_est = (math.nan,) * 9
+        nan = math.nan
         bad_input = 1  # Status.BAD_INPUT: rows that are not estimated (see flags)
         written, ready, recent = st.written_ns, st.ready_ns, st.recent_us
+        names = self._names
+        p_arr, p_txt = None, ""  # the last pressures formatted (one line pairs with many packets)
+        max_rows = self.max_samples if self.max_samples is not None else math.inf
+        is_set = stop.is_set if stop is not None else (lambda: False)
+        on_frame, frame_interval = self.on_frame, self.frame_interval
         t_start = clock()
         st.started = time.time()
         end = t_start + self.duration if self.duration is not None else math.inf
@@ -168,17 +182,19 @@ class LivePipeline:
         last_flush = t_start
         next_frame = t_start
         reason = ""
+        gc_was = _quiet_gc()
         try:
             src.open()
             while True:
-                if stop is not None and stop.is_set():
+                # between packets: checks and the periodic flush, before waiting for the next
+                if is_set():
                     reason = "stopped"
                     break
                 now = clock()
                 if now >= end:
                     reason = "duration"
                     break
-                if self.max_samples is not None and st.rows >= self.max_samples:
+                if st.rows >= max_rows:
                     reason = "count"
                     break
                 if src.exhausted:
@@ -186,44 +202,60 @@ class LivePipeline:
                     break
                 if now - last_flush >= self.flush_interval:
                     sink.flush()
-                    last_flush = now
+                    last_flush = now = clock()
                 limit = self.idle_timeout if last_packet is not None else self.start_timeout
                 since = now - (last_packet if last_packet is not None else t_start)
                 if since >= limit:
                     reason = (f"no packet for {limit:g} s" if last_packet is not None
                               else f"no packet within {limit:g} s of the start")
                     break
-                s = src.read(min(0.1, end - now, limit - since, self.flush_interval))
+                s = src.read(min(0.1, end - now, limit - since, self.flush_interval - (now - last_flush)))
                 if s is None:
                     continue
-                last_packet = clock()
+                # the path from here to the row written is what latency_us measures: keep it lean
                 if s.estimate:
-                    out = est.update(s.t, s.pressures, s.base_wrench)
-                    code = int(out.status)
-                    vals = (*out.contact.tolist(), *out.tip_wrench.tolist())
+                    if in_place is not None:
+                        code = in_place(s.t, s.pressures, s.base_wrench)
+                        out = est
+                    else:
+                        out = update(s.t, s.pressures, s.base_wrench)
+                        code = int(out.status)
+                    c0, c1, c2 = out.contact.tolist()
+                    f0, f1, f2, f3, f4, f5 = out.tip_wrench.tolist()
                     st.estimated += 1
-                    if code != 0:
+                    if code:
                         st.failed += 1
                 else:
                     out = None
                     code = bad_input
-                    vals = nan_est
+                    c0 = c1 = c2 = f0 = f1 = f2 = f3 = f4 = f5 = nan
                 t_ready = now_ns()
                 lat = t_ready - s.arrival_ns
-                line = (f"{s.t!r},{','.join(map(repr, vals))},{code},{self._status_name(code)},"
-                        f"{s.sequence},{lat / 1e3:.1f},{s.flags},{s.pressure_age * 1e6:.1f},"
-                        f"{','.join(map(repr, s.pressures.tolist()))},"
-                        f"{','.join(map(repr, s.base_wrench.tolist()))}\n")
-                sink.write(line)
+                if s.pressures is not p_arr:
+                    p_arr = s.pressures
+                    p_txt = ",".join(map(repr, p_arr.tolist()))
+                name = names.get(code)
+                if name is None:
+                    name = self._status_name(code)
+                b0, b1, b2, b3, b4, b5 = s.base_wrench.tolist()
+                # the columns of LIVE_COLUMNS; !r is the shortest text that reads back to the
+                # same float (bit for bit with offline)
+                write(f"{s.t!r},{c0!r},{c1!r},{c2!r},{f0!r},{f1!r},{f2!r},{f3!r},{f4!r},{f5!r},{code},{name},"
+                      f"{s.sequence},{lat / 1e3:.1f},{s.flags},{s.pressure_age * 1e6:.1f},{p_txt},"
+                      f"{b0!r},{b1!r},{b2!r},{b3!r},{b4!r},{b5!r}\n")
                 done = now_ns() - s.arrival_ns
                 st.rows += 1
                 ready.append(lat)
                 written.append(done)
                 recent.append(done / 1e3)
-                if self.on_frame is not None and out is not None and last_packet >= next_frame:
-                    next_frame = last_packet + self.frame_interval
-                    st.view_frames += 1
-                    self.on_frame(s, out)
+                if on_frame is not None and out is not None:
+                    last_packet = clock()
+                    if last_packet >= next_frame:
+                        next_frame = last_packet + frame_interval
+                        st.view_frames += 1
+                        on_frame(s, _snapshot(s.t, out, code) if out is est else out)
+                else:
+                    last_packet = clock()
         except KeyboardInterrupt:
             reason = "interrupted"
         finally:
@@ -233,4 +265,29 @@ class LivePipeline:
                 sink.close()
                 st.elapsed = clock() - t_start
                 st.stop_reason = reason or "error"
+                _restore_gc(gc_was)
         return st
+
+
+def _snapshot(t: float, est, code: int):
+    """A SampleEstimate copied out of an estimator's in-place outputs (for a view frame)."""
+    from ..rod import SampleEstimate, Status
+
+    shape = None if est.shape_s is None else est.shape.copy()
+    return SampleEstimate(t, est.contact.copy(), est.tip_wrench.copy(), est.tip_frame.copy(), Status(code), shape)
+
+
+def _quiet_gc() -> tuple[bool, tuple[int, int, int]]:
+    """Move everything alive at the start out of the collector's way (``gc.freeze``) and make
+    young collections rarer, so a collection does not land between a packet and its row.
+    The loop itself creates no reference cycles."""
+    was = (gc.isenabled(), gc.get_threshold())
+    gc.freeze()  # O(1); no collect first: a full one takes ~100 ms with numba loaded
+    g0, g1, g2 = was[1]
+    gc.set_threshold(max(g0, 50_000), g1, g2)
+    return was
+
+
+def _restore_gc(was: tuple[bool, tuple[int, int, int]]) -> None:
+    gc.unfreeze()
+    gc.set_threshold(*was[1])

@@ -282,7 +282,12 @@ class Estimator:
         self.shape_s = shape_points_s(self._P, shape_points)
         self._bp, self._ch, self._oi = breakpoints(self._P, self.shape_s)
         m = 0 if self.shape_s is None else len(self.shape_s)
-        self._shape = np.empty((m, 3))
+        #: outputs of the last :meth:`update_in_place` (overwritten by the next call)
+        self.contact = np.empty(3)
+        self.tip_wrench = np.empty(6)
+        self._frame = np.empty(9)
+        self.tip_frame = self._frame.reshape(3, 3)
+        self.shape = np.empty((m, 3))
         self._mesh_h = np.empty(0)
         self._mesh_seg = np.empty(0, dtype=np.int64)
         self._counters = np.zeros(3, dtype=np.int64)
@@ -309,20 +314,35 @@ class Estimator:
         ValueError
             When time does not increase, or an argument does not have its shape.
         """
+        st = self.update_in_place(t, pressures, base_wrench)
+        shape = None if self.shape_s is None else self.shape.copy()
+        return SampleEstimate(t, self.contact.copy(), self.tip_wrench.copy(), self.tip_frame.copy(),
+                              Status(st), shape)
+
+    def update_in_place(self, t: float, pressures: ArrayLike, base_wrench: ArrayLike) -> int:
+        """:meth:`update` without allocating: for a loop at the sensor rate.
+
+        The estimate is written into this estimator's own arrays :attr:`contact` (3,) [m],
+        :attr:`tip_wrench` (6,) [N, N·m], :attr:`tip_frame` (3, 3) and :attr:`shape`
+        (M, 3) [m] (base frame; NaN when the status is not ok), which the next call
+        overwrites: copy what you keep. Same kernel, same numbers as :meth:`update`.
+
+        Returns
+        -------
+        int
+            The :class:`Status` code (0 = ok).
+        """
         if self.last_t is not None and not t > self.last_t:
             raise ValueError(f"time must increase: got t={t} after t={self.last_t}")
         copy_sample(self._p, pressures, "pressures")
         copy_sample(self._w, base_wrench, "base_wrench")
-        contact = np.empty(3)
-        wrench = np.empty(6)
-        frame = np.empty(9)
         st = forward_sample(self._P, self._bp, self._ch, self._oi, self._p, self._w,
-                            self.rtol, self.atol, contact, wrench, frame, self._shape,
+                            self.rtol, self.atol, self.contact, self.tip_wrench, self._frame, self.shape,
                             self._mesh_h, self._mesh_seg, self._counters, self._y)
         self.last_t = t
         if st != 0:
-            contact[:] = np.nan
-            wrench[:] = np.nan
-            frame[:] = np.nan
-        shape = None if self.shape_s is None else (self._shape.copy() if st == 0 else np.full_like(self._shape, np.nan))
-        return SampleEstimate(t, contact, wrench, frame.reshape(3, 3), Status(st), shape)
+            self.contact[:] = np.nan
+            self.tip_wrench[:] = np.nan
+            self._frame[:] = np.nan
+            self.shape[:] = np.nan
+        return st
