@@ -12,6 +12,7 @@ simulator, and the sequence tracker counts 0 lost). Baseline: the plain scipy es
 
 from __future__ import annotations
 
+import gc
 import os
 import re
 import socket
@@ -68,6 +69,9 @@ def main(argv=None):
     Wt, Pt = cm.tiled(W, n), cm.tiled(P, n)
     print(f"settings: {n} samples at {args.rate:g} Hz ({seconds:g} s), {len(W)} unique inputs cycled, "
           "default tolerances, no shape, no view, no terminal status")
+    print(f"sender: palpate sim-sensor in its own process on this same {os.cpu_count()}-core machine "
+          f"({'SCHED_FIFO 10' if args.realtime else 'normal priority'}), over 127.0.0.1: it competes with "
+          "the receiver for the CPU, unlike a real Net F/T")
     with tempfile.TemporaryDirectory() as d:
         run = write_run(Path(d) / "run.csv", np.arange(n) / args.rate, Pt, Wt)
         ft, pp = free_port(), free_port()
@@ -89,11 +93,13 @@ def main(argv=None):
                 print(f"scheduling: {note or 'SCHED_FIFO 10 (palpate live --realtime)'}")
             else:
                 print("scheduling: normal (SCHED_OTHER)")
+            gc_before = sum(g["collections"] for g in gc.get_stats())
             try:
                 st = pipe.run()
             finally:
                 if args.realtime:
                     set_realtime(False)
+            gc_runs = sum(g["collections"] for g in gc.get_stats()) - gc_before
             err = sim.communicate(timeout=30)[1]
         finally:
             if sim.poll() is None:
@@ -121,6 +127,9 @@ def main(argv=None):
           f"p90 {sw['p90']:.1f}, p99 {sw['p99']:.1f}, max {sw['max']:.0f} µs")
     print(f"  all rows: median {sall['median']:.1f} µs, p99 {sall['p99']:.1f}, max {sall['max']:.0f}")
     print(f"  arrival -> estimate ready: median {sr['median']:.1f} µs, p99 {sr['p99']:.1f}")
+    load = os.getloadavg() if hasattr(os, "getloadavg") else None
+    print(f"  garbage collections during the run: {gc_runs}; load average after the run: "
+          + (f"{load[0]:.2f} {load[1]:.2f} {load[2]:.2f}" if load else "n/a"))
     lost_wire = sent - ss.received
     ok_med, ok_p99 = sw["median"] <= MEDIAN_US, sw["p99"] <= P99_US
     ok_loss = ss.lost == 0 and lost_wire == 0
@@ -146,7 +155,8 @@ def main(argv=None):
                                            unique=len(W), dropped=dropped),
                              written_us=sw, ready_us=sr, all_rows_us=sall, rows=st.rows, sent=sent,
                              received=ss.received, lost=ss.lost, duplicates=ss.duplicates,
-                             reordered=ss.reordered, stale=ss.stale_pressure, baseline_us=b_med,
+                             reordered=ss.reordered, stale=ss.stale_pressure, baseline_us=b_med, gc_runs=gc_runs,
+                             loadavg_after=list(load) if load else None,
                              ratio_median=b_med / sw["median"], pass_median=ok_med, pass_p99=ok_p99,
                              pass_loss=ok_loss))
 

@@ -205,9 +205,9 @@ class PressureListener:
         self.pending: collections.deque = collections.deque()
         self.pending_flags = 0
 
-    def drain(self) -> None:
-        """Read every datagram waiting on the socket (bounded by what is queued)."""
-        for _ in range(10_000):
+    def drain(self, limit: int = 10_000) -> None:
+        """Read the datagrams waiting on the socket, at most ``limit`` (default: all queued)."""
+        for _ in range(limit):
             try:
                 data, arrival = _recv(self.sock, 2048)
             except (BlockingIOError, InterruptedError):
@@ -334,14 +334,16 @@ class NetFTSource:
                     except OSError:
                         pass
                 remaining = min(remaining, self.START_RETRY)
-            ft = False
-            for fd, _ in poll(math.ceil(remaining * 1000)):
-                if fd == pfd:
-                    self.pressure.drain()
-                else:
-                    ft = True
-            if not ft:
+            ready = poll(math.ceil(remaining * 1000))
+            if not ready:
                 continue
+            if len(ready) == 1 and ready[0][0] == pfd:
+                # a line alone: take one datagram, the next poll tells whether more wait
+                # (cheaper than reading until EAGAIN)
+                self.pressure.drain(1)
+                continue
+            if len(ready) == 2:  # an F/T packet too: every line before it must be in first
+                self.pressure.drain()
             try:
                 data, arrival = _recv(s, 64)
             except (BlockingIOError, InterruptedError):
