@@ -122,27 +122,32 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 class _Status:
-    """A rich renderable showing the live counters (rendered by rich's own thread)."""
+    """The live status line, drawn by the estimator loop between packets (``on_status``).
 
-    def __init__(self, stats, source_stats, view):
-        self.st, self.ss, self.view = stats, source_stats, view
+    Plain text on stderr, redrawn in place on a terminal: a renderer in a thread of its
+    own (rich's Live) held the GIL for milliseconds per redraw on a slow machine, and
+    the packets that came meanwhile waited (p99 2.7 ms instead of 0.85 ms at 1 kHz).
+    """
+
+    def __init__(self, stats, source_stats, view, stream, terminal: bool):
         import collections
 
+        self.st, self.ss, self.view = stats, source_stats, view
+        self.stream, self.terminal = stream, terminal
         self._hist = collections.deque(maxlen=8)  # (time, rows) of the last ~2 s of redraws
+        self._last_line = 0.0
+        self.drawn = False
 
-    def __rich__(self):
+    def text(self) -> str:
         import time
-
-        from rich.text import Text
 
         now = time.monotonic()
         rows = self.st.rows
         self._hist.append((now, rows))
         t0, n0 = self._hist[0]
         rate = (rows - n0) / (now - t0) if now > t0 else 0.0
-        lat = list(self.st.recent_us)
-        med = f"{np.median(lat):,.0f}" if lat else "-"
-        p99 = f"{np.percentile(lat, 99):,.0f}" if lat else "-"
+        m, q = self.st.recent_latency()
+        med, p99 = (f"{m:,.0f}", f"{q:,.0f}") if rows else ("-", "-")
         ss = self.ss
         text = (f"rows {rows:,}  rate {rate:,.0f}/s  latency median {med} µs p99 {p99} µs  "
                 f"lost {ss.lost}  dup {ss.duplicates}  late {ss.reordered}  "
@@ -150,7 +155,26 @@ class _Status:
                 f"failed {self.st.failed}")
         if self.view is not None:
             text += f"  view {self.view.shown} shown / {self.view.dropped} dropped"
-        return Text(text)
+        return text
+
+    def __call__(self) -> None:
+        if self.terminal:
+            self.stream.write("\r" + self.text() + "\x1b[K")
+        else:  # a log file: one line a second, not four
+            import time
+
+            now = time.monotonic()
+            if now - self._last_line < 1.0:
+                return
+            self._last_line = now
+            self.stream.write(self.text() + "\n")
+        self.stream.flush()
+        self.drawn = True
+
+    def close(self) -> None:
+        if self.drawn and self.terminal:
+            self.stream.write("\n")
+            self.stream.flush()
 
 
 def set_realtime(on: bool = True) -> str:
@@ -225,6 +249,9 @@ def run(args: argparse.Namespace) -> int:
                         max_samples=args.count, idle_timeout=args.idle_timeout,
                         start_timeout=args.start_timeout,
                         on_frame=view.offer if view is not None else None)
+    status = None
+    if not args.quiet and (args.status == "always" or (args.status == "auto" and sys.stderr.isatty())):
+        status = pipe.on_status = _Status(pipe.stats, source.stats, view, sys.stderr, sys.stderr.isatty())
     stop = threading.Event()
     caught: list[str] = []
 
@@ -237,20 +264,10 @@ def run(args: argparse.Namespace) -> int:
     if hasattr(signal, "SIGTERM"):
         old_term = signal.getsignal(signal.SIGTERM)
         signal.signal(signal.SIGTERM, on_signal)
-    live = None
     try:
         if not args.quiet:
             print(f"palpate live: {where} -> {out}" + (f" (view: {view.note})" if view and view.note else ""),
                   file=sys.stderr)
-            from rich.console import Console
-
-            console = Console(stderr=True)
-            if args.status == "always" or (args.status == "auto" and console.is_terminal):
-                from rich.live import Live
-
-                live = Live(_Status(pipe.stats, source.stats, view), console=console,
-                            refresh_per_second=4, transient=False)
-                live.start()
         if args.realtime:
             note = set_realtime()
             if note and not args.quiet:
@@ -259,10 +276,8 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if args.realtime:
             set_realtime(False)
-        if live is not None:
-            live.stop()
-            if not live.console.is_terminal:
-                print(file=sys.stderr)
+        if status is not None:
+            status.close()
         if view is not None:
             view.close()
         signal.signal(signal.SIGINT, old)

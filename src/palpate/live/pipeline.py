@@ -9,7 +9,6 @@ before the row is written) and ``write`` having returned (kept in
 
 from __future__ import annotations
 
-import collections
 import gc
 import math
 import threading
@@ -25,6 +24,9 @@ from ..io.columns import BASE_COLUMNS, ESTIMATE_COLUMNS, PRESSURE_COLUMNS
 from .sources import LiveSample, Source
 
 __all__ = ["LIVE_COLUMNS", "CsvSink", "LiveStats", "LivePipeline", "FrameCallback"]
+
+#: latencies kept for a status display (a ring, so the loop does one store per row)
+RECENT = 1024
 
 #: columns of a live estimate file: the estimate columns, then the live ones, then the
 #: inputs as estimated (so the file is also a run file for ``palpate estimate``)
@@ -84,8 +86,9 @@ class LiveStats:
     """Counters of a live run, updated in place by the loop (safe to read from another thread).
 
     ``written_ns`` holds, per row, packet arrival → ``write`` returned [ns];
-    ``ready_ns`` arrival → estimate ready [ns]. ``recent_us`` keeps the last 1000 written
-    latencies [µs] for a status display.
+    ``ready_ns`` arrival → estimate ready [ns]. ``recent_us`` is a ring of the last
+    1024 written latencies [µs] (row ``i`` at ``i % 1024``) for a status display: see
+    :meth:`recent_latency`.
     """
 
     rows: int = 0
@@ -97,7 +100,18 @@ class LiveStats:
     view_frames: int = 0
     written_ns: list[int] = field(default_factory=list)
     ready_ns: list[int] = field(default_factory=list)
-    recent_us: collections.deque = field(default_factory=lambda: collections.deque(maxlen=1000))
+    recent_us: np.ndarray = field(default_factory=lambda: np.full(RECENT, np.nan))
+
+    def recent_latency(self) -> tuple[float, float]:
+        """Median and p99 [µs] of the last (up to) 1024 written latencies (NaN if none);
+        about 20 µs, cheap enough to call from the loop."""
+        n = min(self.rows, RECENT)
+        if n == 0:
+            return math.nan, math.nan
+        a = self.recent_us[:n] if n < RECENT else self.recent_us
+        k50, k99 = n // 2, min(n - 1, (99 * n) // 100)
+        part = np.partition(a, (k50, k99))
+        return float(part[k50]), float(part[k99])
 
     def latency_summary(self) -> dict[str, float]:
         """Median, p99 and max [µs] of arrival → written, over all rows (NaN if none)."""
@@ -132,12 +146,18 @@ class LivePipeline:
         (the viewer drops frames, never samples).
     flush_interval
         Flush the sink at least this often [s].
+    on_status
+        Status display callback (no arguments), called by the loop itself between
+        packets at most every ``status_interval`` seconds. It must be quick (a line
+        written to a terminal): a display in a thread of its own would hold the GIL
+        while it renders, and delay whichever packet came meanwhile by milliseconds.
     """
 
     def __init__(self, source: Source, estimator, sink, *, duration: float | None = None,
                  max_samples: int | None = None, idle_timeout: float = 2.0,
                  start_timeout: float = 10.0, on_frame: FrameCallback | None = None,
-                 frame_interval: float = 1 / 30, flush_interval: float = 0.5):
+                 frame_interval: float = 1 / 30, flush_interval: float = 0.5,
+                 on_status: Callable[[], None] | None = None, status_interval: float = 0.25):
         self.source, self.est, self.sink = source, estimator, sink
         self.duration = duration
         self.max_samples = max_samples
@@ -146,6 +166,8 @@ class LivePipeline:
         self.on_frame = on_frame
         self.frame_interval = frame_interval
         self.flush_interval = flush_interval
+        self.on_status = on_status
+        self.status_interval = status_interval
         self.stats = LiveStats()
         self._names: dict[int, str] = {}
 
@@ -170,11 +192,14 @@ class LivePipeline:
         nan = math.nan
         bad_input = 1  # Status.BAD_INPUT: rows that are not estimated (see flags)
         written, ready, recent = st.written_ns, st.ready_ns, st.recent_us
+        ring = RECENT - 1
         names = self._names
         p_arr, p_txt = None, ""  # the last pressures formatted (one line pairs with many packets)
         max_rows = self.max_samples if self.max_samples is not None else math.inf
         is_set = stop.is_set if stop is not None else (lambda: False)
         on_frame, frame_interval = self.on_frame, self.frame_interval
+        on_status = self.on_status
+        next_status = -math.inf if on_status is not None else math.inf
         t_start = clock()
         st.started = time.time()
         end = t_start + self.duration if self.duration is not None else math.inf
@@ -203,6 +228,10 @@ class LivePipeline:
                 if now - last_flush >= self.flush_interval:
                     sink.flush()
                     last_flush = now = clock()
+                if now >= next_status:
+                    on_status()
+                    now = clock()
+                    next_status = now + self.status_interval
                 limit = self.idle_timeout if last_packet is not None else self.start_timeout
                 since = now - (last_packet if last_packet is not None else t_start)
                 if since >= limit:
@@ -244,10 +273,10 @@ class LivePipeline:
                       f"{s.sequence},{lat / 1e3:.1f},{s.flags},{s.pressure_age * 1e6:.1f},{p_txt},"
                       f"{b0!r},{b1!r},{b2!r},{b3!r},{b4!r},{b5!r}\n")
                 done = now_ns() - s.arrival_ns
+                recent[st.rows & ring] = done / 1e3
                 st.rows += 1
                 ready.append(lat)
                 written.append(done)
-                recent.append(done / 1e3)
                 if on_frame is not None and out is not None:
                     last_packet = clock()
                     if last_packet >= next_frame:
