@@ -2,4 +2,5 @@
 
 from .app.cli.main import main
 
-raise SystemExit(main())
+if __name__ == "__main__":  # not when a child process (the live viewer) imports it
+    raise SystemExit(main())
