@@ -41,6 +41,7 @@ def test_viewer_is_its_own_process_and_exits_cleanly(robot, tmp_path):
 
     view = LiveView(robot, spawn=False, save=tmp_path / "v.rrd")
     try:
+        assert view.wait_ready(60.0) and view.wait_ready(0.0)
         assert view._proc.pid != os.getpid() and view._proc.poll() is None
     finally:
         view.close()

@@ -225,6 +225,8 @@ def run(args: argparse.Namespace) -> int:
             view = LiveView(robot, spawn=args.view, save=args.save, shape_points=max(args.shape_points, 2), **tol)
         except ViewUnavailable as err:
             raise UserError(str(err)) from None
+        if not view.wait_ready():
+            print_warning("the viewer process has not started within 30 s; going on without waiting")
     if args.replay is not None:
         from ..io.runs import read_run
 

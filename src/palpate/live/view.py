@@ -121,6 +121,7 @@ class LiveView:
         self._dropped = 0
         self._counts = (0, 0, 0)
         self._buf = b""
+        self._ready = False
 
     def _read_counts(self) -> tuple[int, int, int]:
         """The viewer's latest counters (non-blocking)."""
@@ -139,6 +140,17 @@ class LiveView:
                 self._counts = _COUNTS.unpack_from(self._buf, (n - 1) * _COUNTS.size)
                 self._buf = self._buf[n * _COUNTS.size:]
         return self._counts
+
+    def wait_ready(self, timeout: float = 30.0) -> bool:
+        """Block until the viewer process has started (imports, sinks), at most ``timeout``
+        seconds; so its start-up does not compete with the first seconds of a stream."""
+        import select
+
+        if not self._ready and self._counts_r >= 0:
+            if select.select([self._counts_r], [], [], timeout)[0]:
+                self._read_counts()
+                self._ready = True
+        return self._ready or self._counts_r < 0
 
     @property
     def shown(self) -> int:
@@ -212,6 +224,7 @@ def _main() -> None:
         sinks.append(rr.FileSink(cfg["save"]))
     if sinks:
         rec.set_sinks(*sinks)
+    report(block=True)  # ready: the parent may be waiting for this (wait_ready)
     size, frame_time = _FRAME.size, cfg["frame_time"]
     buf = b""
     last_t = None
