@@ -254,3 +254,23 @@ def test_sink_refuses_existing_file(tmp_path):
     with pytest.raises(OutputExistsError):
         CsvSink(tmp_path / "x.csv")
     assert (tmp_path / "x.csv").read_text() == "keep\n"
+
+
+def test_status_is_drawn_by_the_loop_between_rows(robot, inputs, tmp_path):
+    """The status callback runs on the loop's own thread (no display thread holding the
+    GIL), between rows, and sees the counters of the rows written so far."""
+    t, P, W = inputs
+    seen = []
+
+    def status():
+        seen.append((threading.get_ident(), pipe.stats.rows, pipe.stats.recent_latency()))
+
+    pipe = LivePipeline(ReplaySource(t, P, W, speed=0), Estimator(robot), CsvSink(tmp_path / "r.csv"),
+                        on_status=status, status_interval=0.0)
+    st = pipe.run()
+    assert st.stop_reason == "end of source" and st.rows == len(t)
+    assert {who for who, _, _ in seen} == {threading.get_ident()}
+    assert [n for _, n, _ in seen] == list(range(len(t)))  # before each read
+    med, p99 = st.recent_latency()
+    lat = np.asarray(st.written_ns[-1024:]) / 1e3
+    assert med == np.partition(lat, len(lat) // 2)[len(lat) // 2] and 0 < med <= p99

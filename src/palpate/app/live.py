@@ -136,7 +136,7 @@ class _Status:
         self.stream, self.terminal = stream, terminal
         self._hist = collections.deque(maxlen=8)  # (time, rows) of the last ~2 s of redraws
         self._last_line = 0.0
-        self.drawn = False
+        self.drawn = self.broken = False
 
     def text(self) -> str:
         import time
@@ -158,23 +158,31 @@ class _Status:
         return text
 
     def __call__(self) -> None:
-        if self.terminal:
-            self.stream.write("\r" + self.text() + "\x1b[K")
-        else:  # a log file: one line a second, not four
-            import time
+        if self.broken:
+            return
+        try:
+            if self.terminal:
+                self.stream.write("\r" + self.text() + "\x1b[K")
+            else:  # a log file: one line a second, not four
+                import time
 
-            now = time.monotonic()
-            if now - self._last_line < 1.0:
-                return
-            self._last_line = now
-            self.stream.write(self.text() + "\n")
-        self.stream.flush()
-        self.drawn = True
+                now = time.monotonic()
+                if now - self._last_line < 1.0:
+                    return
+                self._last_line = now
+                self.stream.write(self.text() + "\n")
+            self.stream.flush()
+            self.drawn = True
+        except (OSError, ValueError):  # a closed terminal must not stop the estimates
+            self.broken = True
 
     def close(self) -> None:
-        if self.drawn and self.terminal:
-            self.stream.write("\n")
-            self.stream.flush()
+        if self.drawn and self.terminal and not self.broken:
+            try:
+                self.stream.write("\n")
+                self.stream.flush()
+            except (OSError, ValueError):
+                pass
 
 
 def set_realtime(on: bool = True) -> str:
