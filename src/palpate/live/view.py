@@ -106,11 +106,14 @@ class LiveView:
         # a fresh interpreter (not multiprocessing: no re-import of the caller's __main__);
         # its stderr to a file, which a chatty viewer cannot fill up like a pipe
         self._err = tempfile.TemporaryFile()
+        env = dict(os.environ)  # this palpate first, however the caller found it
+        here = str(Path(__file__).resolve().parents[2])
+        env["PYTHONPATH"] = here + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
         try:
             self._proc = subprocess.Popen(
                 [sys.executable, "-c", "from palpate.live.view import _main; _main()", str(frames_r), str(counts_w)],
                 stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=self._err,
-                pass_fds=(frames_r, counts_w))
+                pass_fds=(frames_r, counts_w), env=env)
         finally:
             os.close(frames_r)
             os.close(counts_w)
