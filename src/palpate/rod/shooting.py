@@ -299,47 +299,84 @@ def _cold_guess(prob, target):
     return prob.straight_guess(np.asarray(t_guess, dtype=float))
 
 
-def _solve_case(prob, p3, target, x0, tol_f, tol_m, max_iter, homotopy) -> CaseResult:
+class _Fallback(NamedTuple):
+    """What a case's cold start and homotopy gave (:func:`_fallback`). Neither depends on
+    the warm start, so a repeated case can reuse them (``solve(..., fallback_cache=)``)."""
+
+    cold: NewtonResult  #: Newton from the straight start
+    path: NewtonResult | None  #: the homotopy's answer at a = 1, None if it stopped short
+    iterations: int  #: Newton iterations of the homotopy
+    fail_status: int | None  #: status of the homotopy's last failed step (None: no step failed)
+    end: TrialResult | None  #: the full problem (a = 1) at the homotopy's last point
+
+
+def _fallback(prob, p3, target, tol_f, tol_m, max_iter, homotopy, cache, key) -> _Fallback:
+    """The cold Newton solve and, where it fails and ``homotopy``, the continuation in
+    load and pressure; looked up in ``cache`` under ``key`` first (None: no cache)."""
+    if cache is not None and key is not None:
+        hit = cache.get(key)
+        if hit is not None:
+            return hit
+    cold = _newton(prob, p3, target, _cold_guess(prob, target), 1.0, tol_f, tol_m, max_iter)
+    path, total, fail_st, end = None, 0, None, None
+    if cold.status != Status.OK and homotopy:
+        # homotopy: pressures and load scaled by a from 0 to 1, each step warm-started
+        a, da = 0.0, 0.25
+        x = prob.straight_guess(np.zeros(6))
+        last = None
+        for _ in range(64):
+            a_next = min(1.0, a + da)
+            res = _newton(prob, a_next * p3, target, x, a_next, tol_f, tol_m, max_iter)
+            total += res.iterations
+            if res.status == Status.OK:
+                a, x, last = a_next, res.x, res
+                if a >= 1.0:
+                    path = res
+                    break
+                da = min(0.5, 1.5 * da)
+            else:
+                fail_st = res.status
+                da *= 0.5
+                if da < 1e-4:
+                    break
+        if path is None and last is not None:
+            end = _trial(prob, p3, target, 1.0, last.x)
+    fb = _Fallback(cold, path, total, fail_st, end)
+    if cache is not None and key is not None:
+        cache[key] = fb
+    return fb
+
+
+def _solve_case(prob, p3, target, x0, tol_f, tol_m, max_iter, homotopy, cache=None,
+                key=None) -> CaseResult:
     warm = x0 is not None
-    out = _newton(prob, p3, target, x0 if warm else _cold_guess(prob, target), 1.0,
-                  tol_f, tol_m, max_iter)
-    total = out.iterations
-    if out.status != Status.OK and warm:
+    if warm:
+        out = _newton(prob, p3, target, x0, 1.0, tol_f, tol_m, max_iter)
+        if out.status == Status.OK:
+            return _case(out, ST_OK, out.iterations, False)
         # the warm start's branch may have ended (a fold): try the straight start
-        cold = _newton(prob, p3, target, _cold_guess(prob, target), 1.0, tol_f, tol_m, max_iter)
-        total += cold.iterations
-        if cold.status == Status.OK:
-            return _case(cold, ST_OK, total, False)
+        fb = _fallback(prob, p3, target, tol_f, tol_m, max_iter, homotopy, cache, key)
+        total = out.iterations + fb.cold.iterations
+        if fb.cold.status == Status.OK:
+            return _case(fb.cold, ST_OK, total, False)
+    else:
+        fb = _fallback(prob, p3, target, tol_f, tol_m, max_iter, homotopy, cache, key)
+        out = fb.cold
+        total = out.iterations
     if out.status == Status.OK or not homotopy:
         return _case(out, out.status, total, False)
-    # homotopy: pressures and load scaled by a from 0 to 1, each step warm-started
-    a, da = 0.0, 0.25
-    x = prob.straight_guess(np.zeros(6))
-    last = None
-    fail_st = out.status
-    for _ in range(64):
-        a_next = min(1.0, a + da)
-        res = _newton(prob, a_next * p3, target, x, a_next, tol_f, tol_m, max_iter)
-        total += res.iterations
-        if res.status == Status.OK:
-            a, x, last = a_next, res.x, res
-            if a >= 1.0:
-                return _case(res, ST_OK, total, True)
-            da = min(0.5, 1.5 * da)
-        else:
-            fail_st = res.status
-            da *= 0.5
-            if da < 1e-4:
-                break
+    total += fb.iterations
+    if fb.path is not None:
+        return _case(fb.path, ST_OK, total, True)
     # the path stopped where the section balloons: say so rather than "not converged"
+    fail_st = out.status if fb.fail_status is None else fb.fail_status
     st = int(Status.NO_STRETCH_ROOT) if Status.NO_STRETCH_ROOT in (out.status, fail_st) else int(Status.NOT_CONVERGED)
     # report the residual of the full problem (a = 1), at the better of the two ends
     best = out
-    if last is not None:
-        tr = _trial(prob, p3, target, 1.0, last.x)
-        if tr is not None and (not np.all(np.isfinite(out.residual)) or
-                               tr.f < float((prob.res_scale * out.residual) @ (prob.res_scale * out.residual))):
-            best = NewtonResult(tr.x, st, 0, tr.residual, tr.contact, tr.frame, tr.wrench)
+    tr = fb.end
+    if tr is not None and (not np.all(np.isfinite(out.residual)) or
+                           tr.f < float((prob.res_scale * out.residual) @ (prob.res_scale * out.residual))):
+        best = NewtonResult(tr.x, st, 0, tr.residual, tr.contact, tr.frame, tr.wrench)
     return _case(best, st, total, True)
 
 
@@ -347,7 +384,8 @@ def solve(robot: RobotConfig, pressures: ArrayLike, tip_wrench: ArrayLike | None
           contact_law: ContactLaw | None = None, x0: ArrayLike | None = None, warm_start: bool = True,
           rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL,
           tol_force: float = 1e-10, tol_moment: float = 1e-11, max_iter: int = 30,
-          homotopy: bool = True, throw: bool = False) -> ShootResult:
+          homotopy: bool = True, throw: bool = False,
+          fallback_cache: dict | None = None) -> ShootResult:
     """Solve the boundary-value problem: which base reading balances this tip load?
 
     Parameters
@@ -376,6 +414,13 @@ def solve(robot: RobotConfig, pressures: ArrayLike, tip_wrench: ArrayLike | None
         Fall back to continuation in load and pressure when Newton fails.
     throw : bool
         Raise :class:`ShootingError` when a case does not converge.
+    fallback_cache : dict, optional
+        Keeps each case's cold start and homotopy, which do not depend on the warm
+        start, keyed by the robot, the settings, the pressures and the contact law's
+        ``cache_key`` (bytes; a law without one is not cached). A later solve of the same
+        case whose warm start fails again (time sub-steps that return to the same
+        sample) reuses them: the same result, without repeating the fallback. Pass the
+        same dict to the solves of one run; it is filled as they go.
 
     Returns
     -------
@@ -407,6 +452,11 @@ def solve(robot: RobotConfig, pressures: ArrayLike, tip_wrench: ArrayLike | None
                residual_wrench=np.full((n, 6), np.nan), iterations=np.zeros(n, np.int64),
                homotopy=np.zeros(n, bool), status=np.zeros(n, np.int8))
     prev = None
+    law_key = getattr(contact_law, "cache_key", None) if contact_law is not None else None
+    base_key = None
+    if fallback_cache is not None and (tip_wrench is not None or law_key is not None):
+        base_key = (prob.P.tobytes(), float(rtol), float(atol), float(tol_force),
+                    float(tol_moment), int(max_iter), bool(homotopy), law_key)
     for i in range(n):
         if tip_wrench is not None:
             Ti = T[i]
@@ -421,9 +471,12 @@ def solve(robot: RobotConfig, pressures: ArrayLike, tip_wrench: ArrayLike | None
         start = X0[min(i, X0.shape[0] - 1)] if X0 is not None else (prev if warm_start else None)
         # an absurd load (say 1e300 N) overflows the squared residual to inf; that is
         # handled (the case fails with a status), so numpy's warning would only be noise
+        key = None if base_key is None else (base_key, Pr[i].tobytes(),
+                                             None if tip_wrench is None else T[i].tobytes())
         with np.errstate(over="ignore", invalid="ignore"):
             x, st, its, r, c, R, w, used_h = _solve_case(prob, Pr[i], target, start, tol_force,
-                                                          tol_moment, max_iter, homotopy)
+                                                          tol_moment, max_iter, homotopy,
+                                                          fallback_cache, key)
         out["status"][i] = st
         out["iterations"][i] = its
         out["homotopy"][i] = used_h

@@ -399,6 +399,12 @@ class BoundContactLaw:
         self.bumps = bumps
         self._out = np.empty(_NOUT)
 
+    @property
+    def cache_key(self) -> bytes:
+        """The law's parameters as bytes: equal keys, the same law (``solve``'s
+        ``fallback_cache``)."""
+        return self.P.tobytes() + self.bumps.tobytes()
+
     def __call__(self, contact, tip_frame) -> np.ndarray:
         c = np.asarray(contact, dtype=float)
         R = np.asarray(tip_frame, dtype=float)

@@ -264,6 +264,9 @@ def simulate_continuum_run(robot: RobotConfig, phantom: PhantomConfig, spec: Run
     c_prev, t_prev = c_free, 0.0
     t_c = None
     substepped = 0
+    # a sample whose equilibrium is lost is tried again in sub-steps, each ending at the
+    # same sample: its cold start and homotopy are then reused, not repeated
+    fallbacks: dict = {}
 
     def solve_at(time, x_start, c_start, t_start):
         """Equilibrium at ``time`` starting from the state at ``t_start``."""
@@ -273,7 +276,7 @@ def simulate_continuum_run(robot: RobotConfig, phantom: PhantomConfig, spec: Run
                        surface_offset=var["surface_offset"] + a_t[0],
                        tissue_velocity=(0.0, -su.slider_speed, da_t[0]),
                        previous_contact=c_start, dt=time - t_start)
-        return p, bound, solve(robot, p, contact_law=bound, x0=x_start)
+        return p, bound, solve(robot, p, contact_law=bound, x0=x_start, fallback_cache=fallbacks)
 
     for k in range(n):
         p, bound, r = solve_at(t[k], x_prev, c_prev, t_prev)
