@@ -271,3 +271,31 @@ def test_an_approach_too_short_is_reported(robot, short_phantom):
         warnings.simplefilter("always")
         simulate_continuum_run(robot, ph, cspec("I"), noise=False)
     assert any("approach_distance" in str(x.message) for x in w)
+
+
+def test_reusing_the_fallbacks_of_failed_samples_changes_nothing(robot, short_phantom,
+                                                                  monkeypatch):
+    # the ballooning run above, cut short after its first failures: each failed sample
+    # is retried in time sub-steps, which reuse its cold start and homotopy (solve's
+    # fallback_cache); without the cache every retry repeats them, and the run must
+    # come out the same bit for bit
+    import palpate.sim.runs as runs_mod
+
+    ph = modified(short_phantom, setup__duration=1.24,
+                  scenarios__X={"pressures_atm": [0.0, 0.0, 0.0],
+                                "settled_pressures_atm": [1.2, 1.2, 1.2]})
+    cached = simulate_continuum_run(robot, ph, cspec("X"), noise=True)
+    solve = runs_mod.solve
+    seen = []
+
+    def uncached(*args, fallback_cache=None, **kw):
+        seen.append(fallback_cache is not None)
+        return solve(*args, **kw)
+
+    monkeypatch.setattr(runs_mod, "solve", uncached)
+    plain = simulate_continuum_run(robot, ph, cspec("X"), noise=True)
+    assert any(seen) and (plain.status != 0).any()
+    assert plain.columns.keys() == cached.columns.keys()
+    for name, col in plain.columns.items():
+        assert np.array_equal(col, cached.columns[name], equal_nan=True), name
+    assert repr(plain.info) == repr(cached.info)  # repr: NaN entries compare equal
