@@ -89,6 +89,25 @@ def test_same_seed_same_bytes_other_seed_other_bytes(tmp_path, robot, tiny):
         (tmp_path / "b" / "manifest.json").read_bytes()
 
 
+def test_worker_count_changes_nothing(tmp_path, robot, tiny):
+    """Runs simulated on two processes are the serial runs byte for byte, in plan order."""
+    kw = dict(scenarios=("I", "III", "IV"), repeats=1, phantom=tiny, robot=robot, progress=False,
+              seed=5)
+    serial = simulate_experiment(tmp_path / "one", workers=1, **kw)
+    seen = []
+    from palpate.sim import run_experiment
+
+    par = run_experiment(kw["scenarios"], 1, 1, 5, True, tiny, robot, workers=2,
+                         progress=lambda done, total, what: seen.append((done, total)))
+    assert [r.spec.file for r in par.runs] == [f.name for f in serial.files]
+    simulate_experiment(tmp_path / "two", workers=2, **kw)
+    for f in serial.files:
+        assert (tmp_path / "two" / f.name).read_bytes() == f.read_bytes(), f.name
+    assert (tmp_path / "two" / "manifest.json").read_bytes() == \
+        (tmp_path / "one" / "manifest.json").read_bytes()
+    assert seen[-1][0] == seen[-1][1] and all(a <= b for (a, _), (b, _) in zip(seen, seen[1:]))
+
+
 def test_never_overwrites_without_force(tmp_path, robot, tiny):
     out = tmp_path / "exp"
     kw = dict(repeats=1, phantom=tiny, robot=robot, progress=False)
@@ -165,3 +184,11 @@ def _val(v):
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_val(x) for x in v) + "]"
     return repr(v)
+
+
+def test_bad_worker_count_is_refused(robot, tiny):
+    from palpate.sim import run_experiment
+
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ValueError, match="workers must be a positive integer"):
+            run_experiment(("III",), 1, 1, 0, True, tiny, robot, workers=bad)

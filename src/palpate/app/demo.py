@@ -80,7 +80,8 @@ def _verdict(h: dict[str, Any]) -> dict[str, bool | None]:
 
 
 def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: int = 0,
-             passes: int = 3, repeats: int = 3, progress: bool = True) -> int:
+             passes: int = 3, repeats: int = 3, progress: bool = True,
+             workers: int | None = None) -> int:
     """Run the demo; return the exit code (0 when everything was written).
 
     Parameters
@@ -91,6 +92,8 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
     passes : lateral passes of each scenario (for the 2D maps)
     repeats : runs per scenario and pass
     progress : progress bars on stderr
+    workers : processes for the simulation and the second imaging (None: every core;
+        1: all in this process). The numbers do not depend on it.
     """
     from ..imaging import ImagingSettings
     from ..imaging.paper_figures import PAPER_FIG9
@@ -105,7 +108,7 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
     out.mkdir(parents=True, exist_ok=True)
     exp_dir = out / "experiment"
     exp = simulate_experiment(exp_dir, passes=passes, repeats=repeats, seed=seed,
-                              progress=progress, force=True)
+                              progress=progress, force=True, workers=workers)
     t_sim = time.perf_counter() - t0
     img = image_experiment(exp_dir / "manifest.json", out, progress=progress,
                            links=[("the same experiment imaged with the preset paper "

@@ -85,7 +85,8 @@ def simulate_experiment(out_dir, scenarios=("I", "II", "III", "IV"), repeats: in
                         passes: int = 1, seed: int = 0, noise: bool = True,
                         phantom: PhantomConfig | str | Path | None = None,
                         robot: RobotConfig | str | Path | None = None, progress: bool = True,
-                        force: bool = False, variation: bool = True) -> ExperimentResult:
+                        force: bool = False, variation: bool = True,
+                        workers: int | None = 1) -> ExperimentResult:
     """Simulate the paper's probing experiment and write it to ``out_dir``.
 
     Parameters
@@ -93,7 +94,7 @@ def simulate_experiment(out_dir, scenarios=("I", "II", "III", "IV"), repeats: in
     out_dir : directory for the run CSVs and ``manifest.json`` (created if missing)
     progress : show a progress bar (rich, on stderr)
     force : overwrite the run files and manifest of a non-empty ``out_dir``
-    scenarios, repeats, passes, seed, noise, phantom, robot, variation
+    scenarios, repeats, passes, seed, noise, phantom, robot, variation, workers
         See :func:`palpate.sim.run_experiment`.
 
     Returns
@@ -116,7 +117,7 @@ def simulate_experiment(out_dir, scenarios=("I", "II", "III", "IV"), repeats: in
             bar.update(done, total, description=what)
 
         exp = run_experiment(scenarios, repeats, passes, seed, noise, phantom, robot, variation,
-                             progress=tick)
+                             progress=tick, workers=workers)
         bar.finish()
     finally:
         bar.close()
@@ -161,6 +162,9 @@ def configure(p: argparse.ArgumentParser) -> None:
                    help="robot config: a TOML file or a built-in name (default %(default)s)")
     p.add_argument("--force", action="store_true",
                    help="overwrite the run files and manifest in a non-empty DIR")
+    p.add_argument("--workers", type=positive, default=None, metavar="N",
+                   help="processes simulating runs side by side (default: every core); the "
+                   "files are the same whatever N")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bar, no summary")
 
 
@@ -176,7 +180,7 @@ def run(args: argparse.Namespace) -> int:
             args.out, scenarios=tuple(args.scenarios), repeats=args.repeats,
             passes=args.passes, seed=args.seed, noise=args.noise, phantom=args.phantom,
             robot=args.robot, progress=not args.quiet, force=args.force,
-            variation=args.variation)
+            variation=args.variation, workers=args.workers)
     for w in caught:
         print_warning(w.message)
     if not args.quiet:

@@ -20,8 +20,9 @@ from .._version import __version__
 from ..config import ConfigError, RobotConfig, load_robot
 from ..io.errors import OutputDirectoryError
 from ..io.manifest import MANIFEST_FORMAT, Manifest, ManifestRun
+from .parallel import resolve_workers, simulate_runs
 from .phantom import RIGID_SCENARIO, PhantomConfig, check_rigid_probe_clearance, load_phantom
-from .runs import OFF_PHANTOM, RunResult, RunSpec, SimulationWarning, simulate_continuum_run, simulate_rigid_run
+from .runs import OFF_PHANTOM, RunResult, RunSpec, SimulationWarning
 from .sensors import noise_from_sensors
 
 __all__ = [
@@ -145,7 +146,8 @@ def run_experiment(scenarios=("I", "II", "III", "IV"), repeats: int = 3, passes:
                    seed: int = 0, noise: bool = True,
                    phantom: PhantomConfig | str | Path | None = None,
                    robot: RobotConfig | str | Path | None = None, variation: bool = True,
-                   progress: Callable[[int, int, str], None] | None = None) -> ExperimentRuns:
+                   progress: Callable[[int, int, str], None] | None = None,
+                   workers: int | None = 1) -> ExperimentRuns:
     """Simulate the paper's probing experiment; return the runs and their manifest.
 
     Writes nothing: :func:`palpate.app.simulate.simulate_experiment` writes the run files
@@ -166,6 +168,8 @@ def run_experiment(scenarios=("I", "II", "III", "IV"), repeats: int = 3, passes:
     variation : False: no run-to-run variation of the set-up (repeats then differ only
         by sensor noise)
     progress : called as ``progress(done_samples, total_samples, run_file)``
+    workers : processes that simulate runs side by side (None: every core; 1: this
+        process alone). The runs are the same bit for bit whatever the count.
 
     Returns
     -------
@@ -194,28 +198,22 @@ def run_experiment(scenarios=("I", "II", "III", "IV"), repeats: int = 3, passes:
     n = phantom.setup.n_samples
     total = n * len(specs)
 
-    results: list[RunResult] = []
-    msgs: list[str] = []
-    done = 0
-    for spec in specs:
-        cb = None
-        if progress is not None:
-            progress(done, total, spec.file)
+    k = resolve_workers(workers, len(specs))
+    done = [0] * len(specs)
 
-            def cb(k: int, _off=done, _file=spec.file) -> None:
-                if k % 25 == 0 or k == 1 or k >= n:  # a redraw per sample would cost more
-                    progress(_off + k, total, _file)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", SimulationWarning)  # collected, shown once
-            if spec.probe == "rigid":
-                r = simulate_rigid_run(phantom, spec, seed=seed, noise=noise,
-                                       variation=variation, on_sample=cb)
-            else:
-                r = simulate_continuum_run(robot, phantom, spec, seed=seed, noise=noise,
-                                           variation=variation, on_sample=cb)
-        done += n
-        results.append(r)
-        msgs.extend(r.warnings)
+    def tick(i: int, samples: int) -> None:
+        if progress is None or samples <= done[i]:
+            return
+        first = done[i] == 0
+        done[i] = samples
+        if samples % 25 == 0 or first or samples >= n:  # a redraw per sample would cost more
+            progress(sum(done), total, specs[i].file)
+
+    if progress is not None:
+        progress(0, total, specs[0].file if specs else "")
+    results = simulate_runs(robot, phantom, specs, seed=seed, noise=noise, variation=variation,
+                            workers=k, progress=tick)
+    msgs: list[str] = [m for r in results for m in r.warnings]
     if progress is not None:
         progress(total, total, "simulated")
 
