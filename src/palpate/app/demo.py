@@ -13,7 +13,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import multiprocessing
 import time
+from concurrent.futures import ProcessPoolExecutor
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -95,8 +98,9 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
     workers : processes for the simulation and the second imaging (None: every core;
         1: all in this process). The numbers do not depend on it.
     """
-    from ..imaging import ImagingSettings
     from ..imaging.paper_figures import PAPER_FIG9
+    from ..rod import estimate
+    from ..sim.parallel import resolve_workers
     from .image import image_experiment
     from .simulate import simulate_experiment
 
@@ -110,14 +114,22 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
     exp = simulate_experiment(exp_dir, passes=passes, repeats=repeats, seed=seed,
                               progress=progress, force=True, workers=workers)
     t_sim = time.perf_counter() - t0
-    img = image_experiment(exp_dir / "manifest.json", out, progress=progress,
-                           links=[("the same experiment imaged with the preset paper "
-                                   "(docs/model.md §9)", "paper/index.html")])
-    paper = image_experiment(exp_dir / "manifest.json", out / "paper",
-                             ImagingSettings(**PAPER_PRESET), progress=False,
-                             links=[("the main report (defaults, docs/model.md §9.1)",
-                                     "../index.html")])
-    m, mp = img.summary(), paper.summary()
+    manifest = exp_dir / "manifest.json"
+    # the two imagings are independent: with two or more cores the preset paper's runs
+    # in a second process meanwhile, each imaging's estimates on one thread
+    side = resolve_workers(workers, 2) > 1
+    pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) if side else None
+    try:
+        job = pool.submit(_image_paper, manifest, out / "paper", 1) if pool else None
+        img = image_experiment(manifest, out, progress=progress,
+                               estimator=partial(estimate, workers=1) if side else None,
+                               links=[("the same experiment imaged with the preset paper "
+                                       "(docs/model.md §9)", "paper/index.html")])
+        m = img.summary()
+        mp = job.result() if job else _image_paper(manifest, out / "paper", None)
+    finally:
+        if pool:
+            pool.shutdown(cancel_futures=True)
     head, head_p = _headline(m), _headline(mp)
     elapsed = time.perf_counter() - t0
     summary = {
@@ -148,6 +160,19 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
     write_atomic(out / "summary.json", json.dumps(summary, indent=2, default=str))
     _print(summary, out)
     return 0 if img.complete else 1
+
+
+def _image_paper(manifest: Path, out: Path, estimate_workers: int | None) -> dict[str, Any]:
+    """The imaging with the preset paper (maybe in another process); its summary."""
+    from ..imaging import ImagingSettings
+    from ..rod import estimate
+    from .image import image_experiment
+
+    res = image_experiment(manifest, out, ImagingSettings(**PAPER_PRESET), progress=False,
+                           estimator=partial(estimate, workers=estimate_workers),
+                           links=[("the main report (defaults, docs/model.md §9.1)",
+                                   "../index.html")])
+    return res.summary()
 
 
 def _print(s: dict[str, Any], out: Path) -> None:

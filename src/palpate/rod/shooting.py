@@ -109,7 +109,8 @@ def _frozen_outputs(P, chambered, p3, x, deltas, mesh_h, mesh_seg, nsteps, wrenc
     ytmp = np.empty(18)
     ynew = np.empty(18)
     for k in range(7):
-        wb[:] = x
+        for j in range(6):  # element-wise: a slice copy compiles numba's shape-error message
+            wb[j] = x[j]
         if k > 0:
             wb[k - 1] += deltas[k - 1]
         base_state(P, wb, y)
