@@ -48,6 +48,8 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default=None, help="output directory (default: a temporary one)")
+    ap.add_argument("--workers", type=int, default=1,
+                    help="processes simulating runs side by side (the files do not depend on it)")
     ap.add_argument("--baseline-samples", type=int, default=10,
                     help="samples for the plain-scipy baseline (0: skip)")
     args = ap.parse_args(argv)
@@ -75,7 +77,8 @@ def main(argv=None) -> int:
     print(f"machine:  {_machine()}")
     print(f"settings: scenarios {' '.join(scen)}, {args.repeats} repeats, 1 pass, "
           f"{duration:g} s per run ({args.probing:g} s probing) at {su.sample_rate:g} Hz, "
-          f"block {1e3 * size[1]:.0f} mm long, seed {args.seed}, sensor noise on")
+          f"block {1e3 * size[1]:.0f} mm long, seed {args.seed}, sensor noise on, "
+          f"{args.workers} worker process(es); load average {os.getloadavg()[0]:.1f}")
 
     with tempfile.TemporaryDirectory() as tmp:
         warm = time.perf_counter()
@@ -91,7 +94,7 @@ def main(argv=None) -> int:
             warnings.simplefilter("always")
             res = simulate_experiment(out, scenarios=scen, repeats=args.repeats, phantom=ph,
                                       robot=robot, seed=args.seed, progress=False,
-                                      force=args.out is not None)
+                                      force=args.out is not None, workers=args.workers)
         elapsed = time.perf_counter() - t0
 
     s = res.summary
