@@ -197,6 +197,22 @@ def run_reference(rob, W, P, method, rtol, atol, stretch="walk"):
     return C, Wt, dt, nfev / len(W), bad
 
 
+def baseline_times(rob, W, P, spec: str, n: int):
+    """Per-sample seconds (n,) of the plain scipy estimator at ``spec`` (METHOD:RTOL,
+    atol = rtol * 1e-3) on n samples cycled from W, P; returns (method, rtol, times)."""
+    from palpate.rod.reference import ReferenceModel, reference_forward
+
+    method, rtol = parse_baseline(spec)
+    mdl = ReferenceModel(rob)
+    dt = np.empty(n)
+    for i in range(n):
+        a = time.perf_counter()
+        reference_forward(rob, W[i % len(W)], P[i % len(P)], rtol=rtol, atol=rtol * 1e-3, method=method,
+                          model=mdl)
+        dt[i] = time.perf_counter() - a
+    return method, rtol, dt
+
+
 #: baseline candidates, loosest first per method; atol = rtol * 1e-3 like our defaults
 BASELINE_RTOLS = (1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11)
 BASELINE_METHODS = ("RK45", "DOP853")

@@ -38,7 +38,6 @@ def main(argv=None):
     info = cm.start(args, "bench_estimate_e2e: palpate estimate end to end")
     from palpate.app.estimate import estimate_file
     from palpate.io import write_run
-    from palpate.rod.reference import ReferenceModel, reference_forward
 
     n = args.rows or (100_000 if args.quick else 1_000_000)
     rob = cm.robot()
@@ -75,15 +74,8 @@ def main(argv=None):
               f"({n / s.estimate_time:,.0f}/s on {numba.get_num_threads()} threads); read + write "
               f"{io_s:.2f} s; status {s.status_counts}")
 
-    method, rtol_b = cm.parse_baseline(args.baseline)
-    mdl = ReferenceModel(rob)
     nb = 20 if args.quick else 50
-    dt = []
-    for i in range(nb):
-        a = time.perf_counter()
-        reference_forward(rob, W[i % len(W)], P[i % len(P)], rtol=rtol_b, atol=rtol_b * 1e-3, method=method,
-                          model=mdl)
-        dt.append(time.perf_counter() - a)
+    method, rtol_b, dt = cm.baseline_times(rob, W, P, args.baseline, nb)
     base_rate = 1.0 / float(np.mean(dt))
     ratio = rate / base_rate
     print(f"baseline: scipy reference_forward ({method} rtol {rtol_b:g}) on {nb} samples: "

@@ -19,7 +19,6 @@ import socket
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -60,7 +59,6 @@ def main(argv=None):
     from palpate.io import write_run
     from palpate.live import CsvSink, LivePipeline, NetFTSource, PressureListener
     from palpate.rod import Estimator
-    from palpate.rod.reference import ReferenceModel, reference_forward
 
     seconds = args.seconds or (5.0 if args.quick else 20.0)
     n = int(seconds * args.rate)
@@ -137,15 +135,8 @@ def main(argv=None):
           f"{'PASS' if ok_p99 else 'FAIL'}; no sample lost {'PASS' if ok_loss else 'FAIL'} "
           f"({lost_wire} not received, {ss.lost} counted lost)")
 
-    method, rtol_b = cm.parse_baseline(args.baseline)
-    mdl = ReferenceModel(rob)
     nb = 20 if args.quick else 60
-    db = np.empty(nb)
-    for i in range(nb):
-        a = time.perf_counter()
-        reference_forward(rob, W[i % len(W)], P[i % len(P)], rtol=rtol_b, atol=rtol_b * 1e-3, method=method,
-                          model=mdl)
-        db[i] = time.perf_counter() - a
+    method, rtol_b, db = cm.baseline_times(rob, W, P, args.baseline, nb)
     b_med = float(np.median(db)) * 1e6
     print(f"baseline: scipy reference_forward ({method} rtol {rtol_b:g}) median {b_med / 1e3:.2f} ms per "
           f"sample: it could keep up with {1e6 / b_med:,.0f} Hz at most, not {args.rate:g} Hz; "

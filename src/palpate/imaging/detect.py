@@ -75,20 +75,7 @@ def detect_nodule(kz_map: np.ndarray, x: np.ndarray, y: np.ndarray,
         return _none(map_name, "no usable stiffness map (too few finite points)")
     from scipy import ndimage
 
-    se_med = None
-    if sem is not None:
-        se = np.asarray(sem, float)
-        if np.isfinite(se).any():
-            se_med = float(np.nanmedian(se))
-
-    def level(cells):
-        bb = float(np.median(K[cells]))
-        nn = 1.4826 * float(np.median(np.abs(K[cells] - bb)))
-        if se_med is not None:
-            nn = max(nn, se_med)
-        return bb, max(nn, 1e-12 * max(abs(bb), 1.0))
-
-    b, noise = level(fin)
+    b, noise = map_level(K, sem)
     ip, ig = np.unravel_index(np.nanargmax(np.where(fin, K, -np.inf)), K.shape)
     peak_v = float(K[ip, ig])
     # the background and its noise from outside the peak's region (grown by a row and
@@ -99,7 +86,7 @@ def detect_nodule(kz_map: np.ndarray, x: np.ndarray, y: np.ndarray,
     near = ndimage.binary_dilation(lab == lab[ip, ig], np.ones((3, 2 * grow + 1), bool))
     outside = fin & ~near
     if outside.sum() >= max(5, fin.sum() // 4):
-        b, noise = level(outside)
+        b, noise = map_level(np.where(outside, K, np.nan), sem)
     contrast = (peak_v - b) / abs(b) if b != 0 else math.inf
     z = (peak_v - b) / noise
     logistic = 1.0 / (1.0 + math.exp(-(z - sigma) / (0.25 * sigma)))

@@ -124,8 +124,7 @@ def depth_test(profiles: list[RunProfile], maps: Maps, src: Source, det: NoduleD
         fin = np.isfinite(k)
         if fin.sum() < 5 or not np.isfinite(k[win]).any():
             continue
-        b = float(np.median(k[fin]))
-        noise = max(1.4826 * float(np.median(np.abs(k[fin] - b))), 1e-12 * max(abs(b), 1.0))
+        b, noise = map_level(k, None)
         if not b > 0:
             continue
         mean = float(np.nanmean(k[win]))

@@ -20,7 +20,7 @@ from .model import LAM_WORK, base_state, orthonormalize_frame, prepare_stretch, 
 from .params import L_M, breakpoints, pack_params
 from .state import ST_BAD_INPUT, ST_OK, Status
 from .tolerances import DEFAULT_ATOL, DEFAULT_RTOL
-from .validate import as_samples, check_tolerances, copy_sample, shape_points_s
+from .validate import batch_inputs, check_tolerances, copy_sample, shape_points_s
 
 __all__ = ["estimate", "Estimator", "EstimateResult", "SampleEstimate", "EstimationError",
            "DEFAULT_RTOL", "DEFAULT_ATOL", "WORK_SIZE"]
@@ -79,20 +79,16 @@ def forward_sample(P, bp, chambered, out_index, p3, wb, rtol, atol,
 
 
 @kernel
-def forward_batch(P, bp, chambered, out_index, pressures, wrenches, rtol, atol,
-                  contact, tip_wrench, frame, shape, status, nsteps):
-    """Batch forward problem, serial loop over samples in compiled code.
-
-    pressures (N,3), wrenches (N,6) in; contact (N,3), tip_wrench (N,6), frame (N,9),
-    shape (N,M,3), status (N,), nsteps (N,) out. Failed samples get NaN outputs.
-    """
-    n = pressures.shape[0]
+def _forward_range(P, bp, chambered, out_index, pressures, wrenches, rtol, atol,
+                   contact, tip_wrench, frame, shape, status, nsteps, lo, hi):
+    """Samples ``lo:hi`` of a batch, one after the other, with their own work arrays;
+    a failed sample gets NaN outputs. The serial and the all-core batch both run this."""
     mesh_h = np.empty(0)
     mesh_seg = np.empty(0, dtype=np.int64)
     counters = np.zeros(3, dtype=np.int64)
     y = np.empty(18)
     work = np.empty(WORK_SIZE)
-    for i in range(n):
+    for i in range(lo, hi):
         st = forward_sample(P, bp, chambered, out_index, pressures[i], wrenches[i], rtol, atol,
                             contact[i], tip_wrench[i], frame[i], shape[i], mesh_h, mesh_seg,
                             counters, y, work)
@@ -103,6 +99,18 @@ def forward_batch(P, bp, chambered, out_index, pressures, wrenches, rtol, atol,
             tip_wrench[i, :] = np.nan
             frame[i, :] = np.nan
             shape[i, :, :] = np.nan
+
+
+@kernel
+def forward_batch(P, bp, chambered, out_index, pressures, wrenches, rtol, atol,
+                  contact, tip_wrench, frame, shape, status, nsteps):
+    """Batch forward problem, serial loop over samples in compiled code.
+
+    pressures (N,3), wrenches (N,6) in; contact (N,3), tip_wrench (N,6), frame (N,9),
+    shape (N,M,3), status (N,), nsteps (N,) out. Failed samples get NaN outputs.
+    """
+    _forward_range(P, bp, chambered, out_index, pressures, wrenches, rtol, atol, contact,
+                   tip_wrench, frame, shape, status, nsteps, 0, pressures.shape[0])
 
 
 @parallel_kernel
@@ -117,22 +125,8 @@ def forward_batch_parallel(P, bp, chambered, out_index, pressures, wrenches, rto
     for b in prange(nblocks):
         lo = b * size
         hi = min(n, lo + size)
-        mesh_h = np.empty(0)
-        mesh_seg = np.empty(0, dtype=np.int64)
-        counters = np.zeros(3, dtype=np.int64)
-        y = np.empty(18)
-        work = np.empty(WORK_SIZE)
-        for i in range(lo, hi):
-            st = forward_sample(P, bp, chambered, out_index, pressures[i], wrenches[i], rtol, atol,
-                                contact[i], tip_wrench[i], frame[i], shape[i], mesh_h, mesh_seg,
-                                counters, y, work)
-            status[i] = st
-            nsteps[i] = counters[0]
-            if st != ST_OK:
-                contact[i, :] = np.nan
-                tip_wrench[i, :] = np.nan
-                frame[i, :] = np.nan
-                shape[i, :, :] = np.nan
+        _forward_range(P, bp, chambered, out_index, pressures, wrenches, rtol, atol, contact,
+                       tip_wrench, frame, shape, status, nsteps, lo, hi)
 
 
 #: below this many samples a batch runs on one thread (starting threads costs more)
@@ -218,10 +212,7 @@ def estimate(robot: RobotConfig, base_wrench: ArrayLike, pressures: ArrayLike, *
     EstimateResult
     """
     check_tolerances(rtol, atol)
-    W = as_samples("base_wrench", base_wrench, 6)
-    Pr = as_samples("pressures", pressures, 3)
-    if W.shape[0] != Pr.shape[0]:
-        raise ValueError(f"base_wrench has {W.shape[0]} samples but pressures has {Pr.shape[0]}")
+    W, Pr = batch_inputs(base_wrench, pressures)
     P = pack_params(robot)
     s_out = shape_points_s(P, shape_points)
     bp, chambered, out_index = breakpoints(P, s_out)

@@ -39,7 +39,7 @@ from .integrators import dp_step
 from .model import LAM_WORK, base_state, orthonormalize_frame, prepare_stretch, pressure_terms, tip_outputs
 from .params import breakpoints, pack_params
 from .state import ST_NON_FINITE
-from .validate import as_samples, check_tolerances
+from .validate import batch_inputs, check_tolerances
 
 __all__ = ["OUTPUT_NAMES", "STD_COLUMNS", "UncertaintyFlag", "Uncertainty", "estimate_uncertainty",
            "NONLINEAR_LIMIT", "FD_REL", "jacobian_batch"]
@@ -348,10 +348,7 @@ def estimate_uncertainty(robot: RobotConfig, base_wrench, pressures, noise: Nois
     if noise is None:
         raise ValueError("no noise model: give noise= or a robot config with a [noise] table")
     check_tolerances(rtol, atol)
-    W = as_samples("base_wrench", base_wrench, 6)
-    Pr = as_samples("pressures", pressures, 3)
-    if W.shape[0] != Pr.shape[0]:
-        raise ValueError(f"base_wrench has {W.shape[0]} samples but pressures has {Pr.shape[0]}")
+    W, Pr = batch_inputs(base_wrench, pressures)
     P = pack_params(robot)
     bp, chambered, out_index = breakpoints(P, None)
     n = W.shape[0]

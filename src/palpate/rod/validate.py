@@ -73,6 +73,17 @@ def as_samples(name: str, a: ArrayLike, width: int) -> NDArray[np.float64]:
     return np.ascontiguousarray(arr)
 
 
+def batch_inputs(base_wrench: ArrayLike, pressures: ArrayLike
+                 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The batch entry points' inputs: base readings (N, 6) and pressures (N, 3) as
+    :func:`as_samples` makes them, with the same N (else a ValueError saying so)."""
+    W = as_samples("base_wrench", base_wrench, 6)
+    Pr = as_samples("pressures", pressures, 3)
+    if W.shape[0] != Pr.shape[0]:
+        raise ValueError(f"base_wrench has {W.shape[0]} samples but pressures has {Pr.shape[0]}")
+    return W, Pr
+
+
 def check_trailing(name: str, a: ArrayLike, shape: tuple[int, ...]) -> NDArray[np.float64]:
     """``a`` as float64 with trailing axes ``shape`` (any leading batch axes)."""
     arr = np.asarray(a, dtype=float)
