@@ -36,7 +36,7 @@ def main(argv=None):
     args = p.parse_args(argv)
     args.no_pin = True  # all cores
     info = cm.start(args, "bench_estimate_e2e: palpate estimate end to end")
-    from palpate.app.estimate import estimate_file
+    from palpate.estimation import estimate_file
     from palpate.io import write_run
 
     n = args.rows or (100_000 if args.quick else 1_000_000)

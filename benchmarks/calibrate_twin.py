@@ -4,7 +4,7 @@ Simulates the experiment with a phantom (default: the shipped one), images it wi
 refined settings (docs/model.md §9.1: sphere contact point, Hertz exponent 1.5), and
 measures on the imaging maps, the same way for every row (:func:`paper_rises`), with
 the project's one definition of the paper's figures,
-:func:`palpate.imaging.paper_figures.paper_comparison` (the row over the nodule, the soft
+:func:`palpate.imaging.paper_comparison` (the row over the nodule, the soft
 level away from it, the k_z peak "almost on top", the k_y peak "just before", the
 rigid/continuum k*_z ratio of the soft levels).
 
@@ -65,8 +65,9 @@ def _peak_y(maps, name: str, centre, lo: float, hi: float) -> tuple[float, float
 
 def paper_rises(core) -> dict:
     """The paper-comparison figures of one imaging result (the project's one definition,
-    :func:`palpate.imaging.paper_figures.paper_comparison`), plus where the peaks lie."""
-    from palpate.imaging.paper_figures import KY_BEFORE, KZ_HALF_WINDOW, paper_comparison
+    :func:`palpate.imaging.paper_comparison`), plus where the peaks lie."""
+    from palpate.imaging import paper_comparison
+    from palpate.imaging.paper_figures import KY_BEFORE, KZ_HALF_WINDOW
 
     out = {k: (math.nan if v is None else v) for k, v in paper_comparison(core).to_dict().items()}
     c = core.true_nodule
@@ -103,7 +104,8 @@ def calibrate(phantom_dict: dict, *, passes=1, repeats=1, seed=0, scenarios=("I"
     which its Fig. 9 figures were made). The first window's figures are ``figures``.
     """
     from palpate.app.simulate import simulate_experiment
-    from palpate.imaging import ImagingSettings, load_runs, process_runs
+    from palpate.estimation import estimate_manifest
+    from palpate.imaging import ImagingSettings, process_runs
     from palpate.sim import phantom_from_dict
 
     ph = phantom_from_dict(phantom_dict)
@@ -118,7 +120,7 @@ def calibrate(phantom_dict: dict, *, passes=1, repeats=1, seed=0, scenarios=("I"
             invalid = exp.summary.get("invalid_samples")
         t_sim = time.perf_counter() - t0
         s0 = ImagingSettings(contact_point="sphere", surface_exponent=1.5)
-        runs, man, warns = load_runs(out / "manifest.json", s0)
+        runs, man, warns = estimate_manifest(out / "manifest.json", s0.estimation)
     if from_dir is not None:
         ph = phantom_from_dict(man.phantom)
         invalid = (man.summary or {}).get("invalid_samples")

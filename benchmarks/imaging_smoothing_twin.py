@@ -16,9 +16,8 @@ import time
 
 import numpy as np
 
-from palpate.imaging.core import process_runs
-from palpate.imaging.loading import load_runs
-from palpate.imaging.settings import ImagingSettings
+from palpate.estimation import estimate_manifest
+from palpate.imaging import ImagingSettings, process_runs
 
 
 def main(sim_dir: str, methods: list[str]) -> None:
@@ -30,7 +29,7 @@ def main(sim_dir: str, methods: list[str]) -> None:
     for meth in methods:
         s = ImagingSettings(smoothing=meth, confidence=True)
         t0 = time.perf_counter()
-        runs, _, _ = load_runs(f"{sim_dir}/manifest.json", s)
+        runs, _, _ = estimate_manifest(f"{sim_dir}/manifest.json", s.estimation)
         core = process_runs(runs, s)
         dt = time.perf_counter() - t0
         m = core.metrics.to_dict()

@@ -25,8 +25,8 @@ from pathlib import Path
 import numpy as np
 
 from palpate.config import robot_from_dict
+from palpate.estimation.onset import moving_average
 from palpate.filtering.estimates import smooth_estimates
-from palpate.imaging.preprocess import moving_average
 from palpate.rod.uncertainty import estimate_uncertainty
 
 TRUE = [f"true_{n}" for n in ("px", "py", "pz", "fx", "fy", "fz", "mx", "my", "mz")]

@@ -1,7 +1,8 @@
 """The import rules of docs/architecture.md, checked on the source (ast, nothing imported).
 
-Every ``import`` counts, also those inside functions: a lazy import hides a dependency,
-it does not remove it.
+Every ``import`` counts, also those inside functions and under ``if TYPE_CHECKING:``: a
+lazy import hides a dependency, it does not remove it, and a typing-only import is a
+dependency of the code's meaning (a knot of types is a knot).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 PKG = SRC / "palpate"
 
 #: the core and the file layer: no printing, progress bars, plots or commands
-CORE = ("palpate.rod", "palpate.sim", "palpate.imaging", "palpate.study", "palpate.io",
+CORE = ("palpate.rod", "palpate.estimation", "palpate.sim", "palpate.imaging", "palpate.study", "palpate.io",
         "palpate.config", "palpate.units", "palpate.live", "palpate.noise", "palpate.filtering",
         "palpate.calibration")
 #: what each layer may import from palpate (besides itself); docs/architecture.md
@@ -27,13 +28,18 @@ ALLOWED = {
     "palpate.io": _CFG,
     "palpate.rod": (*_CFG, "palpate.io"),
     "palpate.filtering": (*_CFG, "palpate.io", "palpate.rod"),
-    "palpate.sim": (*_CFG, "palpate.io", "palpate.rod", "palpate.filtering"),
-    "palpate.imaging": (*_CFG, "palpate.io", "palpate.rod", "palpate.filtering"),
     "palpate.calibration": (*_CFG, "palpate.io", "palpate.rod"),
+    # the one estimation stage: a rig's set-up tables (calibration.setup) and the rod
+    "palpate.estimation": (*_CFG, "palpate.io", "palpate.rod", "palpate.filtering",
+                           "palpate.calibration"),
+    "palpate.sim": (*_CFG, "palpate.io", "palpate.rod", "palpate.filtering"),
+    # the imaging takes estimated runs: it never calls the rod itself
+    "palpate.imaging": (*_CFG, "palpate.io", "palpate.filtering", "palpate.estimation"),
     "palpate.study": (*_CFG, "palpate.io", "palpate.rod", "palpate.filtering", "palpate.sim",
-                      "palpate.imaging"),
-    "palpate.live": (*_CFG, "palpate.io", "palpate.rod", "palpate.filtering"),
-    "palpate.plot": (*_CFG, "palpate.io", "palpate.rod", "palpate.filtering", "palpate.imaging"),
+                      "palpate.estimation", "palpate.imaging"),
+    "palpate.live": (*_CFG, "palpate.io", "palpate.rod", "palpate.filtering", "palpate.estimation"),
+    "palpate.plot": (*_CFG, "palpate.io", "palpate.rod", "palpate.filtering", "palpate.estimation",
+                     "palpate.imaging"),
 }
 MAX_LINES = 600
 
@@ -59,13 +65,7 @@ def _imports(name: str) -> set[str]:
     tree = ast.parse(path.read_text(encoding="utf-8"), str(path))
     base = name if _is_package(name) else name.rpartition(".")[0]
     out: set[str] = set()
-    # imports under `if TYPE_CHECKING:` never run, so they cannot form an import-time cycle
-    typing_only = {id(n) for node in ast.walk(tree)
-                   if isinstance(node, ast.If) and getattr(node.test, "id", None) == "TYPE_CHECKING"
-                   for stmt in node.body for n in ast.walk(stmt)}
     for node in ast.walk(tree):
-        if id(node) in typing_only:
-            continue
         if isinstance(node, ast.Import):
             out.update(a.name for a in node.names)
         elif isinstance(node, ast.ImportFrom):
@@ -91,8 +91,10 @@ def _layer(name: str) -> str:
 
 def test_the_walk_finds_the_package():
     assert "palpate.rod.forward" in MODULES and "palpate.app.cli.main" in MODULES
-    # relative imports resolve: app/estimate.py imports palpate.io.runs
-    assert "palpate.io.runs" in IMPORTS["palpate.app.estimate"]
+    # relative imports resolve: app/estimate.py imports palpate.estimation.batch
+    assert "palpate.estimation.batch" in IMPORTS["palpate.app.estimate"]
+    # typing-only imports count: estimation/types.py imports free_air under TYPE_CHECKING
+    assert "palpate.estimation.free_air" in IMPORTS["palpate.estimation.types"]
 
 
 def test_no_import_cycles():

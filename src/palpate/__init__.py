@@ -32,14 +32,14 @@ from .units import UnitError, from_pascal, parse_pressure, to_pascal
 # the core loads numba: its names load on first use (PEP 562), so that importing
 # palpate, or starting a command, does not wait for the kernels
 _LAZY = {
-    "estimate_file": ".app.estimate",
+    "estimate_file": ".estimation.batch",
     **dict.fromkeys(("EstimateResult", "EstimationError", "Estimator", "SampleEstimate", "ShootingError",
                      "ShootResult", "Status", "estimate", "solve", "tip_sensor_reading",
                      "tip_wrench_from_sensor"), ".rod"),
 }
 
 if TYPE_CHECKING:
-    from .app.estimate import estimate_file
+    from .estimation.batch import estimate_file
     from .rod import (
                      EstimateResult,
                      EstimationError,

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import palpate.estimation.batch
 import palpate.rod
 from palpate.app.cli.main import main
 from palpate.io import REQUIRED_COLUMNS, read_estimate, read_shape, write_run
@@ -71,6 +72,8 @@ def fake_rod(monkeypatch):
     monkeypatch.setattr(palpate.rod, "solve", solve, raising=False)
     monkeypatch.setattr(palpate.rod, "Status", FakeStatus, raising=False)
     monkeypatch.setattr(palpate.rod, "tip_sensor_reading", tip_sensor_reading, raising=False)
+    # a stand-in has no compiled kernel to load before the run file is read
+    monkeypatch.setattr(palpate.estimation.batch, "load_kernel", lambda robot: None)
     return calls
 
 

@@ -20,7 +20,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from palpate.imaging import RunData
+from palpate.estimation import EstimatedRun
+from palpate.io import RunData, RunInfo
 from palpate.units import ATM
 
 __all__ = ["linear_spring_run", "linear_spring_experiment", "gaussian_nodule",
@@ -53,7 +54,7 @@ def linear_spring_run(
     pressures_atm: tuple[list[float], list[float]] | None = None, probe: str = "continuum",
     noise_force: float = 0.0, noise_T: float = 0.0, noise_pressure: float = 0.0,
     noise_contact: float = 0.0, seed: int = 0,
-) -> RunData:
+) -> EstimatedRun:
     """One run on a linear-spring tissue (see the module docstring).
 
     Parameters
@@ -67,7 +68,7 @@ def linear_spring_run(
 
     Returns
     -------
-    :class:`~palpate.imaging.core.RunData` with ``load_B``, ``load_T`` (continuum) or
+    :class:`~palpate.estimation.EstimatedRun` with ``load_B``, ``load_T`` (continuum) or
     ``load_T`` only (rigid), pressures, sim/estimator status 0, and the ``true_*`` truth.
     """
     rng = np.random.default_rng(seed)
@@ -102,9 +103,10 @@ def linear_spring_run(
     load_T[:, :3] += noise_T * rng.standard_normal((n, 3))
     contact = c + noise_contact * rng.standard_normal((n, 3))
     if probe == "rigid":
-        return RunData(name, scenario, repeat, "rigid", pass_x, t, s_y, contact,
-                       load_B=None, load_T=load_T, sim_status=np.zeros(n, int),
-                       truth=truth, indentation=indentation)
+        info = RunInfo(name, "rigid", scenario, repeat, pass_x, indentation=indentation)
+        run = RunData(t, None, None, slider_y=s_y, sim_status=np.zeros(n, int), truth=truth,
+                      info=info)
+        return EstimatedRun(run, contact, load_T=load_T)
     p0, p1 = pressures_atm or PAPER_PRESSURES_ATM.get(scenario, ([0, 0, 0], [0, 0, 0]))
     p0, p1 = np.asarray(p0) * ATM, np.asarray(p1) * ATM
     decay = np.exp(-np.maximum(t - t_approach, 0.0) / settle_tau)[:, None]
@@ -112,9 +114,10 @@ def linear_spring_run(
     P = P + noise_pressure * rng.standard_normal((n, 3))
     load_B = load.copy()
     load_B[:, :3] += noise_force * rng.standard_normal((n, 3))
-    return RunData(name, scenario, repeat, "continuum", pass_x, t, s_y, contact,
-                   load_B=load_B, load_T=load_T, pressures=P,
-                   sim_status=np.zeros(n, int), est_status=np.zeros(n, int), truth=truth)
+    run = RunData(t, P, None, slider_y=s_y, sim_status=np.zeros(n, int), truth=truth,
+                  info=RunInfo(name, "continuum", scenario, repeat, pass_x))
+    return EstimatedRun(run, contact, load_B=load_B, load_T=load_T, pressures=P,
+                        est_status=np.zeros(n, int))
 
 
 def linear_spring_experiment(
@@ -122,7 +125,7 @@ def linear_spring_experiment(
     surface: Field2D | float = 0.0, passes: tuple[float, ...] = (0.0,), repeats: int = 3,
     indentations: dict[str, float] | None = None, contact_y: dict[str, float] | None = None,
     rigid_indentations: tuple[float, ...] = (), seed: int = 0, **kw,
-) -> list[RunData]:
+) -> list[EstimatedRun]:
     """Scenarios I, II, III (and optionally rigid IV) × repeats × passes on one tissue.
 
     ``indentations`` / ``contact_y`` per scenario default to values resembling the

@@ -9,7 +9,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from palpate.imaging.free_air import fit_pressure_offsets
+from palpate.estimation.free_air import fit_pressure_offsets
 
 W = np.array([0.0, 0.0, 0.45])     # weight seen by the base sensor [N]
 P_TRUE = np.array([25e3, 42e3, 50e3])

@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 from synthetic import linear_spring_experiment
 
+from palpate.estimation import tip_sensor_to_base
 from palpate.imaging import ImagingSettings, process_runs
 from palpate.imaging.estimates import (
     flat_stiffness,
@@ -24,7 +25,6 @@ from palpate.imaging.estimates import (
     pair_stiffness,
     phantom_coordinates,
     surface_depth,
-    tip_sensor_to_base,
 )
 from palpate.imaging.stats import mean_abs_error, mstd
 

@@ -11,6 +11,7 @@ numba core. The tip-sensor columns are written with the forward map of docs/mode
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import tomllib
 from pathlib import Path
@@ -102,11 +103,9 @@ def imaged(tmp_path_factory):
     runs = linear_spring_experiment(kz=kz, ky=ky, repeats=2, passes=(-0.004, 0.0, 0.004),
                                     noise_force=0.005, noise_T=0.002, noise_contact=1e-5,
                                     rigid_indentations=(0.5e-3, 1.0e-3), t_contact=12.0)
-    bad = runs[0]
-    bad.sim_status = bad.sim_status.copy()
-    bad.sim_status[400:410] = 3      # ten invalid samples, must be excluded and counted
-    for k in bad.truth:
-        bad.truth[k] = bad.truth[k].copy()
+    status = runs[0].sim_status.copy()
+    status[400:410] = 3      # ten invalid samples, must be excluded and counted
+    runs[0] = dataclasses.replace(runs[0], run=dataclasses.replace(runs[0].run, sim_status=status))
     man = write_experiment(root / "in", runs, nodule={"x_t": NOD[0], "y_t": NOD[1]},
                            skip=(runs[5].name,))
     out = root / "out"
@@ -206,12 +205,11 @@ def test_bad_inputs_give_messages_and_the_rest(tmp_path):
                                     indentations={"I": 2e-3, "II": 2e-3, "III": 1.2e-3},
                                     t_contact=8.0)
     # a run that starts 300 mm further along: no overlap with the others
-    far = runs[-1]
-    far.slider_y = far.slider_y + 0.3
-    far.name = "III-far.csv"
+    far = runs[-1].run
+    runs[-1] = dataclasses.replace(runs[-1], run=dataclasses.replace(
+        far, slider_y=far.slider_y + 0.3, info=dataclasses.replace(far.info, name="III-far.csv")))
     # a run whose estimates are all NaN
-    nan_run = runs[0]
-    nan_run.load_B = np.full_like(nan_run.load_B, np.nan)
+    nan_run = runs[0] = dataclasses.replace(runs[0], load_B=np.full_like(runs[0].load_B, np.nan))
     man = write_experiment(tmp_path / "in", runs)
     res = image_experiment(man, tmp_path / "out", ImagingSettings(tare="none"), progress=False,
                            estimator=fake_estimator, figures=False)

@@ -12,7 +12,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from palpate.imaging.preprocess import common_grid, detect_contact, moving_average, resample, smooth
+from palpate.estimation.onset import detect_contact, moving_average
+from palpate.imaging.preprocess import common_grid, resample, smooth
 
 
 def matlab_smooth(x, span):

@@ -22,13 +22,10 @@ from pathlib import Path
 
 import pytest
 
-sim = pytest.importorskip("palpate.sim.experiment")
-pytest.importorskip("palpate.rod")
-
-from palpate.app.image import image_experiment  # noqa: E402
-from palpate.app.simulate import simulate_experiment  # noqa: E402
-from palpate.imaging import ImagingSettings  # noqa: E402
-from palpate.sim.phantom import builtin_phantom_path  # noqa: E402
+from palpate.app.image import image_experiment
+from palpate.app.simulate import simulate_experiment
+from palpate.imaging import ImagingSettings
+from palpate.sim.phantom import builtin_phantom_path
 
 
 def _simulate(root: Path, phantom=None, seed=0):

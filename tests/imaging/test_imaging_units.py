@@ -1,11 +1,11 @@
-"""The imaging warns, naming the run, when a run's pressures look like the wrong unit."""
+"""The estimation stage warns, naming the run, when a run's pressures look like the wrong unit."""
 
 import json
 from types import SimpleNamespace
 
 import numpy as np
 
-from palpate.imaging import load_runs
+from palpate.estimation import estimate_manifest
 from palpate.io import write_run
 
 
@@ -30,17 +30,17 @@ def _experiment(tmp_path, pressures):
 
 def test_atm_values_in_a_pa_file_are_flagged(tmp_path):
     man = _experiment(tmp_path, np.tile([0.25, 0.42, 0.5], (40, 1)))
-    _, _, warns = load_runs(man, estimator=_estimator(0))
+    _, _, warns = estimate_manifest(man, estimator=_estimator(0))
     assert any("r.csv" in w and "below 10 Pa" in w for w in warns), warns
 
 
 def test_ballooning_runs_are_flagged(tmp_path):
     man = _experiment(tmp_path, np.tile([0.25, 0.42, 0.5], (40, 1)) * 101325.0 ** 2)
-    _, _, warns = load_runs(man, estimator=_estimator(2))  # Status.NO_STRETCH_ROOT
+    _, _, warns = estimate_manifest(man, estimator=_estimator(2))  # Status.NO_STRETCH_ROOT
     assert any("r.csv" in w and "40 of 40 rows came back no_stretch_root" in w for w in warns)
 
 
 def test_plausible_pressures_are_quiet(tmp_path):
     man = _experiment(tmp_path, np.tile([0.25, 0.42, 0.5], (40, 1)) * 101325.0)
-    _, _, warns = load_runs(man, estimator=_estimator(0))
+    _, _, warns = estimate_manifest(man, estimator=_estimator(0))
     assert not any("pressure" in w for w in warns), warns

@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
+from palpate.imaging import paper_comparison
 from palpate.imaging.paper_figures import (
     PaperComparison,
     comparison_from_maps,
-    paper_comparison,
     peak_in_window,
     rise_pct,
     soft_level,

@@ -43,7 +43,7 @@ def test_reads_required_columns(tmp_path):
     np.testing.assert_allclose(run.pressures[:, 0], [0, 1000, 2000, 3000, 4000])
     np.testing.assert_allclose(run.base_wrench[0], [0.01, -0.02, 0.3, 0.001, 0.002, -0.003])
     assert run.tip_sensor is None and run.slider_y is None and run.sim_status is None
-    assert not run.bad.any() and run.problems == []
+    assert not run.bad.any() and run.problems == ()
     np.testing.assert_array_equal(run.lines, [2, 3, 4, 5, 6])
 
 
@@ -254,7 +254,7 @@ def test_sim_status_flagged_rows_may_hold_nan(tmp_path):
     run = read_run(make_run(tmp_path, lines, header=header))
     np.testing.assert_array_equal(run.sim_status, [0, 6, 0])
     np.testing.assert_array_equal(run.bad, [False, True, False])
-    assert run.problems == []
+    assert run.problems == ()
 
 
 def test_sim_status_must_be_integer(tmp_path):

@@ -1,10 +1,8 @@
 """What a hand-made or spreadsheet CSV gets wrong, and the message each gets."""
 
-import numpy as np
 import pytest
 
 from palpate.io import REQUIRED_COLUMNS, RunFileError, read_run
-from palpate.io.table import read_numeric_table
 
 HEADER = ",".join(REQUIRED_COLUMNS)
 ROW = "0.0,1000,0,500,0.01,0.02,0.3,0.001,0.002,0.003"
@@ -41,9 +39,9 @@ def test_trailing_spreadsheet_rows_are_skipped_with_a_note(tmp_path):
     run = read_run(p)
     assert run.n_samples == 2 and run.valid.all()
     assert len(run.notes) == 1 and "skipped 2 row(s)" in run.notes[0] and "lines 4-5" in run.notes[0]
-    # the lenient reader of the imaging skips them the same way
-    tab = read_numeric_table(p)
-    assert len(tab.columns["t"]) == 2 and tab.n_bad == 0 and tab.notes == run.notes
+    # the imaging reads runs the same way (one reader), with bad rows marked
+    lenient = read_run(p, skip_bad_rows=True)
+    assert lenient.n_samples == 2 and lenient.notes == run.notes
 
 
 def test_a_row_with_some_empty_cells_is_still_an_error(tmp_path):
@@ -53,8 +51,3 @@ def test_a_row_with_some_empty_cells_is_still_an_error(tmp_path):
     assert "data row 2" in str(exc.value) and "empty cell" in str(exc.value)
 
 
-def test_lenient_reader_counts_bad_cells(tmp_path):
-    p = _write(tmp_path, "t,a\n0,1\n1,x\n2,nan\n")
-    tab = read_numeric_table(p)
-    np.testing.assert_array_equal(tab.columns["t"], [0, 1, 2])
-    assert np.isnan(tab.columns["a"][1:]).all() and tab.n_bad == 1

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import palpate.rod.state as state
-from palpate.imaging.estimates import tip_sensor_to_base
+from palpate.estimation import tip_sensor_to_base
 from palpate.rod import Estimator, Status, estimate, solve, tip_sensor_reading, tip_wrench_from_sensor
 from palpate.rod.frames import (
     rigid_probe_load_from_reading,

@@ -9,13 +9,10 @@ from simtest_util import modified
 from palpate.app.cli.main import main
 from palpate.app.simulate import simulate_experiment
 from palpate.io import read_run
+from palpate.io.errors import OutputDirectoryError
+from palpate.io.manifest import MANIFEST_FORMAT
 from palpate.rod import estimate
-from palpate.sim.experiment import (
-    MANIFEST_FORMAT,
-    OutputDirectoryError,
-    SimulationInputError,
-    plan_runs,
-)
+from palpate.sim.experiment import SimulationInputError, plan_runs
 from palpate.sim.runs import CONTINUUM_COLUMNS, RIGID_COLUMNS, SimulationWarning
 
 

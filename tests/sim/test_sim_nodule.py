@@ -207,15 +207,15 @@ def test_rigid_probe_rises_as_in_the_paper(tmp_path):
     ideal sensors) sees k_z and k_y rise within ±30 % of the paper's ≈ +100 % (§III, Fig. 9),
     where the nut fixed on a rigid floor gives several hundred percent."""
     from palpate.app.simulate import simulate_experiment
-    from palpate.imaging import ImagingSettings, load_runs, process_runs
-    from palpate.imaging.paper_figures import paper_comparison
+    from palpate.estimation import estimate_manifest
+    from palpate.imaging import ImagingSettings, paper_comparison, process_runs
 
     s = ImagingSettings(contact_point="sphere", surface_exponent=1.5)
 
     def rises(ph, name):
         simulate_experiment(tmp_path / name, scenarios=("IV",), repeats=1, passes=1, seed=0,
                             phantom=ph, progress=False, noise=False)
-        runs, _, warns = load_runs(tmp_path / name / "manifest.json", s)
+        runs, _, warns = estimate_manifest(tmp_path / name / "manifest.json", s.estimation)
         core = process_runs(runs, s, surface_height=H, true_nodule=tuple(ph.nodule.centre),
                             warnings=warns)
         return paper_comparison(core)

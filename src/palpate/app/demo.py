@@ -1,11 +1,14 @@
 """``palpate demo``: the paper's experiment end to end, on the digital twin.
 
 Simulates scenarios I, II, III (continuum probe) and IV (rigid probe), three repeats
-each, over several lateral passes; images the result with the default settings
-(docs/model.md §9.1: contact at the lowest point of the tip sphere, Hertz surface fit,
-pressure offsets from the free air) and again with the ``paper`` preset (§9 as the
-paper defines it); writes the reports ``DIR/index.html`` and ``DIR/paper/index.html``
-and ``DIR/summary.json``, and prints a short summary.
+each, over several lateral passes (the run files and manifest are written to
+``DIR/experiment``, the runs stay in memory); estimates every sample once
+(docs/model.md §9.1: tare and pressure offsets from the free air); images the estimates
+with the default settings (§9.1: contact at the lowest point of the tip sphere, Hertz
+surface fit) and again with the ``paper`` preset's imaging definitions (§9: contact on
+the tip axis, the linear surface formula) on the same estimates; writes the reports
+``DIR/index.html`` and ``DIR/paper/index.html`` and ``DIR/summary.json``, and prints a
+short summary.
 """
 
 from __future__ import annotations
@@ -13,17 +16,14 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import multiprocessing
 import time
-from concurrent.futures import ProcessPoolExecutor
-from functools import partial
 from pathlib import Path
 from typing import Any
 
 from ..io.atomic import write_atomic
 from ..io.errors import OutputDirectoryError
 
-__all__ = ["NAME", "HELP", "configure", "run", "run_demo", "TARGETS", "REFINED", "PAPER_PRESET"]
+__all__ = ["NAME", "HELP", "configure", "run", "run_demo", "TARGETS", "PAPER_PRESET"]
 
 NAME = "demo"
 HELP = "simulate the paper's experiment, image it and write a report"
@@ -37,10 +37,10 @@ TARGETS = {
     "nodule_error_mm": 2.0,
     "nodule_error_mm_continuum": 2.0,  # the continuum probe alone, rigid probe left out
 }
-#: the options that used to be "refined" are docs/model.md §9.1, now the defaults
-REFINED = {"contact_point": "sphere", "surface_exponent": 1.5}
-#: the second imaging the demo reports: docs/model.md §9 as the paper defines it
-PAPER_PRESET = {"preset": "paper"}
+#: the second imaging the demo reports: docs/model.md §9's imaging as the paper defines
+#: it, on the same estimates as the first (so with the pressure offsets fitted: the
+#: demo estimates each sample once; ``palpate image --preset paper`` reads them raw)
+PAPER_PRESET = {"preset": "paper", "pressure_offsets": True}
 
 
 def _num(x) -> float | None:
@@ -95,13 +95,15 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
     passes : lateral passes of each scenario (for the 2D maps)
     repeats : runs per scenario and pass
     progress : progress bars on stderr
-    workers : processes for the simulation and the second imaging (None: every core;
-        1: all in this process). The numbers do not depend on it.
+    workers : processes for the simulation (None: every core; 1: all in this process).
+        The numbers do not depend on it.
     """
+    from ..estimation import estimate_experiment
+    from ..imaging import ImagingSettings
     from ..imaging.paper_figures import PAPER_FIG9
-    from ..rod import estimate
-    from ..sim.parallel import resolve_workers
-    from .image import image_experiment
+    from ..io.experiment import Experiment
+    from ..io.manifest import manifest_from_dict
+    from .image import image_estimated
     from .simulate import simulate_experiment
 
     t0 = time.perf_counter()
@@ -115,21 +117,22 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
                               progress=progress, force=True, workers=workers)
     t_sim = time.perf_counter() - t0
     manifest = exp_dir / "manifest.json"
-    # the two imagings are independent: with two or more cores the preset paper's runs
-    # in a second process meanwhile, each imaging's estimates on one thread
-    side = resolve_workers(workers, 2) > 1
-    pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) if side else None
-    try:
-        job = pool.submit(_image_paper, manifest, out / "paper", 1) if pool else None
-        img = image_experiment(manifest, out, progress=progress,
-                               estimator=partial(estimate, workers=1) if side else None,
-                               links=[("the same experiment imaged with the preset paper "
-                                       "(docs/model.md §9)", "paper/index.html")])
-        m = img.summary()
-        mp = job.result() if job else _image_paper(manifest, out / "paper", None)
-    finally:
-        if pool:
-            pool.shutdown(cancel_futures=True)
+    man = manifest_from_dict(exp.manifest, str(manifest))
+    s_default, s_paper = ImagingSettings(), ImagingSettings(**PAPER_PRESET)
+    if s_default.estimation != s_paper.estimation:  # one estimate must serve both
+        raise RuntimeError("the demo's two imagings need the same estimation settings")
+    # the runs as simulated, in memory: estimated once, imaged twice
+    est, warns = estimate_experiment(Experiment(man, manifest, tuple(r.record for r in exp.runs), ()),
+                                     s_default.estimation)
+    img = image_estimated(list(est), man, manifest, out, s_default, progress=progress,
+                          warnings=list(warns),
+                          links=[("the same estimates imaged with the preset paper "
+                                  "(docs/model.md §9)", "paper/index.html")])
+    m = img.summary()
+    mp = image_estimated(list(est), man, manifest, out / "paper", s_paper, progress=False,
+                         warnings=list(warns),
+                         links=[("the main report (defaults, docs/model.md §9.1)",
+                                 "../index.html")]).summary()
     head, head_p = _headline(m), _headline(mp)
     elapsed = time.perf_counter() - t0
     summary = {
@@ -139,9 +142,6 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
         "targets": TARGETS,
         "meets_target": _verdict(head),
         "settings": "docs/model.md §9.1 definitions (palpate image defaults)",
-        # the refined options are the defaults now: the same imaging as above
-        "refined": {**head, "meets_target": _verdict(head), "settings": REFINED,
-                    "report": str(out / "index.html")},
         "paper": {**head_p, "meets_target": _verdict(head_p), "settings": PAPER_PRESET,
                   "report": str(out / "paper" / "index.html"),
                   "paper_comparison": mp.get("paper_comparison")},
@@ -160,19 +160,6 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
     write_atomic(out / "summary.json", json.dumps(summary, indent=2, default=str))
     _print(summary, out)
     return 0 if img.complete else 1
-
-
-def _image_paper(manifest: Path, out: Path, estimate_workers: int | None) -> dict[str, Any]:
-    """The imaging with the preset paper (maybe in another process); its summary."""
-    from ..imaging import ImagingSettings
-    from ..rod import estimate
-    from .image import image_experiment
-
-    res = image_experiment(manifest, out, ImagingSettings(**PAPER_PRESET), progress=False,
-                           estimator=partial(estimate, workers=estimate_workers),
-                           links=[("the main report (defaults, docs/model.md §9.1)",
-                                   "../index.html")])
-    return res.summary()
 
 
 def _print(s: dict[str, Any], out: Path) -> None:

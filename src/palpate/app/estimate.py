@@ -1,32 +1,22 @@
 """``palpate estimate``: a run file in, the estimator output (and shapes) out.
 
-:func:`estimate_file` is the job (also public as :func:`palpate.estimate_file`);
-:func:`estimate_run` runs the batch kernel over the good rows of a run in memory.
+The job is :func:`palpate.estimation.estimate_file` (also :func:`palpate.estimate_file`);
+this module parses the arguments, shows the progress and prints the summary.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
-import time
 import warnings
-from collections.abc import Callable
-from dataclasses import dataclass, field
-from pathlib import Path
 
-import numpy as np
-
-from ..config import RobotConfig, load_robot
-from ..io.atomic import check_writable
-from ..io.estimates import write_estimate, write_shape
-from ..io.plausibility import PressureUnitWarning, warn_pressure_units
-from ..io.runs import RunData, read_run
+from ..estimation.batch import DEFAULT_CHUNK, EstimateSummary, estimate_file
+from ..io.plausibility import PressureUnitWarning
 from .cli.argtypes import ROBOT_HELP, UNITS, int_at_least, positive_float, pressure_unit, rtol
 from .cli.errors import EXIT_OK, print_warning
 from .cli.progress import ProgressBar
 
-__all__ = ["NAME", "HELP", "configure", "run", "EstimateSummary", "RunEstimate", "estimate_run",
-           "estimate_file", "DEFAULT_CHUNK"]
+__all__ = ["NAME", "HELP", "configure", "run", "speed_line"]
 
 NAME = "estimate"
 HELP = "estimate contact point and tip load from a run file (base F/T + pressures)"
@@ -38,321 +28,6 @@ DESCRIPTION = (
     "base_fx base_fy base_fz [N], base_mx base_my base_mz [N·m]. "
     "Output columns: t, px, py, pz [m], fx, fy, fz [N], mx, my, mz [N·m], status, "
     "status_name (see docs/file-formats.md).")
-
-#: Samples per call of the batch kernel: small enough for a progress bar to move,
-#: large enough that the per-call overhead does not matter.
-DEFAULT_CHUNK = 4000
-
-
-@dataclass
-class EstimateSummary:
-    """What :func:`estimate_file` did.
-
-    Attributes
-    ----------
-    n_samples
-        Data rows in the run file.
-    n_estimated
-        Rows handed to the estimator (all except bad input).
-    status_counts
-        Status name -> number of samples, for every status that occurred.
-    elapsed
-        Wall time of reading, estimating and writing [s].
-    estimate_time
-        Time in the estimator alone [s], without ``startup_time``.
-    output, shape_output
-        Files written.
-    problems
-        Text of each bad-input problem (``skip_bad_rows``), in file order.
-    startup_time
-        Time of the warm-up call that loads the compiled kernel [s] (0 without warm-up);
-        :func:`estimate_file` reads the run file meanwhile.
-    warnings
-        Notes of the reader (empty spreadsheet rows skipped) and plausibility warnings
-        about the input (a wrong pressure unit), the latter also issued as
-        :class:`~palpate.io.plausibility.PressureUnitWarning`.
-    """
-
-    n_samples: int
-    n_estimated: int
-    status_counts: dict[str, int]
-    elapsed: float
-    estimate_time: float
-    output: Path | None
-    shape_output: Path | None = None
-    problems: list[str] = field(default_factory=list)
-    startup_time: float = 0.0
-    warnings: list[str] = field(default_factory=list)
-
-    @property
-    def n_ok(self) -> int:
-        return self.status_counts.get("ok", 0)
-
-
-@dataclass
-class RunEstimate:
-    """Per-sample results of :func:`estimate_run`, aligned with the run rows.
-
-    Arrays: ``contact`` (N,3) [m], ``tip_wrench`` (N,6) [N, N·m], ``tip_frame`` (N,3,3),
-    ``status`` (N,) int, ``shape`` (N,M,3) [m] or None with arc lengths ``shape_s`` (M,).
-    Rows of bad input are NaN with status ``BAD_INPUT``. ``estimate_time`` [s] excludes
-    ``startup_time`` [s], the warm-up call.
-    """
-
-    contact: np.ndarray
-    tip_wrench: np.ndarray
-    tip_frame: np.ndarray
-    status: np.ndarray
-    shape: np.ndarray | None
-    shape_s: np.ndarray | None
-    estimate_time: float
-    startup_time: float = 0.0
-
-
-def _resolve_robot(robot: RobotConfig | str | Path) -> RobotConfig:
-    return robot if isinstance(robot, RobotConfig) else load_robot(robot)
-
-
-def estimate_run(run: RunData, robot: RobotConfig | str | Path = "stiff-flop", *,
-                 rtol: float | None = None, atol: float | None = None, shape_points: int = 0,
-                 chunk_size: int = DEFAULT_CHUNK,
-                 progress: Callable[[int, int], None] | None = None,
-                 warm_up: bool = False) -> RunEstimate:
-    """Run the batch estimator (:func:`palpate.rod.estimate`) over the good rows of a run.
-
-    Parameters
-    ----------
-    run
-        From :func:`palpate.io.read_run`.
-    robot
-        Config, TOML path or built-in name.
-    rtol, atol
-        Integrator tolerances; ``None`` uses the kernel's defaults.
-    shape_points
-        Number M of backbone points to return per sample (0 = none).
-    chunk_size
-        Samples per kernel call.
-    progress
-        Called as ``progress(done, total)`` before the first and after every chunk.
-    warm_up
-        First estimate one sample and throw it away, so that loading the compiled kernel
-        is timed as ``startup_time`` and not as estimation.
-    """
-    from .. import rod  # the kernel pulls in numba: import only when used
-    from ..calibration.setup import raw_to_model
-
-    robot = _resolve_robot(robot)
-    if chunk_size < 1:
-        raise ValueError(f"chunk_size must be at least 1, got {chunk_size}")
-    n = run.n_samples
-    idx = np.flatnonzero(run.valid)
-    contact = np.full((n, 3), np.nan)
-    wrench = np.full((n, 6), np.nan)
-    frame = np.full((n, 3, 3), np.nan)
-    status = np.full(n, int(rod.Status.BAD_INPUT), dtype=np.int64)
-    shape = np.full((n, shape_points, 3), np.nan) if shape_points else None
-    shape_s = None
-    kwargs = {}
-    if rtol is not None:
-        kwargs["rtol"] = rtol
-    if atol is not None:
-        kwargs["atol"] = atol
-    total = idx.size
-    t_up = time.perf_counter()
-    if warm_up and total:
-        rod.estimate(robot, run.base_wrench[idx[:1]], run.pressures[idx[:1]], **kwargs)
-    startup = time.perf_counter() - t_up
-    if progress is not None:
-        progress(0, total)
-    t0 = time.perf_counter()
-    for start in range(0, total, chunk_size):
-        sel = idx[start:start + chunk_size]
-        # a real rig's set-up tables ([mount], [bias], [pressure]) map the raw channels
-        base_w, press = raw_to_model(robot, run.base_wrench[sel], run.pressures[sel])
-        est = rod.estimate(robot, base_w, press, shape_points=shape_points, **kwargs)
-        contact[sel] = est.contact
-        wrench[sel] = est.tip_wrench
-        frame[sel] = est.tip_frame
-        status[sel] = est.status
-        if shape is not None and est.shape is not None:
-            shape[sel] = est.shape
-            shape_s = getattr(est, "shape_s", None)
-        if progress is not None:
-            progress(min(start + chunk_size, total), total)
-    if shape is not None and shape_s is None:
-        # Nothing was estimated (or the kernel gives no arc lengths): points are
-        # evenly spaced along the module.
-        shape_s = np.linspace(0.0, robot.module.length, shape_points)
-    return RunEstimate(contact, wrench, frame, status, shape, shape_s,
-                       time.perf_counter() - t0, startup)
-
-
-def _load_kernel(robot: RobotConfig) -> None:
-    """Import and load the compiled batch kernel (the multi-threaded one where a run uses
-    it) by estimating a throw-away batch."""
-    from .. import rod
-    from ..rod.forward import PARALLEL_MIN_SAMPLES as n
-
-    rod.estimate(robot, np.zeros((n, 6)), np.zeros((n, 3)))
-
-
-def status_name(code: int) -> str:
-    """Lower-case name of a status code (``"ok"``, ``"bad_input"``, …)."""
-    from ..rod import Status
-
-    return Status.describe(int(code))
-
-
-def estimate_file(run_path: str | Path, out_path: str | Path | None,
-                  robot: RobotConfig | str | Path = "stiff-flop", *,
-                  shape_path: str | Path | None = None, shape_points: int = 51,
-                  rtol: float | None = None, atol: float | None = None,
-                  skip_bad_rows: bool = False, force: bool = False,
-                  pressure_unit: str = "Pa", keep_columns: bool = False,
-                  tip_frame: bool = False, chunk_size: int = DEFAULT_CHUNK,
-                  progress: Callable[[int, int], None] | None = None,
-                  warm_up: bool = False, uncertainty: bool = False,
-                  covariance_path: str | Path | None = None, smoothing: str = "none",
-                  smooth_lag: float | None = None) -> EstimateSummary:
-    """Estimate a whole run file and write the estimator output.
-
-    Parameters
-    ----------
-    run_path
-        Run CSV (``docs/file-formats.md``).
-    out_path
-        Estimator output CSV; ``None`` writes nothing (dry run).
-    robot
-        Config, TOML path or built-in name (default ``stiff-flop``).
-    shape_path
-        Also write backbone shapes (``.npz`` with ``s`` (M,), ``shape`` (N,M,3), ``t``,
-        ``status``).
-    shape_points
-        M, points per shape (used only with ``shape_path``).
-    rtol, atol
-        Integrator tolerances (``None``: kernel defaults).
-    skip_bad_rows
-        Mark rows with bad input (status ``BAD_INPUT``, NaN results) instead of failing.
-    force
-        Replace existing output files.
-    pressure_unit
-        Unit of the run file's pressure columns.
-    keep_columns
-        Copy every run column except ``t`` into the output, untouched, after the
-        estimator columns (a clashing name gets an ``input_`` prefix).
-    tip_frame
-        Add the tip frame R(l_m) as columns ``r11 … r33``.
-    chunk_size, progress
-        See :func:`estimate_run`.
-    warm_up
-        Load the compiled kernel first, while the run file is read (on another thread),
-        and time that as ``startup_time``.
-    uncertainty, covariance_path, smoothing, smooth_lag
-        Add the σ columns (:data:`palpate.io.columns.UNCERTAINTY_COLUMNS`); write the
-        per-sample covariance as Parquet (:mod:`palpate.io.covariance`); smooth the
-        estimates over time (``kalman``, ``rts``; lag at most ``smooth_lag`` samples);
-        see :mod:`palpate.filtering.runs`. Need the robot's ``[noise]`` table.
-
-    Returns
-    -------
-    EstimateSummary
-
-    Raises
-    ------
-    OutputExistsError
-        An output exists and ``force`` is false; checked before any work is done.
-    RunFileError, palpate.config.ConfigError, palpate.units.UnitError
-        Bad run file, robot config or unit.
-
-    Warns
-    -----
-    PressureUnitWarning
-        The pressures look like they were given in the wrong unit (see
-        :func:`palpate.io.plausibility.check_pressure_units`).
-    """
-    t_start = time.perf_counter()
-    # Fail before the (possibly long) estimation rather than after it.
-    if out_path is not None:
-        check_writable(out_path, force)
-    if covariance_path is not None:
-        check_writable(covariance_path, force)
-    if shape_path is not None:
-        check_writable(shape_path, force)
-        if shape_points < 2:
-            raise ValueError(f"shape_points must be at least 2, got {shape_points}")
-    robot = _resolve_robot(robot)
-    preload = 0.0
-    if warm_up:
-        # pyarrow parses the file without the GIL: read it while numba loads the kernel
-        from concurrent.futures import ThreadPoolExecutor
-
-        with ThreadPoolExecutor(1) as pool:
-            reading = pool.submit(read_run, run_path, skip_bad_rows=skip_bad_rows, pressure_unit=pressure_unit)
-            t_up = time.perf_counter()
-            _load_kernel(robot)
-            preload = time.perf_counter() - t_up
-            run = reading.result()
-    else:
-        run = read_run(run_path, skip_bad_rows=skip_bad_rows, pressure_unit=pressure_unit)
-    res = estimate_run(run, robot, rtol=rtol, atol=atol,
-                       shape_points=shape_points if shape_path is not None else 0,
-                       chunk_size=chunk_size, progress=progress)
-    res.startup_time += preload
-    extra = run.passthrough() if keep_columns else None
-    if uncertainty or smoothing != "none" or covariance_path is not None:
-        extra = apply_uncertainty(run, robot, res, extra, uncertainty=uncertainty, smoothing=smoothing,
-                                  lag=smooth_lag, covariance_path=covariance_path, force=force,
-                                  rtol=rtol, atol=atol, chunk_size=chunk_size)
-
-    codes, inverse, counts = np.unique(res.status, return_inverse=True, return_counts=True)
-    names = {int(c): status_name(int(c)) for c in codes}
-    if out_path is not None:
-        write_estimate(
-            out_path, run.t, res.contact, res.tip_wrench, res.status,
-            status_names=names,
-            tip_frame=res.tip_frame if tip_frame else None,
-            extra=extra, force=force)
-    if shape_path is not None:
-        write_shape(shape_path, res.shape_s, res.shape, t=run.t, status=res.status, force=force)
-    row_names = np.array([names[int(c)] for c in codes])[inverse.reshape(-1)]
-    notes = list(run.notes) + warn_pressure_units(
-        run.pressures[run.valid], row_names[run.valid],
-        unit=pressure_unit, source=str(run_path))
-    return EstimateSummary(
-        n_samples=run.n_samples,
-        n_estimated=int(np.count_nonzero(run.valid)),
-        status_counts={names[int(c)]: int(k) for c, k in zip(codes, counts)},
-        elapsed=time.perf_counter() - t_start,
-        estimate_time=res.estimate_time,
-        output=Path(out_path) if out_path is not None else None,
-        shape_output=Path(shape_path) if shape_path is not None else None,
-        problems=[p.describe(run.path) for p in run.problems],
-        startup_time=res.startup_time,
-        warnings=notes,
-    )
-
-
-def apply_uncertainty(run: RunData, robot: RobotConfig, res, extra, *, uncertainty: bool, smoothing: str,
-                      lag, covariance_path, force: bool, rtol, atol, chunk_size: int):
-    """Glue for :func:`estimate_file`: smooth ``res`` in place, write the covariance,
-    return the extra output columns (σ columns first when ``uncertainty``)."""
-    from ..filtering.runs import estimate_run_uncertainty
-
-    ru = estimate_run_uncertainty(run, robot, rtol=rtol, atol=atol, smoothing=smoothing, lag=lag,
-                                  chunk_size=chunk_size)
-    if smoothing != "none":
-        ok = res.status == 0  # a failed sample stays NaN: smoothing does not fill it in
-        res.contact[ok] = ru.values[ok, :3]
-        res.tip_wrench[ok] = ru.values[ok, 3:]
-    if covariance_path is not None:
-        from ..io.covariance import write_covariance
-
-        write_covariance(covariance_path, run.t, ru.cov, res.status, force=force)
-    cols: dict[str, object] = ru.columns() if uncertainty else {}
-    if extra:
-        cols.update(extra)
-    return cols
-
 
 # --------------------------------------------------------------------------- command
 
@@ -404,13 +79,6 @@ def configure(p: argparse.ArgumentParser) -> None:
                         f"{DEFAULT_LAG:g}, that of a 25-sample moving average)")
 
 
-def _is_real_kernel() -> bool:
-    # Warm-up only pays off (and only means something) for the compiled kernel.
-    from .. import rod
-
-    return getattr(rod.estimate, "__module__", "").startswith("palpate.rod")
-
-
 def run(args: argparse.Namespace) -> int:
     chunk = args.chunk or DEFAULT_CHUNK
     bar = ProgressBar("never" if args.quiet else args.progress, threshold=chunk, unit="samples")
@@ -423,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
                 skip_bad_rows=args.skip_bad_rows, force=args.force,
                 pressure_unit=args.pressure_unit, keep_columns=args.keep_columns,
                 tip_frame=args.tip_frame, chunk_size=chunk,
-                progress=bar.callback("estimating"), warm_up=_is_real_kernel(),
+                progress=bar.callback("estimating"),
                 uncertainty=args.uncertainty, covariance_path=args.covariance, smoothing=args.smooth,
                 smooth_lag=args.smooth_lag)
     finally:

@@ -1,9 +1,11 @@
 """``palpate image``: stiffness imaging of an experiment, written to a directory.
 
-:func:`image_experiment` is the job: :func:`palpate.imaging.load_runs` reads the manifest
-and runs and estimates the tip loads, :func:`palpate.imaging.process_runs` computes,
-:mod:`palpate.plot` draws and renders, and this module writes tables, maps, figures and
-the report. The report ``index.html`` is first written as a placeholder that says the
+:func:`image_experiment` is the job: :func:`palpate.estimation.estimate_manifest` reads the
+manifest and its runs (:func:`palpate.io.read_experiment`) and estimates them, and
+:func:`image_estimated` images runs already estimated (the demo estimates once and
+images twice): :func:`palpate.imaging.process_runs` computes, :mod:`palpate.plot` draws
+and renders, and this module writes tables, maps, figures and the report.
+The report ``index.html`` is first written as a placeholder that says the
 imaging is incomplete, and atomically replaced by the full report at the end, so a crash
 never leaves a half-written report that looks finished.
 """
@@ -23,15 +25,16 @@ from typing import Any
 
 import numpy as np
 
-from ..imaging import ImagingResult, ImagingSettings, load_runs, process_runs
+from ..estimation import EstimatedRun, estimate_manifest
+from ..imaging import ImagingResult, ImagingSettings, process_runs
 from ..imaging.result import jsonable
 from ..imaging.settings import load_settings, parse_overrides
 from ..io.atomic import write_atomic
-from ..io.manifest import read_manifest
+from ..io.manifest import Manifest, read_manifest
 from .cli.errors import EXIT_INTERRUPTED, EXIT_OK, UserError, print_error, print_warning
 from .cli.progress import ProgressBar
 
-__all__ = ["NAME", "HELP", "configure", "run", "image_experiment"]
+__all__ = ["NAME", "HELP", "configure", "run", "image_experiment", "image_estimated"]
 
 NAME = "image"
 HELP = "stiffness imaging of an experiment (tables, maps, figures, report)"
@@ -65,7 +68,8 @@ def image_experiment(manifest_path: str | Path, out_dir: str | Path,
         — ``palpate image`` refuses an existing non-empty directory without ``--force``)
     settings : :class:`ImagingSettings`, defaults if None
     progress : show a rich progress bar on stderr
-    estimator : replaces :func:`palpate.rod.estimate` (tests)
+    estimator : replaces :func:`palpate.rod.estimate` (see
+        :data:`palpate.estimation.stage.Estimator`)
     figures : write the figures (False: tables and report only)
     links : (label, relative URL) of related reports to link from this one
 
@@ -85,20 +89,58 @@ def image_experiment(manifest_path: str | Path, out_dir: str | Path,
     """
     t0 = time.perf_counter()
     s = settings or ImagingSettings()
+    mpath = Path(manifest_path)
+    if mpath.is_dir():
+        mpath = mpath / "manifest.json"
+
+    def job(bar) -> tuple[list[EstimatedRun], Manifest, list[str]]:
+        man, _ = read_manifest(mpath)  # fail early on an unusable manifest
+        if bar:
+            bar.task("estimating runs", len(man.runs))
+
+        def tick(name):
+            if bar:
+                bar.update(advance=1, description=f"estimating {name}")
+
+        est, man, warns = estimate_manifest(mpath, s.estimation, slider_speed=s.slider_speed,
+                                            estimator=estimator, progress=tick)
+        return list(est), man, list(warns)
+
+    return _with_report(mpath, Path(out_dir), s, progress, figures, links, t0, job)
+
+
+def image_estimated(runs: list[EstimatedRun], manifest: Manifest, manifest_path: str | Path,
+                    out_dir: str | Path, settings: ImagingSettings | None = None,
+                    progress: bool = True, *, warnings: list[str] | None = None,
+                    figures: bool = True, links: list[tuple[str, str]] | None = None
+                    ) -> ImagingResult:
+    """Image runs already estimated (:func:`palpate.estimation.estimate_runs`) and write
+    the outputs of :func:`image_experiment`; ``warnings`` are the earlier stages'."""
+    t0 = time.perf_counter()
+    s = settings or ImagingSettings()
+    mpath = Path(manifest_path)
+    return _with_report(mpath, Path(out_dir), s, progress, figures, links, t0,
+                        lambda bar: (list(runs), manifest, list(warnings or [])))
+
+
+def _with_report(mpath: Path, out: Path, s: ImagingSettings, progress: bool, figures: bool,
+                 links, t0: float, job) -> ImagingResult:
+    """Write the placeholder report, run ``job(bar)`` -> (runs, manifest, warnings) and
+    image; a failure is said in the report."""
     from ..plot.report_html import failure_html, placeholder_html  # matplotlib-free
 
-    out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     report = out / "index.html"
-    write_atomic(report, placeholder_html(str(manifest_path)))
+    write_atomic(report, placeholder_html(str(mpath)))
 
     bar = ProgressBar("always", remaining=False) if progress else None
     try:
-        return _image(Path(manifest_path), out, s, bar, estimator, figures, t0, links)
+        runs, man, warns = job(bar)
+        return _image(runs, man, warns, mpath, out, s, bar, figures, t0, links)
     except BaseException as err:
         # say so in the report rather than leave the placeholder (or nothing) behind
         try:
-            write_atomic(report, failure_html(str(manifest_path), err))
+            write_atomic(report, failure_html(str(mpath), err))
         except Exception:
             pass
         raise
@@ -107,22 +149,12 @@ def image_experiment(manifest_path: str | Path, out_dir: str | Path,
             bar.close()
 
 
-def _image(mpath: Path, out: Path, s: ImagingSettings, bar, estimator, figures: bool,
-           t0: float, links: list[tuple[str, str]] | None = None) -> ImagingResult:
+def _image(runs: list[EstimatedRun], man: Manifest, warns: list[str], mpath: Path, out: Path,
+           s: ImagingSettings, bar, figures: bool, t0: float,
+           links: list[tuple[str, str]] | None = None) -> ImagingResult:
     from ..plot.report_html import render_report
 
     report = out / "index.html"
-    if mpath.is_dir():
-        mpath = mpath / "manifest.json"
-    man, _ = read_manifest(mpath)  # fail early on an unusable manifest
-    if bar:
-        bar.task("estimating runs", len(man.runs))
-
-    def tick(name):
-        if bar:
-            bar.update(advance=1, description=f"estimating {name}")
-
-    runs, man, warns = load_runs(mpath, s, estimator=estimator, progress=tick)
     h = s.surface_height or man.surface_height
     nod = man.nodule
     true_nod = (nod.x_t, nod.y_t) if nod else None
@@ -131,8 +163,8 @@ def _image(mpath: Path, out: Path, s: ImagingSettings, bar, estimator, figures: 
         bar.task("imaging", 4)
     core = process_runs(runs, s, surface_height=float(h), true_nodule=true_nod,
                         warnings=warns)
-    res = ImagingResult(core, out, warnings=core.warnings, manifest=man, manifest_path=mpath,
-                        links=list(links or []))
+    res = ImagingResult(core, out, warnings=list(core.warnings), manifest=man,
+                        manifest_path=mpath, links=list(links or []))
     if bar:
         bar.update(advance=1, description="writing tables")
     _write_tables(res)

@@ -69,10 +69,8 @@ def run(args: argparse.Namespace) -> int:
     iterations = int(np.asarray(res.iterations).reshape(-1)[0])
     status = int(np.asarray(res.status).reshape(-1)[0])
     status_name = rod.Status.describe(status)
-    sensor = None
-    if hasattr(rod, "tip_sensor_reading"):
-        sensor = np.asarray(rod.tip_sensor_reading(
-            robot, contact[None], frame[None], tip[None]), dtype=float).reshape(-1, 6)[0]
+    sensor = np.asarray(rod.tip_sensor_reading(
+        robot, contact[None], frame[None], tip[None]), dtype=float).reshape(-1, 6)[0]
 
     if args.json:
         out = {
@@ -89,8 +87,7 @@ def run(args: argparse.Namespace) -> int:
             "tip_force": [float(v) for v in tip[:3]],
             "tip_moment": [float(v) for v in tip[3:]],
         }
-        if sensor is not None:
-            out["tip_sensor"] = [_json_number(v) for v in sensor]
+        out["tip_sensor"] = [_json_number(v) for v in sensor]
         print(json.dumps(out, indent=2))
     else:
         print(f"pressures [Pa]:          {_fmt(pressures)}")
@@ -102,9 +99,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"  moment M_b [N·m]:      {_fmt(base[3:])}")
         print(f"contact point c [m]:     {_fmt(contact)}")
         print(f"tip tangent d3:          {_fmt(frame[:, 2])}")
-        if sensor is not None:
-            print(f"tip sensor f [N]:        {_fmt(sensor[:3])}")
-            print(f"tip sensor tau [N·m]:    {_fmt(sensor[3:])}")
+        print(f"tip sensor f [N]:        {_fmt(sensor[:3])}")
+        print(f"tip sensor tau [N·m]:    {_fmt(sensor[3:])}")
         print(f"converged: {'yes' if converged else 'NO'} (status {status_name}, residual "
               f"{residual:.3g}, {iterations} iterations)")
     return EXIT_OK if converged else EXIT_NOT_CONVERGED

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -207,8 +207,3 @@ def calibrate_setup(robot: RobotConfig, recordings: Sequence[Recording], *, extr
                    max_evaluations=max_evaluations)
     stages.append(("B: all samples", fb))
     return CalibrationOutcome(fb.robot, fb, stages, tuple(fb.robot.pressure.pairs), pairs_cost, notes)
-
-
-def with_blocks(blocks: Sequence[Block], **changes) -> list[Block]:
-    """Copies of blocks with fields changed (e.g. ``use_base=False``)."""
-    return [replace(b, **changes) for b in blocks]

@@ -8,7 +8,6 @@ from .kalman import (
     SmoothResult,
     StreamingKalman,
     kalman_filter,
-    lag_of_gain,
     process_noise_for_lag,
     rts_smoother,
     smooth,
@@ -16,4 +15,4 @@ from .kalman import (
 )
 
 __all__ = ["SmoothResult", "kalman_filter", "rts_smoother", "smooth", "steady_state_gain",
-           "process_noise_for_lag", "lag_of_gain", "StreamingKalman"]
+           "process_noise_for_lag", "StreamingKalman"]

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["SmoothResult", "kalman_filter", "rts_smoother", "smooth", "steady_state_gain",
-           "process_noise_for_lag", "lag_of_gain", "StreamingKalman", "DEFAULT_LAG", "SMOOTHING_METHODS"]
+           "process_noise_for_lag", "StreamingKalman", "DEFAULT_LAG", "SMOOTHING_METHODS"]
 
 #: default ramp lag of the causal filter [samples]: that of a 25-sample moving average
 DEFAULT_LAG = 12.0
@@ -54,11 +54,6 @@ def steady_state_gain(q: float, r: float) -> float:
         return 1.0
     a = q / r
     return float((-a + np.sqrt(a * a + 4 * a)) / 2)
-
-
-def lag_of_gain(K: float) -> float:
-    """Ramp-following lag [samples] of a random-walk filter with gain K: (1 - K) / K."""
-    return (1.0 - K) / K
 
 
 def process_noise_for_lag(lag: float, r) -> np.ndarray:

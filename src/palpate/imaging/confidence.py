@@ -2,7 +2,7 @@
 
 Hooks (docs/uncertainty.md, "Maps with confidence"):
 
-* :func:`run_covariance` — in the reader: the per-sample white covariance of the
+* :func:`palpate.estimation.stage.run_covariance` — in the estimation stage: the per-sample white covariance of the
   base-estimated (contact, tip load), from the robot's ``[noise]`` table (the imaging
   tares the base sensor, which removes its per-run bias; the pressure offsets remain in
   the estimate but are shared by all samples of a run and are not put in a σ map).
@@ -31,10 +31,11 @@ import math
 
 import numpy as np
 
+from ..estimation.types import EstimatedRun
 from .settings import ImagingSettings
-from .types import RunData, RunProfile, Source
+from .types import RunProfile, Source
 
-__all__ = ["run_covariance", "smooth_run", "add_sigma_k", "star_sigma", "sigma_maps",
+__all__ = ["smooth_run", "add_sigma_k", "star_sigma", "sigma_maps",
            "model_significance", "detection_scatter", "VAR_CHANNELS", "sigma_key"]
 
 #: variance channels carried per sample (B = the base-estimated tip load)
@@ -49,26 +50,7 @@ def sigma_key(name: str) -> str:
     return f"sigma_{name}"
 
 
-def run_covariance(robot, base_wrench: np.ndarray, pressures: np.ndarray, ok: np.ndarray) -> np.ndarray | None:
-    """(N, 2, 9, 9) covariance of (c, F_t, M_t) per sample: [white, per-run offset], NaN
-    where not ``ok``; None when the robot has no ``[noise]`` table. The offset part holds
-    the pressure transmitters' offsets only: the imaging tares the base sensor."""
-    if robot.noise is None:
-        return None
-    from ..rod.uncertainty import estimate_uncertainty, propagate
-
-    n = base_wrench.shape[0]
-    cov = np.full((n, 2, 9, 9), np.nan)
-    if ok.any():
-        u = estimate_uncertainty(robot, base_wrench[ok], pressures[ok], include_bias=False)
-        Sb = robot.noise.bias_covariance()
-        Sb[:6, :6] = 0.0  # tared
-        cov[ok, 0] = u.cov_white
-        cov[ok, 1] = propagate(u.jacobian, Sb)
-    return cov
-
-
-def smooth_run(run: RunData, sl: slice, keep: np.ndarray, s: ImagingSettings, sm):
+def smooth_run(run: EstimatedRun, sl: slice, keep: np.ndarray, s: ImagingSettings, sm):
     """Smoothed contact (M,3), tip load (M,6) and variance channels of one run's window.
 
     ``sm`` is the per-run stage's smoother for other channels (used for the moving
@@ -80,15 +62,13 @@ def smooth_run(run: RunData, sl: slice, keep: np.ndarray, s: ImagingSettings, sm
     cov[~keep] = np.nan
     bias = np.array(run.cov_B[sl, 1], float, copy=True)
     if s.smoothing in ("kalman", "rts"):
+        from types import SimpleNamespace
+
         from ..filtering.estimates import smooth_estimates
-        from ..rod.uncertainty import Uncertainty
 
         vals = np.concatenate([run.contact[sl], run.load_B[sl]], axis=1)
         vals[~keep] = np.nan
-        m = vals.shape[0]
-        nan9 = np.full((m, 9, 9), np.nan)
-        u = Uncertainty(vals, nan9, cov + bias, cov, np.sqrt(np.abs(np.einsum("nii->ni", cov))),
-                        np.zeros(m), np.zeros(m, np.int8), np.zeros(m, np.int8))
+        u = SimpleNamespace(values=vals, cov=cov + bias, cov_white=cov)  # what the smoother reads
         x, P = smooth_estimates(np.asarray(run.t, float)[sl], u, s.smoothing, lag=(s.smoothing_window - 1) / 2)
         P = P - bias  # smooth_estimates adds the bias part back; added once below
         x[~keep] = np.nan

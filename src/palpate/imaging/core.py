@@ -19,44 +19,62 @@ The records they pass along are in :mod:`.types`; channel sources (B, T, R, true
 
 from __future__ import annotations
 
-from dataclasses import replace
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 
+import numpy as np
+
+from ..estimation.types import EstimatedRun
 from .confidence import sigma_maps
 from .detect import bootstrap_centre, detect_probe
+from .estimates import place_contact
 from .maps import build_maps, truth_maps
 from .metrics import Metrics, compute_metrics
 from .pairs import pair_profiles
+from .paper_figures import PaperComparison, comparison_from_maps
 from .preprocess import common_grid
 from .profiles import check_profiles, grid_channels, pass_groups, prepare_run
 from .settings import ImagingSettings
 from .tables import pair_table, run_table
-from .types import (
-    ALL_SCENARIOS,
-    TRUTH_COLUMNS,
-    ImagingCore,
-    Maps,
-    NoduleDetection,
-    PairProfile,
-    RunData,
-    RunProfile,
-    Source,
-    TableRow,
-)
+from .types import Maps, NoduleDetection, PairProfile, RunProfile, Source, TableRow
 
-__all__ = ["RunData", "RunProfile", "PairProfile", "Maps", "TableRow", "ImagingCore",
-           "Metrics", "NoduleDetection", "Source", "process_runs", "TRUTH_COLUMNS",
-           "ALL_SCENARIOS"]
+__all__ = ["ImagingCore", "process_runs", "paper_comparison"]
 
 
-def process_runs(runs: list[RunData], settings: ImagingSettings | None = None, *,
+@dataclass(frozen=True)
+class ImagingCore:
+    """Everything the core computes (see :func:`process_runs`), frozen once built.
+
+    Lengths in m, stiffness in N/m. ``grid`` (G,) is the common y_t grid, ``passes``
+    (P,) the x_t of the pass lines; ``warnings`` every stage's messages, in order.
+    """
+
+    settings: ImagingSettings
+    surface_height: float
+    grid: np.ndarray
+    passes: np.ndarray
+    runs: tuple[RunProfile, ...]
+    pairs: tuple[PairProfile, ...]
+    table: tuple[TableRow, ...]
+    pair_table: tuple[TableRow, ...]
+    maps: Maps
+    nodule: NoduleDetection
+    true_nodule: tuple[float, float] | None
+    metrics: Metrics
+    warnings: tuple[str, ...]
+    excluded: dict[str, int]
+
+
+def process_runs(runs: Sequence[EstimatedRun], settings: ImagingSettings | None = None, *,
                  surface_height: float = 0.089,
                  true_nodule: tuple[float, float] | None = None,
-                 warnings: list[str] | None = None) -> ImagingCore:
+                 warnings: Sequence[str] = ()) -> ImagingCore:
     """Run the imaging core on in-memory runs.
 
     Parameters
     ----------
-    runs : list of :class:`RunData`
+    runs : the estimated runs (:func:`palpate.estimation.estimate_runs`)
     settings : :class:`ImagingSettings` (defaults if None)
     surface_height : m, ``h`` (``settings.surface_height`` wins when set)
     true_nodule : (x_t, y_t) m, the true nodule centre if known
@@ -69,7 +87,9 @@ def process_runs(runs: list[RunData], settings: ImagingSettings | None = None, *
     """
     s = settings or ImagingSettings()
     h = s.surface_height if s.surface_height is not None else surface_height
-    warns: list[str] = list(warnings or [])
+    warns: list[str] = list(warnings)
+    # the contact point the maps use (docs/model.md §9.1: the sphere's lowest point)
+    runs = [place_contact(r, s.contact_point, h) for r in runs]
     excluded = {"sim_status": 0, "est_status": 0, "non_finite": 0, "trimmed": 0,
                 "samples": 0}
     prepared = []
@@ -132,5 +152,21 @@ def process_runs(runs: list[RunData], settings: ImagingSettings | None = None, *
         probes["ideal_sensors"] = detect_probe([], [], tm, s, Source.B)[0]
     metrics = compute_metrics(profiles, pairs, maps, table, ptable, nod, nod_src, true_nodule,
                               s, probes, excluded)
-    return ImagingCore(s, h, grid, passes, profiles, pairs, table, ptable, maps, nod,
-                       true_nodule, metrics, warns, excluded)
+    return ImagingCore(s, h, grid, passes, tuple(profiles), tuple(pairs), tuple(table),
+                       tuple(ptable), maps, nod, true_nodule, metrics, tuple(warns), excluded)
+
+
+def paper_comparison(core: ImagingCore, *, truth: bool = False) -> PaperComparison:
+    """The paper's Fig. 9 figures of an imaging result (see the module docstring).
+
+    The nodule position is ``core.true_nodule`` when known, else the detected centre;
+    with neither, every figure is NaN.
+    """
+    centre = core.true_nodule
+    if centre is None and core.nodule.detected:
+        centre = core.nodule.centre
+    if centre is None:
+        nan = math.nan
+        return PaperComparison(nan, nan, nan, nan, nan, nan)
+    return comparison_from_maps(core.maps, (float(centre[0]), float(centre[1])), truth=truth)
+

@@ -9,9 +9,11 @@ positive.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
-from ..rod.frames import tip_load_from_sensor_reading
+from ..estimation.types import EstimatedRun
 
 __all__ = [
     "phantom_coordinates",
@@ -21,7 +23,7 @@ __all__ = [
     "indentation_fit",
     "surface_fit",
     "sphere_contact",
-    "tip_sensor_to_base",
+    "place_contact",
 ]
 
 
@@ -213,24 +215,39 @@ def sphere_contact(contact: np.ndarray, tip_frame: np.ndarray, radius: float,
     return np.asarray(contact, float) + radius * (z[None, :] - R[:, :, 2])
 
 
-def tip_sensor_to_base(reading: np.ndarray, tip_frame: np.ndarray, tip_length: float,
-                       sensor_offset: float) -> np.ndarray:
-    """Tip-sensor reading (its own frame) -> tip load in the base frame about ``c``.
+def place_contact(run: EstimatedRun, contact_point: str, h: float) -> EstimatedRun:
+    """The run with the contact point the maps use (docs/model.md §9.1).
 
-    Inverts docs/model.md §7: the sensor, with axes ``R = R(l_m)`` and origin
-    ``o_s = ρ(l_m) + R [0, 0, l_s]``, reads ``f = Rᵀ F_t``, ``τ = Rᵀ (M_t + (c - o_s) × F_t)``
-    with ``c = ρ(l_m) + R [0, 0, l_t]``. Hence ``F_t = R f`` and
-    ``M_t = R τ - (c - o_s) × F_t`` where ``c - o_s = (l_t - l_s) d3``. The paper uses the
-    *estimated* tip frame for this (its "T" values, §II-A).
+    ``"axis"``: §7's ``c`` on the tip axis, as estimated (the run unchanged). ``"sphere"``:
+    the lowest point of the tip sphere (:func:`sphere_contact`) for a continuum run with
+    a tip sphere; its true contact point moves likewise: x, y with the estimated tip
+    frame (error r·δθ, tens of µm), z from the twin's ``true_indentation`` +
+    ``true_surface`` when present (exact), else the frame too; the flat-surface truth k
+    is recomputed with this d, so the estimate and the truth use one definition.
 
     Parameters
     ----------
-    reading : (N, 6) [f (N), τ (N·m)] in the tip-sensor frame, about its origin
-    tip_frame : (N, 3, 3) R(l_m), columns d1, d2, d3 in the base frame
-    tip_length, sensor_offset : m, ``l_t`` and ``l_s`` (robot ``[tip]`` table)
-
-    Returns
-    -------
-    (N, 6) [F_t, M_t], base frame, moment about the contact point.
+    run : an estimated run
+    contact_point : ``"sphere"`` or ``"axis"``
+    h : m, the nominal surface height
     """
-    return tip_load_from_sensor_reading(tip_frame, reading, tip_length - sensor_offset)
+    r_s = run.sphere_radius
+    if contact_point != "sphere" or r_s <= 0 or run.probe != "continuum" or run.tip_frame is None:
+        return run
+    frame = run.tip_frame
+    truth = dict(run.truth)
+    if all(k in truth for k in ("true_px", "true_py", "true_pz")):
+        c = np.stack([truth["true_px"], truth["true_py"], truth["true_pz"]], 1)
+        cs = sphere_contact(c, frame, r_s)
+        if "true_indentation" in truth and "true_surface" in truth:
+            ind = truth["true_indentation"]
+            cs[:, 2] = np.where(ind > 0, h + truth["true_surface"] + ind, cs[:, 2])
+        truth["true_px"], truth["true_py"], truth["true_pz"] = cs[:, 0], cs[:, 1], cs[:, 2]
+        if "true_fz" in truth:
+            d = cs[:, 2] - h
+            pressing = truth["true_fz"] < 0
+            with np.errstate(invalid="ignore", divide="ignore"):
+                truth["true_kz"] = np.where(pressing & (d > 0), -truth["true_fz"] / d, np.nan)
+                if "true_fy" in truth:
+                    truth["true_ky"] = np.where(pressing & (d > 0), -truth["true_fy"] / d, np.nan)
+    return replace(run, contact=sphere_contact(run.contact, frame, r_s), truth=truth)

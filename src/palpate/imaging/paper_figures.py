@@ -31,9 +31,9 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .types import ImagingCore, Maps, Source
+from .types import Maps, Source
 
-__all__ = ["PaperComparison", "paper_comparison", "rise_pct", "peak_in_window",
+__all__ = ["PaperComparison", "rise_pct", "peak_in_window",
            "soft_level", "nodule_row", "PAPER_FIG9"]
 
 #: half width of the "on top" window for the k_z peak [m] (the nut's circumradius, 7.2 mm)
@@ -160,18 +160,3 @@ def comparison_from_maps(maps: Maps, centre: tuple[float, float], *, truth: bool
     ks_c = _soft_of(maps, name(B, "kz_star"), centre)
     ratio = ks_r / ks_c if math.isfinite(ks_r) and math.isfinite(ks_c) and ks_c > 0 else math.nan
     return PaperComparison(rz, ry, cz, cy, lead, ratio)
-
-
-def paper_comparison(core: ImagingCore, *, truth: bool = False) -> PaperComparison:
-    """The paper's Fig. 9 figures of an imaging result (see the module docstring).
-
-    The nodule position is ``core.true_nodule`` when known, else the detected centre;
-    with neither, every figure is NaN.
-    """
-    centre = core.true_nodule
-    if centre is None and core.nodule.detected:
-        centre = core.nodule.centre
-    if centre is None:
-        nan = math.nan
-        return PaperComparison(nan, nan, nan, nan, nan, nan)
-    return comparison_from_maps(core.maps, (float(centre[0]), float(centre[1])), truth=truth)

@@ -10,11 +10,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..estimation.onset import ContactWindow, detect_contact
+from ..estimation.types import EstimatedRun
 from .confidence import add_sigma_k, smooth_run
 from .estimates import flat_stiffness, phantom_coordinates
-from .preprocess import ContactWindow, detect_contact, resample, smooth
+from .preprocess import resample, smooth
 from .settings import ImagingSettings
-from .types import RunData, RunProfile, Source
+from .types import RunProfile, Source
 
 __all__ = ["PreparedRun", "prepare_run", "grid_channels", "pass_groups", "stack_channel",
            "check_profiles", "LOAD_COMPONENTS"]
@@ -49,7 +51,7 @@ class PreparedRun:
     pass_index : index of its pass (set once all runs are grouped)
     """
 
-    run: RunData
+    run: EstimatedRun
     valid: np.ndarray
     counts: dict[str, int]
     window: ContactWindow
@@ -62,7 +64,7 @@ class PreparedRun:
     pass_index: int = 0
 
 
-def _exclusion(run: RunData) -> tuple[np.ndarray, dict[str, int]]:
+def _exclusion(run: EstimatedRun) -> tuple[np.ndarray, dict[str, int]]:
     n = len(run.t)
     valid = np.ones(n, bool)
     counts = {"sim_status": 0, "est_status": 0, "non_finite": 0}
@@ -92,7 +94,7 @@ def _masked(a: np.ndarray | None, valid: np.ndarray) -> np.ndarray | None:
     return out
 
 
-def _window(run: RunData, valid: np.ndarray, s: ImagingSettings) -> ContactWindow:
+def _window(run: EstimatedRun, valid: np.ndarray, s: ImagingSettings) -> ContactWindow:
     t = np.asarray(run.t, float)
     n = len(t)
     if run.name in s.manual_trim:
@@ -126,7 +128,7 @@ def _truth_depth(surface: np.ndarray, h: float, mode: str) -> tuple[np.ndarray, 
     return (surface - h, "z") if med > 0.5 * h else (surface, "depth")
 
 
-def prepare_run(run: RunData, s: ImagingSettings, h: float) -> tuple[PreparedRun, list[str]]:
+def prepare_run(run: EstimatedRun, s: ImagingSettings, h: float) -> tuple[PreparedRun, list[str]]:
     """Exclude, trim, smooth; return the sample-wise channels, their y_t, and notes."""
     notes: list[str] = []
     valid, counts = _exclusion(run)

@@ -10,8 +10,8 @@ from typing import Any
 import numpy as np
 
 from ..io.manifest import Manifest
+from .core import ImagingCore
 from .settings import ImagingSettings
-from .types import ImagingCore
 
 __all__ = ["ImagingResult", "jsonable"]
 

@@ -18,6 +18,7 @@ from typing import Any, Literal
 from pydantic import Field, ValidationError, model_validator
 
 from ..config import StrictModel, format_validation
+from ..estimation.settings import EstimationSettings
 
 __all__ = ["ImagingSettings", "ImagingSettingsError", "PRESETS", "settings_from_mapping", "load_settings",
            "parse_overrides"]
@@ -232,6 +233,14 @@ class ImagingSettings(StrictModel):
         if not self.figure_formats:
             raise ValueError("figure_formats: at least one format is needed")
         return self
+
+    @property
+    def estimation(self) -> EstimationSettings:
+        """The estimation stage's settings these give (tare, pressure offsets, onset;
+        the covariance when the smoothing or the σ maps need it)."""
+        keys = set(EstimationSettings.model_fields) - {"covariance"}
+        return EstimationSettings(**{k: getattr(self, k) for k in keys},
+                                  covariance=self.confidence or self.smoothing in ("kalman", "rts"))
 
     def to_json_dict(self) -> dict[str, Any]:
         """The settings as plain JSON types (tuples become lists)."""

@@ -1,5 +1,6 @@
-"""The records the imaging stages pass along: runs in, profiles, pairs, maps, Table I
-rows, the nodule detection and the whole result out (paper §II-B, §III; docs/model.md §9).
+"""The records the imaging stages pass along: profiles, pairs, maps, Table I rows and the
+nodule detection (the runs in are :class:`~palpate.estimation.EstimatedRun`; the whole
+result out is :class:`~palpate.imaging.core.ImagingCore`) (paper §II-B, §III; docs/model.md §9).
 
 Channel and map names are ``<quantity>_<source>`` (``kz_B``, ``ky_star_T``, ``fz_true``),
 built with :meth:`Source.key`; the sources are :class:`Source`.
@@ -7,23 +8,17 @@ built with :meth:`Source.key`; the sources are :class:`Source`.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from enum import StrEnum
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..io.columns import TRUTH_COLUMNS
-from .preprocess import ContactWindow
-from .settings import ImagingSettings
+from ..estimation.onset import ContactWindow
+from ..estimation.types import EstimatedRun
 from .stats import Stat
 
-if TYPE_CHECKING:
-    from .free_air import PressureOffsetFit
-    from .metrics import Metrics
-
-__all__ = ["Source", "RunData", "RunProfile", "PairProfile", "Maps", "TableRow",
-           "NoduleDetection", "ImagingCore", "TRUTH_COLUMNS", "ALL_SCENARIOS", "sem_key"]
+__all__ = ["Source", "RunProfile", "PairProfile", "Maps", "TableRow", "NoduleDetection",
+           "ALL_SCENARIOS", "sem_key"]
 
 
 class Source(StrEnum):
@@ -56,60 +51,6 @@ ALL_SCENARIOS = "all"
 
 
 @dataclass
-class RunData:
-    """One probing run as arrays (the input of the core). SI units, base frame.
-
-    Attributes
-    ----------
-    name : str, run file name (used in messages)
-    scenario : str, e.g. ``"I"``; repeat : int; probe : ``"continuum" | "rigid"``
-    pass_x : float, m, offset of the pass across the phantom
-    t : (N,) s
-    slider_y : (N,) m, phantom displacement ``s_y``
-    contact : (N, 3) m, contact point ``c`` (estimated; the probe tip for a rigid probe)
-    load_B : (N, 6) or None, tip load [F_t (N), M_t (N·m about c)] from the base readings
-    load_T : (N, 6) or None, tip load from the tip sensor, in the base frame
-    pressures : (N, 3) Pa or None;  base_wrench : (N, 6) or None (raw base readings)
-    sim_status, est_status : (N,) int or None; non-zero samples are excluded and counted
-    truth : dict column name -> (N,) for the ``true_*`` columns present
-    indentation : m, the rigid probe's set indentation (manifest), or None
-    line_x : m, the phantom line x_t the pass follows (manifest ``line_x``), or None:
-        then the run's median x_t groups it with the runs of the same line
-    tare_note : what the shell's tare removed (for the report)
-    pressure_fit : the pressure offsets fitted on the free-air stretch
-        (docs/model.md §9.1), or None
-    cov_B : (N, 2, 9, 9) or None, covariance of (contact, load_B) per sample, white and
-        per-run offset parts (:mod:`palpate.imaging.confidence`)
-    """
-
-    name: str
-    scenario: str
-    repeat: int
-    probe: str
-    pass_x: float
-    t: np.ndarray
-    slider_y: np.ndarray
-    contact: np.ndarray
-    load_B: np.ndarray | None = None
-    load_T: np.ndarray | None = None
-    pressures: np.ndarray | None = None
-    base_wrench: np.ndarray | None = None
-    sim_status: np.ndarray | None = None
-    est_status: np.ndarray | None = None
-    truth: dict[str, np.ndarray] = field(default_factory=dict)
-    indentation: float | None = None
-    line_x: float | None = None
-    tare_note: str = ""
-    pressure_fit: PressureOffsetFit | None = None
-    cov_B: np.ndarray | None = None
-
-    @property
-    def primary(self) -> np.ndarray | None:
-        """The tip load the imaging uses: B for a continuum probe, T for a rigid one."""
-        return self.load_B if self.probe == "continuum" else self.load_T
-
-
-@dataclass
 class RunProfile:
     """One run after pre-processing, on the common grid.
 
@@ -119,7 +60,7 @@ class RunProfile:
     ``fx_true fy_true fz_true``, ``kz_true ky_true surface_true`` where present.
     """
 
-    run: RunData
+    run: EstimatedRun
     window: ContactWindow
     n_samples: int
     n_excluded: dict[str, int]
@@ -188,26 +129,6 @@ class TableRow:
     unit: str
     scenario: str
     stat: Stat
-
-
-@dataclass
-class ImagingCore:
-    """Everything the core computes (see :func:`process_runs`)."""
-
-    settings: ImagingSettings
-    surface_height: float
-    grid: np.ndarray
-    passes: np.ndarray
-    runs: list[RunProfile]
-    pairs: list[PairProfile]
-    table: list[TableRow]
-    pair_table: list[TableRow]
-    maps: Maps
-    nodule: NoduleDetection
-    true_nodule: tuple[float, float] | None
-    metrics: Metrics
-    warnings: list[str]
-    excluded: dict[str, int]
 
 
 @dataclass(frozen=True)

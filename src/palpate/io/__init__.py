@@ -21,13 +21,16 @@ from .estimates import (
     write_estimate,
     write_shape,
 )
+from .experiment import Experiment, read_experiment
 from .manifest import Manifest, ManifestError, ManifestRun, read_manifest
 from .plausibility import PressureUnitWarning, check_pressure_units
 from .runs import (
     OPTIONAL_COLUMNS,
     REQUIRED_COLUMNS,
     RunData,
+    RunInfo,
     read_run,
+    run_from_columns,
     write_run,
 )
 from .table import read_table, write_table
@@ -37,7 +40,11 @@ __all__ = [
     "OutputExistsError",
     "RowProblem",
     "RunData",
+    "RunInfo",
     "read_run",
+    "run_from_columns",
+    "read_experiment",
+    "Experiment",
     "write_run",
     "REQUIRED_COLUMNS",
     "OPTIONAL_COLUMNS",

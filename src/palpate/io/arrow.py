@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["is_parquet", "ArrowColumns", "fast_csv", "read_csv_strings", "read_parquet", "to_float",
+__all__ = ["is_parquet", "ArrowColumns", "fast_csv", "read_parquet", "to_float",
            "labels_column", "write_arrow_table"]
 
 _STRUCTURAL = r'[,"\r\n]'
@@ -128,30 +128,6 @@ def _has_blank_row(table) -> bool:
 def is_parquet(path: str | Path) -> bool:
     """True for a ``.parquet`` / ``.pq`` file name (the format is chosen by the extension)."""
     return Path(path).suffix.lower() in (".parquet", ".pq")
-
-
-def read_csv_strings(path: Path):
-    """The CSV file as a ``pyarrow.Table`` of string columns, or None if pyarrow cannot
-    parse it exactly as the csv-module reader would (then use that reader)."""
-    import pyarrow as pa
-    import pyarrow.csv as pcsv
-
-    try:
-        with open(path, "rb") as f:
-            head = f.readline()
-        text = head.decode("utf-8-sig")
-        names = next(csv.reader([text]), None)
-        if not names or len(set(n.strip() for n in names)) != len(names):
-            return None
-        table = pcsv.read_csv(
-            path,
-            read_options=pcsv.ReadOptions(column_names=names, skip_rows=1),
-            parse_options=pcsv.ParseOptions(newlines_in_values=False),
-            convert_options=pcsv.ConvertOptions(column_types=dict.fromkeys(names, pa.string()),
-                                                strings_can_be_null=False, quoted_strings_can_be_null=False))
-    except (pa.ArrowInvalid, pa.ArrowNotImplementedError, UnicodeDecodeError, OSError, StopIteration):
-        return None
-    return table.rename_columns([n.strip() for n in names])
 
 
 def read_parquet(path: Path):

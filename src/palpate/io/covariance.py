@@ -24,16 +24,6 @@ _PAIRS = [(i, j) for i in range(9) for j in range(i, 9)]
 COVARIANCE_COLUMNS = tuple(f"cov_{_NAMES[i]}_{_NAMES[j]}" for i, j in _PAIRS)
 
 
-def _pyarrow():
-    try:
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-    except ImportError:
-        raise ImportError("writing the covariance as Parquet needs pyarrow: "
-                          "pip install pyarrow") from None
-    return pa, pq
-
-
 def write_covariance(path: str | Path, t, cov, status, *, force: bool = False) -> Path:
     """Write (N, 9, 9) covariances with times t (N,) [s] and status (N,) as Parquet, atomically.
 
@@ -41,10 +31,10 @@ def write_covariance(path: str | Path, t, cov, status, *, force: bool = False) -
     ------
     OutputExistsError
         ``path`` exists and ``force`` is false.
-    ImportError
-        pyarrow is not installed.
     """
-    pa, pq = _pyarrow()
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
     cov = np.asarray(cov, dtype=float)
     t = np.asarray(t, dtype=float).reshape(-1)
     if cov.shape != (t.shape[0], 9, 9):
@@ -60,7 +50,8 @@ def write_covariance(path: str | Path, t, cov, status, *, force: bool = False) -
 
 def read_covariance(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Read a covariance file: (t (N,), status (N,), cov (N, 9, 9))."""
-    _, pq = _pyarrow()
+    import pyarrow.parquet as pq
+
     tab = pq.read_table(path)
     missing = [c for c in ("t", "status", *COVARIANCE_COLUMNS) if c not in tab.column_names]
     if missing:

@@ -14,8 +14,9 @@ Every other column is kept as text, in order, untouched.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
@@ -24,11 +25,14 @@ from .columns import (
     BASE_COLUMNS,
     OPTIONAL_COLUMNS,
     PRESSURE_COLUMNS,
+    PROBE_COLUMNS,
     REQUIRED_COLUMNS,
+    RIGID_REQUIRED_COLUMNS,
     SIM_STATUS_COLUMN,
     SLIDER_COLUMN,
     TIME_COLUMN,
     TIP_COLUMNS,
+    TRUTH_COLUMNS,
 )
 from .errors import RowProblem, RunFileError
 from .table import RawTable, missing_column_message, parse_numeric, read_raw_table, write_table
@@ -41,35 +45,82 @@ __all__ = [
     "REQUIRED_COLUMNS",
     "OPTIONAL_COLUMNS",
     "RunData",
+    "RunInfo",
     "read_run",
+    "run_from_columns",
     "write_run",
 ]
 
 
 
-@dataclass
-class RunData:
-    """One probing run as read from a run file. All arrays have one entry per data row.
+@dataclass(frozen=True)
+class RunInfo:
+    """What the experiment's manifest says of a run (docs/file-formats.md).
 
     Attributes
     ----------
-    path
-        The file it came from.
-    header
-        All column names, in file order.
+    name
+        Run file name (used in messages), e.g. ``"I-r1-x0.csv"``.
+    probe
+        ``"continuum"`` or ``"rigid"`` (selects the run-file layout).
+    scenario
+        Actuation scenario, e.g. ``"I"`` (``"IV"``: the rigid probe).
+    repeat
+        Repeat number, from 1.
+    pass_x
+        Lateral offset of the pass [m]: ``x_t = c_x + pass_x``.
+    line_x
+        The phantom line ``x_t`` [m] the pass follows (the lane), or None: then the
+        run's median ``x_t`` groups it with the runs of the same line.
+    indentation
+        The rigid probe's set indentation [m], or None.
+    source
+        The file the run was read from (None: in memory, e.g. the twin's).
+    """
+
+    name: str = ""
+    probe: Literal["continuum", "rigid"] = "continuum"
+    scenario: str = ""
+    repeat: int = 1
+    pass_x: float = 0.0
+    line_x: float | None = None
+    indentation: float | None = None
+    source: Path | None = None
+
+
+@dataclass(frozen=True)
+class RunData:
+    """One probing run: the one record of a run, from a file or from the twin.
+
+    All arrays have one entry per sample (data row). SI units; base frame unless said.
+
+    Attributes
+    ----------
     t : (N,) float
         Time [s], strictly increasing over the rows that are not ``bad``.
-    pressures : (N, 3) float
-        Gauge pressures of chamber pairs 1..3 [Pa] (converted from the file's unit).
-    base_wrench : (N, 6) float
-        Base reading ``[F_b (N), M_b (N·m)]``, base frame, moment about the sensor origin.
+    pressures : (N, 3) float or None
+        Gauge pressures of chamber pairs 1..3 [Pa] (converted from the file's unit);
+        None for a rigid-probe run.
+    base_wrench : (N, 6) float or None
+        Base reading ``[F_b (N), M_b (N·m)]``, base frame, moment about the sensor origin;
+        None for a rigid-probe run.
     tip_sensor : (N, 6) float or None
         Tip-sensor reading ``[f (N), tau (N·m)]`` in the tip-sensor frame, about its
-        origin (docs/model.md §7), when the file has the ``tip_*`` columns.
+        origin (docs/model.md §7; the rigid probe: base axes), when present.
     slider_y : (N,) float or None
         Phantom displacement ``s_y`` [m], when present.
     sim_status : (N,) int or None
         The simulator's per-sample flag (0 = valid), when present.
+    probe_position : (N, 3) float or None
+        The rigid probe's contact point [m], base frame (``probe_x … probe_z``).
+    truth : name -> (N,) float
+        The twin's ground truth (:data:`~palpate.io.columns.TRUTH_COLUMNS` present).
+    info
+        What the manifest says of the run (:class:`RunInfo`).
+    path
+        The file it came from, or None.
+    header
+        All column names, in file order.
     extra
         Every other column, name -> the cells as text, untouched, in file order.
     lines : (N,) int
@@ -85,21 +136,39 @@ class RunData:
         The reader's remarks that are not errors (empty spreadsheet rows skipped).
     """
 
-    path: Path | None
-    header: list[str]
     t: np.ndarray
-    pressures: np.ndarray
-    base_wrench: np.ndarray
-    tip_sensor: np.ndarray | None
-    slider_y: np.ndarray | None
-    sim_status: np.ndarray | None
-    extra: dict[str, tuple[str, ...]]
-    lines: np.ndarray
-    bad: np.ndarray
-    problems: list[RowProblem] = field(default_factory=list)
+    pressures: np.ndarray | None
+    base_wrench: np.ndarray | None
+    tip_sensor: np.ndarray | None = None
+    slider_y: np.ndarray | None = None
+    sim_status: np.ndarray | None = None
+    probe_position: np.ndarray | None = None
+    truth: Mapping[str, np.ndarray] = field(default_factory=dict)
+    info: RunInfo = field(default_factory=RunInfo)
+    path: Path | None = None
+    header: tuple[str, ...] = ()
+    extra: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    lines: np.ndarray | None = None
+    bad: np.ndarray | None = None
+    problems: tuple[RowProblem, ...] = ()
     pressure_unit: str = "Pa"
     _table: RawTable | None = field(default=None, repr=False)
-    notes: list[str] = field(default_factory=list)
+    notes: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        n = len(self.t)
+        if self.bad is None:
+            bad = np.zeros(n, dtype=bool)
+            if self.sim_status is not None:
+                bad |= np.asarray(self.sim_status) != 0
+            object.__setattr__(self, "bad", bad)
+        if self.lines is None:
+            object.__setattr__(self, "lines", np.arange(2, n + 2))
+
+    @property
+    def name(self) -> str:
+        """The run's name: the manifest's file name, else the file's, else ``""``."""
+        return self.info.name or (self.path.name if self.path is not None else "")
 
     def __len__(self) -> int:
         return len(self.t)
@@ -164,7 +233,7 @@ class RunData:
 
 
 def read_run(path: str | Path, *, skip_bad_rows: bool = False,
-             pressure_unit: str = "Pa") -> RunData:
+             pressure_unit: str = "Pa", info: RunInfo | None = None) -> RunData:
     """Read and validate a run file.
 
     Parameters
@@ -177,6 +246,11 @@ def read_run(path: str | Path, *, skip_bad_rows: bool = False,
     pressure_unit
         Unit of the ``p1, p2, p3`` columns (see :data:`palpate.units.PRESSURE_UNITS`);
         the returned pressures are in Pa.
+    info
+        What the manifest says of the run; its ``probe`` selects the layout: a
+        ``"rigid"`` run has ``t``, ``probe_x … probe_z`` and ``tip_fx … tip_mz`` instead
+        of the pressures and the base reading. Default: a continuum run named after
+        the file.
 
     Returns
     -------
@@ -193,12 +267,14 @@ def read_run(path: str | Path, *, skip_bad_rows: bool = False,
         Unknown ``pressure_unit``.
     """
     unit = canonical_pressure_unit(pressure_unit)
-    tab = read_raw_table(path, what="run file", expected=REQUIRED_COLUMNS)
+    rigid = info is not None and info.probe == "rigid"
+    required = RIGID_REQUIRED_COLUMNS if rigid else REQUIRED_COLUMNS
+    tab = read_raw_table(path, what="run file", expected=required)
     src = tab.source()
 
-    for name in REQUIRED_COLUMNS:
+    for name in required:
         if name not in tab.columns:
-            raise RunFileError(missing_column_message(tab, name, REQUIRED_COLUMNS), tab.path)
+            raise RunFileError(missing_column_message(tab, name, required), tab.path)
     present_tip = [c for c in TIP_COLUMNS if c in tab.columns]
     if present_tip and len(present_tip) != len(TIP_COLUMNS):
         missing = [c for c in TIP_COLUMNS if c not in tab.columns]
@@ -235,10 +311,20 @@ def read_run(path: str | Path, *, skip_bad_rows: bool = False,
             out[:, k], _ = parse_numeric(tab, name, check=check, problems=problems)
         return out
 
-    pressures = block(PRESSURE_COLUMNS) * pressure_factor(unit)
-    base = block(BASE_COLUMNS)
+    pressures = None if rigid else block(PRESSURE_COLUMNS) * pressure_factor(unit)
+    base = None if rigid else block(BASE_COLUMNS)
     tip = block(TIP_COLUMNS) if present_tip else None
     slider = block((SLIDER_COLUMN,))[:, 0] if SLIDER_COLUMN in tab.columns else None
+    probe = block(PROBE_COLUMNS) if rigid else None
+    # the twin's ground truth: NaN (or an empty cell) where it has none (out of contact);
+    # a cell that is not a number is NaN too, and said in the notes (it is no input)
+    truth, truth_problems = {}, []
+    for name in TRUTH_COLUMNS:
+        if name in tab.columns:
+            filled = np.array([c.strip() != "" for c in tab.columns[name]], dtype=bool)
+            truth[name], _ = parse_numeric(tab, name, finite=False, check=not_ragged & filled,
+                                           problems=truth_problems)
+            truth[name][~filled] = np.nan
 
     bad = ragged | flagged
     for pr in problems:
@@ -255,16 +341,55 @@ def read_run(path: str | Path, *, skip_bad_rows: bool = False,
                     " (pass skip_bad_rows=True to mark bad rows and carry on)")
             raise RunFileError(problems[0].describe(src) + more, tab.path, problems)
 
-    for arr in (pressures, base, tip, slider):
+    for arr in (pressures, base, tip, slider, probe):
         if arr is not None:
             arr[bad] = np.nan
     known = set(REQUIRED_COLUMNS) | set(OPTIONAL_COLUMNS)
     extra = {name: tab.columns[name] for name in tab.header if name not in known}
+    if info is None:
+        info = RunInfo(name=tab.path.name if tab.path is not None else "")
     return RunData(
-        path=tab.path, header=list(tab.header), t=t, pressures=pressures, base_wrench=base,
-        tip_sensor=tip, slider_y=slider, sim_status=sim_status, extra=extra,
-        lines=tab.lines, bad=bad, problems=problems, pressure_unit=unit, _table=tab, notes=list(tab.notes),
+        t=t, pressures=pressures, base_wrench=base, tip_sensor=tip, slider_y=slider,
+        sim_status=sim_status, probe_position=probe, truth=truth,
+        info=replace(info, source=tab.path), path=tab.path, header=tuple(tab.header),
+        extra=extra, lines=tab.lines, bad=bad, problems=tuple(problems), pressure_unit=unit,
+        _table=tab, notes=tuple(tab.notes) + tuple(
+            f"{pr.describe(src)}; ground truth read as NaN" for pr in truth_problems),
     )
+
+
+def run_from_columns(columns: Mapping[str, np.ndarray], info: RunInfo) -> RunData:
+    """The run record of a run held as named columns (the twin's, docs/interfaces.md).
+
+    Parameters
+    ----------
+    columns
+        Column name -> (N,) array, the names and units of a run file (pressures in Pa).
+    info
+        What the manifest says of the run.
+
+    Returns
+    -------
+    RunData
+        ``bad`` marks the samples with ``sim_status != 0``; nothing is copied.
+    """
+    def block(names: tuple[str, ...]) -> np.ndarray | None:
+        if not all(n in columns for n in names):
+            return None
+        return np.stack([np.asarray(columns[n], float) for n in names], axis=1)
+
+    sim_status = None
+    if SIM_STATUS_COLUMN in columns:
+        raw = np.asarray(columns[SIM_STATUS_COLUMN], float)
+        sim_status = np.where(np.isfinite(raw), raw, -1).astype(np.int64)
+    slider = columns.get(SLIDER_COLUMN)
+    return RunData(
+        t=np.asarray(columns[TIME_COLUMN], float), pressures=block(PRESSURE_COLUMNS),
+        base_wrench=block(BASE_COLUMNS), tip_sensor=block(TIP_COLUMNS),
+        slider_y=None if slider is None else np.asarray(slider, float), sim_status=sim_status,
+        probe_position=block(PROBE_COLUMNS),
+        truth={n: np.asarray(columns[n], float) for n in TRUTH_COLUMNS if n in columns},
+        info=info, header=tuple(columns))
 
 
 def _check_time(tab: RawTable, t: np.ndarray, skip: np.ndarray, problems: list[RowProblem]) -> None:

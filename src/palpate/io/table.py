@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import csv
 import difflib
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,8 +21,7 @@ from .arrow import ArrowColumns, fast_csv, is_parquet, read_parquet, write_arrow
 from .atomic import atomic_output
 from .errors import RowProblem, RunFileError
 
-__all__ = ["RawTable", "NumericTable", "read_table", "read_raw_table", "read_numeric_table",
-           "parse_numeric", "write_table", "format_column"]
+__all__ = ["RawTable", "read_table", "read_raw_table", "parse_numeric", "write_table"]
 
 
 @dataclass
@@ -197,57 +195,6 @@ def _parquet_table(p: Path, what: str) -> RawTable:
                     lines=np.arange(2, table.num_rows + 2, dtype=np.int64), ragged=[])
 
 
-@dataclass
-class NumericTable:
-    """A CSV file read leniently as floats (:func:`read_numeric_table`).
-
-    ``columns[name]`` is an (N,) float array; ``n_bad`` counts the empty or non-numeric
-    cells read as NaN; ``notes`` are the reader's remarks (empty rows skipped).
-    """
-
-    columns: dict[str, np.ndarray]
-    n_bad: int
-    notes: list[str]
-
-
-def read_numeric_table(path: str | Path, *, what: str = "run file") -> NumericTable:
-    """Read a CSV file into float columns; a bad cell is NaN, never an error.
-
-    Non-finite cells (``nan``, ``inf``) become NaN; empty or non-numeric cells become NaN
-    and are counted in ``n_bad``. One bad sample must not stop the imaging of a run.
-
-    Raises
-    ------
-    RunFileError
-        Missing file, no header, no data rows, or a row with the wrong number of fields.
-    """
-    tab = read_raw_table(path, what=what)
-    p = tab.path
-    if tab.n_rows == 0:
-        raise RunFileError(f"{p}: no data rows after the header", p)
-    if tab.ragged:
-        r = tab.ragged[0]
-        raise RunFileError(f"{p}: data row {r.row} (line {r.line}): {r.message}", p)
-    out: dict[str, np.ndarray] = {}
-    bad = 0
-    for name in tab.header:
-        fast = tab.columns.floats(name) if isinstance(tab.columns, ArrowColumns) else None
-        if fast is not None:
-            out[name] = np.where(np.isfinite(fast), fast, np.nan)
-            continue
-        values = np.full(tab.n_rows, np.nan)
-        for i, cell in enumerate(tab.columns[name]):
-            try:
-                v = float(cell)
-            except ValueError:
-                bad += 1
-                continue
-            if math.isfinite(v):  # nan/inf stay NaN: excluded and counted by the core
-                values[i] = v
-        out[name] = values
-    return NumericTable(out, bad, list(tab.notes))
-
-
 def missing_column_message(table: RawTable, name: str, expected: Sequence[str]) -> str:
     """Message for a required column that the header lacks, with a close-match hint."""
     hint = ""
@@ -330,25 +277,6 @@ def parse_numeric(table: RawTable, name: str, *, check: np.ndarray | None = None
                 msg = f"expected an integer, got {cell.strip()!r}"
             problems.append(RowProblem(int(table.lines[i]), int(i) + 1, name, msg))
     return values, bad
-
-
-def format_column(values) -> list[str]:
-    """Cells for one output column: shortest round-trip text for floats, as-is for strings."""
-    if isinstance(values, np.ndarray):
-        if values.dtype.kind == "f":
-            return [repr(v) for v in values.tolist()]
-        if values.dtype.kind in "iub":
-            return [str(int(v)) for v in values.tolist()]
-        return [str(v) for v in values.tolist()]
-    out = []
-    for v in values:
-        if isinstance(v, float):
-            out.append(repr(v))
-        elif isinstance(v, (bool, np.bool_)):
-            out.append(str(int(v)))
-        else:
-            out.append(str(v))
-    return out
 
 
 def write_table(path: str | Path, columns: Mapping[str, object], *, force: bool = False) -> Path:

@@ -8,13 +8,13 @@
 Nothing here prints or imports :mod:`rich`; the ``palpate live`` command does that.
 """
 
-from .flags import Flag, describe_flags
+from .flags import Flag
 from .pipeline import LIVE_COLUMNS, CsvSink, LivePipeline, LiveStats
 from .rdt import RDTError, RDTRecord, SensorCalibration, SequenceTracker
 from .simulator import Impairments, SensorSimulator, SimReport
 from .sources import LiveSample, NetFTSource, PressureListener, ReplaySource, Source, SourceStats
 
-__all__ = ["Flag", "describe_flags", "LIVE_COLUMNS", "CsvSink", "LivePipeline", "LiveStats",
+__all__ = ["Flag", "LIVE_COLUMNS", "CsvSink", "LivePipeline", "LiveStats",
            "RDTError", "RDTRecord", "SensorCalibration", "SequenceTracker", "Impairments",
            "SensorSimulator", "SimReport", "LiveSample", "NetFTSource", "PressureListener",
            "ReplaySource", "Source", "SourceStats"]

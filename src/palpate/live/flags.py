@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from enum import IntFlag
 
-__all__ = ["Flag", "describe_flags"]
+__all__ = ["Flag"]
 
 
 class Flag(IntFlag):
@@ -31,15 +31,3 @@ class Flag(IntFlag):
     MALFORMED_PACKET = 64
     #: malformed pressure line(s) were received since the previous row
     MALFORMED_PRESSURE = 128
-
-
-def describe_flags(value: int) -> str:
-    """``"lost_before|late"`` for a flags value, ``"ok"`` for 0."""
-    v = int(value)
-    if v == 0:
-        return "ok"
-    names = [f.name.lower() for f in Flag if v & f]
-    rest = v & ~sum(Flag)
-    if rest:
-        names.append(f"unknown({rest})")
-    return "|".join(names)

@@ -90,7 +90,7 @@ _AN = 30          # thin-layer coefficients of the layer over the nut at 30..34
 NPARAM = 35
 
 # Output vector of contact_kernel (NOUT,), one row per sample in contact_batch.
-OUT_WRENCH = slice(0, 6)   # [F_t (N), M_t about c (N·m)], base frame
+# 0..5: the tip wrench [F_t (N), M_t about c (N·m)], base frame
 OUT_DELTA = 6      # indentation of the sphere [m]
 OUT_FN = 7         # normal force magnitude [N]
 OUT_ENERGY = 8     # stored elastic energy U [J]

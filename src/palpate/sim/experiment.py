@@ -18,7 +18,6 @@ from pathlib import Path
 
 from .._version import __version__
 from ..config import ConfigError, RobotConfig, load_robot
-from ..io.errors import OutputDirectoryError
 from ..io.manifest import MANIFEST_FORMAT, Manifest, ManifestRun
 from .parallel import resolve_workers, simulate_runs
 from .phantom import RIGID_SCENARIO, PhantomConfig, check_rigid_probe_clearance, load_phantom
@@ -26,9 +25,7 @@ from .runs import OFF_PHANTOM, RunResult, RunSpec, SimulationWarning
 from .sensors import noise_from_sensors
 
 __all__ = [
-    "MANIFEST_FORMAT",
     "ExperimentRuns",
-    "OutputDirectoryError",
     "SimulationInputError",
     "plan_runs",
     "run_experiment",

@@ -22,10 +22,8 @@ from typing import Any, Literal
 from pydantic import Field, ValidationError, model_validator
 
 from ..config import ConfigError, StrictModel, builtin_config_path, format_validation, read_config_toml
-from ..units import ATM
 
 __all__ = [
-    "ATM",
     "TissueConfig",
     "NoduleConfig",
     "BumpConfig",

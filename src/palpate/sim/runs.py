@@ -28,6 +28,7 @@ import numpy as np
 
 from ..config import RobotConfig
 from ..io.columns import CONTINUUM_COLUMNS, RIGID_COLUMNS, WRENCH_KEYS
+from ..io.runs import RunData, RunInfo, run_from_columns
 from ..rod import Status, solve, tip_sensor_reading
 from ..rod.frames import rigid_probe_reading_from_load
 from ..units import ATM
@@ -103,6 +104,15 @@ class RunResult:
     @property
     def status(self) -> np.ndarray:
         return self.columns["sim_status"]
+
+    @property
+    def record(self) -> RunData:
+        """The run as the one run record (:class:`palpate.io.RunData`), with the facts
+        its manifest entry gives; the arrays are shared, not copied."""
+        s = self.spec
+        return run_from_columns(self.columns, RunInfo(
+            name=s.file, probe=s.probe, scenario=s.scenario, repeat=s.repeat,
+            pass_x=float(self.info["pass_x"]), line_x=s.line_x, indentation=s.indentation))
 
 
 def approach_offset(t: np.ndarray, approach_time: float, distance: float):

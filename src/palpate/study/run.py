@@ -154,7 +154,8 @@ def _entry(res) -> dict[str, Any]:
 
 def _image_phantom(spec: PhantomSpec, base, draw: PhantomDraw, subsets):
     from ..config import robot_from_dict
-    from ..imaging import ImagingSettings, process_runs, runs_from_tables
+    from ..estimation import estimate_runs
+    from ..imaging import ImagingSettings, process_runs
     from ..io.manifest import MANIFEST_FORMAT, manifest_from_dict
 
     cfg = spec.config
@@ -168,7 +169,8 @@ def _image_phantom(spec: PhantomSpec, base, draw: PhantomDraw, subsets):
         "surface_height": su.surface_height, "slider_speed": su.slider_speed,
         "runs": [_entry(r) for r in sims]}, f"study phantom {spec.index}")
     settings = ImagingSettings(**spec.imaging)
-    runs, _ = runs_from_tables(man, [(e, r.columns) for e, r in zip(man.runs, sims)], settings)
+    runs, _ = estimate_runs([r.record for r in sims], robot, settings.estimation,
+                            rigid_sensor_offset=man.rigid_sensor_offset)
     truth = (draw.x_t, draw.y_t) if draw.nodule else None
     dets = {}
     for name, scen in subsets:

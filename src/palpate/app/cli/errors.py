@@ -12,7 +12,7 @@ import re
 import sys
 
 from ...config import ConfigError
-from ...io.errors import OutputExistsError, RunFileError
+from ...io.errors import OutputDirectoryError, OutputExistsError, RunFileError
 from ...io.manifest import ManifestError
 from ...units import UnitError
 
@@ -38,11 +38,11 @@ def user_errors() -> tuple[type[BaseException], ...]:
     (A function, so that importing the app does not import every layer.)
     """
     from ...calibration.fit import CalibrationError
-    from ...imaging import ImagingInputError, ImagingSettingsError
-    from ...sim import OutputDirectoryError, SimulationInputError
+    from ...imaging import ImagingSettingsError
+    from ...sim import SimulationInputError
 
     return (UserError, ConfigError, RunFileError, UnitError, OutputExistsError, ManifestError,
-            ImagingInputError, ImagingSettingsError, OutputDirectoryError, SimulationInputError, CalibrationError,
+            ImagingSettingsError, OutputDirectoryError, SimulationInputError, CalibrationError,
             FileExistsError, FileNotFoundError, IsADirectoryError, NotADirectoryError,
             PermissionError)
 
