@@ -50,7 +50,8 @@ def run(args: argparse.Namespace) -> int:
                        pressure_unit=args.pressure_unit, time=args.time)
     except BagError as err:
         raise UserError(str(err)) from None
-    write_run(args.output, bag.t, bag.pressures, bag.base_wrench, extra={"pressure_age": bag.pressure_age},
+    run = bag.record
+    write_run(args.output, run.t, run.pressures, run.base_wrench, extra={"pressure_age": bag.pressure_age},
               force=args.force)
     if not args.quiet:
         print(f"{args.bag}: {len(bag.t)} samples over {bag.t[-1]:.3f} s written to {args.output}"

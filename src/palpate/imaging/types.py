@@ -3,7 +3,9 @@ nodule detection (the runs in are :class:`~palpate.estimation.EstimatedRun`; the
 result out is :class:`~palpate.imaging.core.ImagingCore`) (paper §II-B, §III; docs/model.md §9).
 
 Channel and map names are ``<quantity>_<source>`` (``kz_B``, ``ky_star_T``, ``fz_true``),
-built with :meth:`Source.key`; the sources are :class:`Source`.
+built with :meth:`Source.key`; the sources are :class:`Source`. The records hold them in
+a :class:`~palpate.imaging.keys.Channels`, which refuses a name outside the grammar of
+:mod:`palpate.imaging.keys`.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import numpy as np
 
 from ..estimation.onset import ContactWindow
 from ..estimation.types import EstimatedRun
+from .keys import Channels, is_name
 from .stats import Stat
 
 __all__ = ["Source", "RunProfile", "PairProfile", "Maps", "TableRow", "NoduleDetection",
@@ -36,8 +39,12 @@ class Source(StrEnum):
 
     def key(self, quantity: str) -> str:
         """Channel or map name of ``quantity`` from this source: ``Source.B.key("kz")``
-        is ``"kz_B"``."""
-        return f"{quantity}_{self.value}"
+        is ``"kz_B"``; a name outside :mod:`palpate.imaging.keys`' grammar raises KeyError."""
+        name = f"{quantity}_{self.value}"
+        if not is_name(name):
+            raise KeyError(f"{quantity!r} from source {self.value}: {name!r} is not a channel or "
+                           "map name (imaging/keys.py)")
+        return name
 
 
 def sem_key(name: str) -> str:
@@ -70,6 +77,9 @@ class RunProfile:
     used: bool = True
     pass_index: int = 0
 
+    def __post_init__(self) -> None:
+        self.channels = Channels(self.channels)  # a wrong name fails loudly
+
 
 @dataclass
 class PairProfile:
@@ -88,6 +98,9 @@ class PairProfile:
     members: list[tuple[str, ...]]
     channels: dict[str, np.ndarray]
     notes: list[str]
+
+    def __post_init__(self) -> None:
+        self.channels = Channels(self.channels)
 
 
 @dataclass
@@ -110,6 +123,9 @@ class Maps:
     values: dict[str, np.ndarray]
     x_bins: np.ndarray | None = None
     x_step: float | None = None
+
+    def __post_init__(self) -> None:
+        self.values = Channels(self.values)
 
     def rows_of(self, x: np.ndarray) -> np.ndarray | None:
         """Map row of each x_t (-1: outside) when the map follows the tip, else None."""

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..units import pressure_factor
+from .runs import RunData, RunInfo
 
 __all__ = ["BagError", "BagRun", "read_bag", "WRENCH_TYPE", "ARRAY_TYPE", "SCALAR_TYPE"]
 
@@ -62,6 +63,14 @@ class BagRun:
     t0_ns: int
     skipped_before_pressure: int
     topics: dict[str, str]
+    source: Path | None = None
+
+    @property
+    def record(self) -> RunData:
+        """The samples as the one run record (:class:`palpate.io.RunData`)."""
+        name = self.source.name if self.source is not None else ""
+        return RunData(self.t, self.pressures, self.base_wrench,
+                       info=RunInfo(name=name, source=self.source))
 
 
 def _imports():
@@ -189,4 +198,4 @@ def read_bag(path: str | Path, *, wrench_topic: str, pressure_topic: str | None 
                        f"previous {t_ns[i - 1]} ns ({time} clock; try --time receive)")
     return BagRun(t=(t_ns - t_ns[0]) * 1e-9, pressures=np.array(rows_p), base_wrench=np.array(rows_w, dtype=float),
                   pressure_age=np.array(rows_age), t0_ns=int(t_ns[0]), skipped_before_pressure=skipped,
-                  topics=topics)
+                  topics=topics, source=p)
