@@ -208,6 +208,49 @@ def test_malformed_packets_and_lines_flag_and_count(robot, inputs, tmp_path):
     assert s.sensor_status == 1
 
 
+def test_spoofed_pressure_lines_are_dropped_and_counted(robot, inputs, tmp_path):
+    """Only the configured sender is heard: lines from 127.0.0.2 (another loopback
+    address, as a spoofer on the network would be) are never used, but counted and
+    flagged on the next row."""
+    _, P, W = inputs
+    spoof = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    spoof.bind(("127.0.0.2", 0))
+    try:
+        def script(sensor, psend, paddr):
+            psend.sendto(pline(0, P[0]), paddr)
+            spoof.sendto(pline(0.001, P[5]) + pline(0.002, P[6]), paddr)  # 2 lines, 1 datagram
+            time.sleep(0.005)
+            sensor.send(encode_record(1, 1, 0, counts_of(W[0])))
+            time.sleep(0.005)
+            sensor.send(encode_record(2, 2, 0, counts_of(W[1])))
+
+        st, src, rows = hand_run(robot, tmp_path, script)
+    finally:
+        spoof.close()
+    s = src.stats
+    assert (s.foreign_lines, s.pressure_lines) == (2, 1)
+    assert "127.0.0.2" in s.first_problems[0]
+    flags = col(rows, "flags", kind=int)[:, 0]
+    assert list(flags) == [Flag.FOREIGN_PRESSURE, 0]
+    # both rows used the genuine line, never the spoofed pressures
+    np.testing.assert_array_equal(col(rows, "p1", "p2", "p3"), P[[0, 0]])
+
+
+def test_pressure_sender_defaults_to_the_sensor_host_and_can_be_named():
+    pl = PressureListener("127.0.0.1", 0)
+    try:
+        NetFTSource("127.0.0.1", 1, pressure=pl)
+        assert pl.allowed == ("127.0.0.1", None)
+    finally:
+        pl.close()
+    pl = PressureListener("127.0.0.1", 0, allowed_from="127.0.0.3:5000")
+    try:
+        NetFTSource("127.0.0.1", 1, pressure=pl)  # an explicit sender is kept
+        assert pl.allowed == ("127.0.0.3", 5000)
+    finally:
+        pl.close()
+
+
 def test_no_pressure_yet_is_flagged_not_estimated(robot, inputs, tmp_path):
     _, P, W = inputs
 

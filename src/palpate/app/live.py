@@ -81,6 +81,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
                      help="Net F/T sensor address (RDT port, default 49152)")
     src.add_argument("--pressure-udp", type=endpoint(None), metavar="HOST:PORT",
                      help="bind here for pressure lines (bound before the sensor is started)")
+    src.add_argument("--pressure-from", metavar="HOST[:PORT]", default=None,
+                     help="take pressure lines only from this sender; lines from any other are "
+                          "counted, flagged foreign_pressure and never used (default: the "
+                          "sensor's host)")
     src.add_argument("--replay", metavar="RUN", help="replay a run file through the live pipeline")
     src.add_argument("--speed", type=non_negative_float, default=1.0, metavar="X",
                      help="replay speed: 1 = the run's own pace, 0 = as fast as possible "
@@ -151,8 +155,8 @@ class _Status:
         ss = self.ss
         text = (f"rows {rows:,}  rate {rate:,.0f}/s  latency median {med} µs p99 {p99} µs  "
                 f"lost {ss.lost}  dup {ss.duplicates}  late {ss.reordered}  "
-                f"malformed {ss.malformed_packets}/{ss.malformed_lines}  stale {ss.stale_pressure}  "
-                f"failed {self.st.failed}")
+                f"malformed {ss.malformed_packets}/{ss.malformed_lines}  foreign {ss.foreign_lines}  "
+                f"stale {ss.stale_pressure}  failed {self.st.failed}")
         if self.view is not None:
             text += f"  view {self.view.shown} shown / {self.view.dropped} dropped"
         return text
@@ -244,7 +248,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         host, port = args.pressure_udp
         try:
-            pl = PressureListener(host, port, unit=unit)
+            pl = PressureListener(host, port, unit=unit,
+                                  allowed_from=args.pressure_from or args.netft[0])
         except OSError as err:
             raise UserError(str(err)) from None
         source = NetFTSource(*args.netft, pressure=pl, calibration=calibration(args),
@@ -306,7 +311,12 @@ def run(args: argparse.Namespace) -> int:
                   f"max {lat['max']:,.0f} µs", file=sys.stderr)
         print(f"packets: {ss.received:,} received, {ss.lost} lost, {ss.duplicates} duplicated, "
               f"{ss.reordered} late, {ss.malformed_packets} malformed; pressure lines {ss.pressure_lines:,}"
-              f" ({ss.malformed_lines} malformed), {ss.stale_pressure} stale", file=sys.stderr)
+              f" ({ss.malformed_lines} malformed, {ss.foreign_lines} from a foreign sender ignored), "
+              f"{ss.stale_pressure} stale", file=sys.stderr)
+        if ss.foreign_lines:
+            print_warning(f"{ss.foreign_lines:,} pressure lines came from a sender other than "
+                          f"{pl.allowed[0]} and were ignored; if that sender is your pump "
+                          "controller, name it with --pressure-from HOST")
         if view is not None:
             print(f"view: {view.shown} frames shown, {view.dropped} dropped"
                   + (f", recorded to {args.save}" if args.save else "")

@@ -31,6 +31,8 @@ class Flag(IntFlag):
     MALFORMED_PACKET = 64
     #: malformed pressure line(s) were received since the previous row
     MALFORMED_PRESSURE = 128
+    #: pressure line(s) from a sender other than the configured one were ignored
+    FOREIGN_PRESSURE = 256
 
 
 def describe_flags(value: int) -> str:

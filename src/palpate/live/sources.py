@@ -99,6 +99,8 @@ class SourceStats:
     malformed_packets: int = 0
     pressure_lines: int = 0
     malformed_lines: int = 0
+    #: lines from a sender other than the configured one (never parsed)
+    foreign_lines: int = 0
     stale_pressure: int = 0
     no_pressure: int = 0
     sensor_status: int = 0
@@ -164,15 +166,34 @@ def _udp_socket(timestamps: bool = True) -> socket.socket:
 
 def _recv(sock: socket.socket, size: int) -> tuple[bytes, int]:
     """One datagram and its arrival time [ns, time.time_ns clock]."""
+    data, arrival, _ = _recv_from(sock, size)
+    return data, arrival
+
+
+def _recv_from(sock: socket.socket, size: int) -> tuple[bytes, int, tuple]:
+    """One datagram, its arrival time [ns, time.time_ns clock] and its sender ``(host, port)``."""
     if _TS is not None:
-        data, anc, _, _ = sock.recvmsg(size, _CMSG_SPACE)
+        data, anc, _, sender = sock.recvmsg(size, _CMSG_SPACE)
         for level, kind, payload in anc:
             if level == socket.SOL_SOCKET and kind == _TS and len(payload) >= 16:
                 sec, nsec = _TIMESPEC.unpack_from(payload)
-                return data, sec * 1_000_000_000 + nsec
-        return data, time.time_ns()
-    data = sock.recv(size)
-    return data, time.time_ns()
+                return data, sec * 1_000_000_000 + nsec, sender
+        return data, time.time_ns(), sender
+    data, sender = sock.recvfrom(size)
+    return data, time.time_ns(), sender
+
+
+def _resolve_peer(peer: str | tuple[str, int | None]) -> tuple[str, int | None]:
+    """``"HOST"``, ``"HOST:PORT"`` or ``(host, port)`` → ``(IPv4 address, port or None)``."""
+    if isinstance(peer, str):
+        host, sep, port = peer.rpartition(":")
+        host, port = (host, int(port)) if sep and port.isdigit() else (peer, None)
+    else:
+        host, port = peer
+    try:
+        return socket.gethostbyname(host.strip("[]")), port
+    except OSError as err:
+        raise OSError(f"cannot resolve the pressure sender {host!r}: {err.strerror or err}") from None
 
 
 class PressureListener:
@@ -185,12 +206,25 @@ class PressureListener:
     unit
         Unit of p1..p3 (converted to Pa, gauge).
 
+    allowed_from
+        The only sender whose lines are taken: ``"HOST"`` or ``"HOST:PORT"`` (any port
+        of that host when none is given). ``None``: :class:`NetFTSource` sets it to the
+        sensor's host; a listener used on its own takes the first sender it hears.
+
     Lines that are not four comma-separated finite numbers are counted in
-    ``stats.malformed_lines`` and flag the next row ``MALFORMED_PRESSURE``.
+    ``stats.malformed_lines`` and flag the next row ``MALFORMED_PRESSURE``. Datagrams
+    from any other sender are never parsed: their lines are counted in
+    ``stats.foreign_lines`` and flag the next row ``FOREIGN_PRESSURE`` (a spoofed line
+    would otherwise steer the estimate, or a controller acting on it).
     """
 
     def __init__(self, host: str = "127.0.0.1", port: int = 0, *, unit: str = "Pa",
-                 stats: SourceStats | None = None):
+                 stats: SourceStats | None = None,
+                 allowed_from: str | tuple[str, int | None] | None = None):
+        #: the accepted sender (IPv4 address, port or None = any port), or None: not set yet
+        self.allowed: tuple[str, int | None] | None = None
+        if allowed_from is not None:
+            self.allowed = _resolve_peer(allowed_from)
         self.factor = pressure_factor(unit)
         self.stats = stats if stats is not None else SourceStats()
         self.sock = _udp_socket()
@@ -209,15 +243,40 @@ class PressureListener:
         """Read the datagrams waiting on the socket, at most ``limit`` (default: all queued)."""
         for _ in range(limit):
             try:
-                data, arrival = _recv(self.sock, 2048)
+                data, arrival, sender = _recv_from(self.sock, 2048)
             except (BlockingIOError, InterruptedError):
                 return
             except OSError as err:
                 self.stats.note(f"pressure socket: {err}")
                 return
+            if not self._accepts(sender):
+                self._foreign(data, sender)
+                continue
             for line in data.splitlines():
                 if line.strip():
                     self._parse(line, arrival)
+
+    def restrict_to(self, peer: str | tuple[str, int | None]) -> None:
+        """Take lines only from ``peer`` (``"HOST"``, ``"HOST:PORT"`` or ``(host, port)``)."""
+        self.allowed = _resolve_peer(peer)
+
+    def _accepts(self, sender: tuple) -> bool:
+        allowed = self.allowed
+        if allowed is None:  # used on its own: the first sender heard is the one
+            self.allowed = allowed = (sender[0], None)
+            self.stats.note(f"pressure lines taken from {sender[0]} only (the first sender)")
+        return sender[0] == allowed[0] and (allowed[1] is None or sender[1] == allowed[1])
+
+    def _foreign(self, data: bytes, sender: tuple) -> None:
+        n = sum(1 for line in data.splitlines() if line.strip())
+        st = self.stats
+        st.foreign_lines += n
+        self.pending_flags |= Flag.FOREIGN_PRESSURE
+        if st.foreign_lines == n:  # the first such datagram is named once
+            host, port = self.allowed
+            want = host if port is None else f"{host}:{port}"
+            st.note(f"{n} pressure line(s) from {sender[0]}:{sender[1]} ignored: only {want} is "
+                    "accepted (set the pressure sender with allowed_from / --pressure-from)")
 
     def _parse(self, line: bytes, arrival: int) -> None:
         parts = line.split(b",")
@@ -273,6 +332,8 @@ class NetFTSource:
             raise ValueError(f"stale_limit must be > 0 s; got {stale_limit}")
         self.host, self.port = host, port
         self.pressure = pressure
+        if pressure is not None and pressure.allowed is None:
+            pressure.restrict_to(host)  # the pressure lines come from the sensor's host
         self.stats = pressure.stats if pressure is not None else SourceStats()
         self.cal = calibration or SensorCalibration()
         self.stale_ns = int(stale_limit * 1e9)
