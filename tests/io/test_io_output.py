@@ -8,6 +8,7 @@ import pytest
 from palpate.io import (
     ESTIMATE_COLUMNS,
     OutputExistsError,
+    OutputWriteError,
     RunFileError,
     atomic,
     read_estimate,
@@ -137,3 +138,21 @@ def test_written_file_permissions_follow_umask(tmp_path):
     umask = os.umask(0)
     os.umask(umask)
     assert (out.stat().st_mode & 0o777) == (0o666 & ~umask)
+
+
+@pytest.mark.parametrize("where", ["under_a_file", "proc"])
+def test_unwritable_place_names_the_users_path(tmp_path, where):
+    """The error names the file the user asked for, never the writer's temporary file."""
+    if where == "proc":
+        if not os.path.isdir("/proc/self"):
+            pytest.skip("no /proc on this system")
+        target = "/proc/x.csv"
+    else:
+        (tmp_path / "a_file").write_text("x")
+        target = str(tmp_path / "a_file" / "x.csv")
+    t, c, w, st = sample()
+    with pytest.raises(OSError) as err:
+        write_estimate(target, t, c, w, st)
+    assert isinstance(err.value, OutputWriteError)
+    msg = str(err.value)
+    assert msg.startswith(f"{target}: cannot write the output file") and ".tmp" not in msg

@@ -11,7 +11,7 @@ table reader and writer), :mod:`~palpate.io.atomic` (the one atomic writer). Imp
 this package does not import the numba kernel.
 """
 
-from .errors import OutputDirectoryError, OutputExistsError, RowProblem, RunFileError
+from .errors import OutputDirectoryError, OutputExistsError, OutputWriteError, RowProblem, RunFileError
 from .estimates import (
     ESTIMATE_COLUMNS,
     TIP_FRAME_COLUMNS,
@@ -35,6 +35,7 @@ from .table import read_table, write_table
 __all__ = [
     "RunFileError",
     "OutputExistsError",
+    "OutputWriteError",
     "RowProblem",
     "RunData",
     "read_run",

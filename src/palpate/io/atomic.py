@@ -13,7 +13,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import IO
 
-from .errors import OutputExistsError
+from .errors import OutputExistsError, OutputWriteError
 
 __all__ = ["check_writable", "atomic_output", "write_atomic", "write_bytes_atomic"]
 
@@ -59,8 +59,11 @@ def atomic_output(path: str | Path, *, force: bool = False, binary: bool = False
         ``path`` exists and ``force`` is false (checked before and after writing).
     """
     p = check_writable(path, force)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+    try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+    except OSError as err:  # the temporary file's name means nothing to the user
+        raise OutputWriteError(p, err) from None
     tmp = Path(tmp_name)
     try:
         if binary:
@@ -72,9 +75,12 @@ def atomic_output(path: str | Path, *, force: bool = False, binary: bool = False
             f.flush()
             os.fsync(f.fileno())
         _commit(tmp, p, force)
-    except BaseException:
+    except BaseException as err:
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
+        if isinstance(err, OSError) and not isinstance(err, (OutputExistsError, OutputWriteError)) \
+                and err.filename in (tmp_name, str(p)):
+            raise OutputWriteError(p, err) from None
         raise
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["RunFileError", "OutputExistsError", "RowProblem"]
+__all__ = ["RunFileError", "OutputExistsError", "OutputWriteError", "RowProblem"]
 
 
 @dataclass(frozen=True)
@@ -87,6 +87,20 @@ class OutputExistsError(FileExistsError):
 
     def __str__(self) -> str:  # FileExistsError would print "[Errno None] ..." otherwise
         return self.args[0]
+
+
+class OutputWriteError(OSError):
+    """An output file could not be written (its folder is read-only, missing or not a real
+    file system, the disk is full …); the message names the user's path, never the
+    temporary file the writer used."""
+
+    def __init__(self, path: str | Path, err: OSError):
+        super().__init__(err.errno, err.strerror)
+        self.path = Path(path)
+        self.message = f"{self.path}: cannot write the output file: {err.strerror or err}"
+
+    def __str__(self) -> str:
+        return self.message
 
 
 class OutputDirectoryError(FileExistsError):

@@ -12,7 +12,7 @@ import re
 import sys
 
 from ...config import ConfigError
-from ...io.errors import OutputExistsError, RunFileError
+from ...io.errors import OutputExistsError, OutputWriteError, RunFileError
 from ...io.manifest import ManifestError
 from ...units import UnitError
 
@@ -41,7 +41,7 @@ def user_errors() -> tuple[type[BaseException], ...]:
     from ...imaging import ImagingInputError, ImagingSettingsError
     from ...sim import OutputDirectoryError, SimulationInputError
 
-    return (UserError, ConfigError, RunFileError, UnitError, OutputExistsError, ManifestError,
+    return (UserError, ConfigError, RunFileError, UnitError, OutputExistsError, OutputWriteError, ManifestError,
             ImagingInputError, ImagingSettingsError, OutputDirectoryError, SimulationInputError, CalibrationError,
             FileExistsError, FileNotFoundError, IsADirectoryError, NotADirectoryError,
             PermissionError)
