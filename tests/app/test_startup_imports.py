@@ -44,3 +44,28 @@ def test_lazy_public_names_are_the_real_objects():
         palpate.no_such_name  # noqa: B018
     with pytest.raises(AttributeError, match="no_such_name"):
         palpate.rod.no_such_name  # noqa: B018
+
+
+MISSING = """
+import sys
+from palpate.app.cli.main import main
+rc = main({argv!r})
+print(rc, "numba" in sys.modules)
+"""
+
+
+@pytest.mark.parametrize("argv", [
+    ["estimate", "{missing}", "-o", "{tmp}/out.csv"],
+    ["live", "--replay", "{missing}", "-o", "{tmp}/live.csv"],
+    ["sim-sensor", "--run", "{missing}"],
+    ["image", "{missing}", "-o", "{tmp}/img"],
+])
+def test_a_missing_input_file_is_reported_before_any_kernel_loads(tmp_path, argv):
+    """Issue 16 case 11: a typo in the input name waited 13-27 s for the kernel to load.
+    Now the error comes first, and numba is not even imported."""
+    missing = str(tmp_path / "no-such-run.csv")
+    argv = [a.format(missing=missing, tmp=tmp_path) for a in argv]
+    out = subprocess.run([sys.executable, "-c", MISSING.format(argv=argv)], capture_output=True, text=True,
+                         timeout=120)
+    assert out.stdout.split() == ["1", "False"], out.stdout + out.stderr
+    assert f"{missing}: " in out.stderr and "not found" in out.stderr

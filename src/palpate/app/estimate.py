@@ -21,6 +21,7 @@ from ..io.atomic import check_writable
 from ..io.estimates import write_estimate, write_shape
 from ..io.plausibility import PressureUnitWarning, warn_pressure_units
 from ..io.runs import RunData, read_run
+from ..io.table import check_input_file
 from .cli.argtypes import ROBOT_HELP, UNITS, int_at_least, positive_float, pressure_unit, rtol
 from .cli.errors import EXIT_OK, print_warning
 from .cli.progress import ProgressBar
@@ -271,7 +272,8 @@ def estimate_file(run_path: str | Path, out_path: str | Path | None,
         :func:`palpate.io.plausibility.check_pressure_units`).
     """
     t_start = time.perf_counter()
-    # Fail before the (possibly long) estimation rather than after it.
+    # Fail before the (possibly long) estimation, and before the kernel loads, rather than after it.
+    check_input_file(run_path, "run file")
     if out_path is not None:
         check_writable(out_path, force)
     if covariance_path is not None:
@@ -412,6 +414,7 @@ def _is_real_kernel() -> bool:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_input_file(args.run, "run file")  # a typo is reported before the kernel loads
     chunk = args.chunk or DEFAULT_CHUNK
     bar = ProgressBar("never" if args.quiet else args.progress, threshold=chunk, unit="samples")
     try:

@@ -22,7 +22,7 @@ from .arrow import ArrowColumns, fast_csv, is_parquet, read_parquet, write_arrow
 from .atomic import atomic_output
 from .errors import RowProblem, RunFileError
 
-__all__ = ["RawTable", "NumericTable", "read_table", "read_raw_table", "read_numeric_table",
+__all__ = ["RawTable", "NumericTable", "read_table", "read_raw_table", "read_numeric_table", "check_input_file",
            "parse_numeric", "write_table", "format_column"]
 
 
@@ -83,14 +83,27 @@ def read_table(path: str | Path, *, what: str = "CSV file",
     return read_raw_table(path, what=what, expected=expected)
 
 
-def read_raw_table(path: str | Path, *, what: str = "CSV file",
-                   expected: Sequence[str] | None = None) -> RawTable:
-    """:func:`read_table` (the older name)."""
+def check_input_file(path: str | Path, what: str = "CSV file") -> Path:
+    """Fail at once if an input file is missing or a directory: a command calls this before
+    it loads the compiled kernels, so a typo is reported in a fraction of a second.
+
+    Raises
+    ------
+    RunFileError
+        ``path`` does not exist or is a directory; the message names it and ``what``.
+    """
     p = Path(path)
     if not p.exists():
         raise RunFileError(f"{p}: {what} not found", p)
     if p.is_dir():
         raise RunFileError(f"{p}: is a directory, expected a {what}", p)
+    return p
+
+
+def read_raw_table(path: str | Path, *, what: str = "CSV file",
+                   expected: Sequence[str] | None = None) -> RawTable:
+    """:func:`read_table` (the older name)."""
+    p = check_input_file(path, what)
     if is_parquet(p):
         return _parquet_table(p, what)
     # pyarrow parses plain files in C; anything unusual (blank or empty rows, ragged

@@ -7,12 +7,11 @@ that exists without ``--force``), printed as one line without a traceback; 2 wro
 
 from __future__ import annotations
 
-import functools
 import re
 import sys
 
 from ...config import ConfigError
-from ...io.errors import OutputExistsError, OutputWriteError, RunFileError
+from ...io.errors import OutputDirectoryError, OutputExistsError, OutputWriteError, RunFileError
 from ...io.manifest import ManifestError
 from ...units import UnitError
 
@@ -30,21 +29,27 @@ class UserError(Exception):
     """Bad input found by a command itself: printed in one line, exit code 1."""
 
 
-@functools.cache
+#: where the layers above io define their user-error classes: (module, class name)
+_LAYER_ERRORS = (("palpate.calibration.fit", "CalibrationError"), ("palpate.imaging", "ImagingInputError"),
+                 ("palpate.imaging", "ImagingSettingsError"), ("palpate.sim", "SimulationInputError"))
+
+
 def user_errors() -> tuple[type[BaseException], ...]:
     """Exceptions that mean "the user gave us something we cannot use".
 
     Reported in one line, exit code 1. Anything else is a bug and keeps its traceback.
-    (A function, so that importing the app does not import every layer.)
+    A layer's own error class counts once that layer is imported (an error can only come
+    from a module that is loaded): reporting a missing input file must not import the
+    kernels.
     """
-    from ...calibration.fit import CalibrationError
-    from ...imaging import ImagingInputError, ImagingSettingsError
-    from ...sim import OutputDirectoryError, SimulationInputError
-
-    return (UserError, ConfigError, RunFileError, UnitError, OutputExistsError, OutputWriteError, ManifestError,
-            ImagingInputError, ImagingSettingsError, OutputDirectoryError, SimulationInputError, CalibrationError,
-            FileExistsError, FileNotFoundError, IsADirectoryError, NotADirectoryError,
-            PermissionError)
+    found = [UserError, ConfigError, RunFileError, UnitError, OutputExistsError, OutputWriteError,
+             ManifestError, OutputDirectoryError, FileExistsError, FileNotFoundError, IsADirectoryError,
+             NotADirectoryError, PermissionError]
+    for module, name in _LAYER_ERRORS:
+        cls = getattr(sys.modules.get(module), name, None)
+        if cls is not None:
+            found.append(cls)
+    return tuple(found)
 
 # The library speaks Python ("pass force=True"); the command line speaks options.
 _PYTHON_TO_CLI = (
