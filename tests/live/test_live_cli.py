@@ -138,3 +138,24 @@ def test_ctrl_c_stops_cleanly(run_file, tmp_path):
     rows = rows_of(out)
     assert 0 < len(rows) < 400
     assert f"{len(rows):,} rows" in err
+
+
+@pytest.mark.parametrize("existing", [False, True])
+def test_no_sensor_leaves_no_file(tmp_path, capsys, existing):
+    """Issue 16 case 8: timing out on a silent sensor is an error (exit 1) that says nothing
+    was written; no header-only file is left behind, and a file replaced with --force
+    stays as it was."""
+    ft, pp = free_port(), free_port()
+    out = tmp_path / "live.csv"
+    if existing:
+        out.write_text("earlier run\n")
+    rc = main(["live", "--netft", f"127.0.0.1:{ft}", "--pressure-udp", f"127.0.0.1:{pp}", "-o", str(out),
+               "--start-timeout", "0.3", "--duration", "5", *(["--force"] if existing else [])])
+    err = capsys.readouterr().err
+    assert rc == 1, err
+    assert "no packet within 0.3 s" in err and f"{out} was not written" in err
+    assert f"wrote {out}" not in err
+    if existing:
+        assert out.read_text() == "earlier run\n"
+    else:
+        assert not out.exists()

@@ -203,6 +203,10 @@ def set_realtime(on: bool = True) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..io.table import check_input_file
+
+    if args.replay is not None:
+        check_input_file(args.replay, "run file")  # a typo is reported before the kernel loads
     from ..config import load_robot
     from ..io.errors import OutputExistsError
     from ..live.pipeline import CsvSink, LivePipeline
@@ -311,9 +315,11 @@ def run(args: argparse.Namespace) -> int:
             print(f"view: {view.shown} frames shown, {view.dropped} dropped"
                   + (f", recorded to {args.save}" if args.save else "")
                   + (f"; {view.note}" if view.note else ""), file=sys.stderr)
-        print(f"wrote {out}", file=sys.stderr)
+        if sink.written:
+            print(f"wrote {out}", file=sys.stderr)
     if st.rows == 0 and st.stop_reason.startswith("no packet"):
-        raise UserError(f"{st.stop_reason} from {where} (is the sensor streaming?)")
+        raise UserError(f"{st.stop_reason} from {where} (is the sensor streaming?); "
+                        f"no sample received, so {out} was not written")
     if st.stop_reason.startswith("interrupted"):
         return EXIT_INTERRUPTED
     return EXIT_OK

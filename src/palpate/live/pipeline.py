@@ -40,6 +40,9 @@ FrameCallback = Callable[[LiveSample, object], None]
 class CsvSink:
     """A CSV file written row by row as estimates come (not atomic: a crash keeps what was flushed).
 
+    The file is created with the first row: a run that never receives a sample leaves no
+    file behind (and, with ``force``, an existing file untouched) rather than a header alone.
+
     Parameters
     ----------
     path
@@ -61,14 +64,27 @@ class CsvSink:
             raise OutputExistsError(p)
         p.parent.mkdir(parents=True, exist_ok=True)
         self.path = p
+        self.header = ",".join(columns) + "\n"
+        self.rows = 0
+        self.f: IO[str] | None = None
+        self._closed = False
+
+    def _open(self) -> IO[str]:
         # a large buffer: rows are copied into it, and the loop flushes it between packets
         # (a small one would write to the OS in the middle of some rows)
-        self.f: IO[str] | None = open(p, "w", encoding="utf-8", newline="", buffering=self.BUFFER)  # noqa: SIM115
-        self.f.write(",".join(columns) + "\n")
-        self.f.flush()
+        f = open(self.path, "w", encoding="utf-8", newline="", buffering=self.BUFFER)  # noqa: SIM115
+        f.write(self.header)
+        self.f = f
+        return f
 
     def write(self, line: str) -> None:
-        self.f.write(line)
+        f = self.f
+        if f is None:
+            if self._closed:
+                raise ValueError(f"{self.path}: the live file is closed")
+            f = self._open()
+        f.write(line)
+        self.rows += 1
 
     def flush(self) -> None:
         if self.f is not None:
@@ -76,9 +92,15 @@ class CsvSink:
 
     def close(self) -> None:
         f, self.f = self.f, None
+        self._closed = True
         if f is not None:
             f.flush()
             f.close()
+
+    @property
+    def written(self) -> bool:
+        """Whether the file exists because at least one row was written."""
+        return self.rows > 0
 
 
 @dataclass
