@@ -159,3 +159,18 @@ def test_no_sensor_leaves_no_file(tmp_path, capsys, existing):
         assert out.read_text() == "earlier run\n"
     else:
         assert not out.exists()
+
+
+@pytest.mark.parametrize("command", ["sim-sensor", "live"])
+def test_a_run_whose_time_goes_back_is_refused_with_its_row(inputs, tmp_path, capsys, command):
+    """Issue 16 case 9: sim-sensor played a run whose time went backwards."""
+    t, P, W = inputs
+    t = np.array(t, dtype=float)
+    t[5] = t[2]  # data row 6 steps back in time
+    run = write_run(tmp_path / "back.csv", t, P, W)
+    argv = (["sim-sensor", "--run", str(run), "--netft-port", str(free_port()), "--wait", "1"]
+            if command == "sim-sensor" else ["live", "--replay", str(run), "-o", str(tmp_path / "o.csv")])
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert f"{run}: line 7 (data row 6), column 't': time must be strictly increasing" in err
+    assert not (tmp_path / "o.csv").exists()

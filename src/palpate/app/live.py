@@ -69,6 +69,29 @@ def calibration(args):
                              offset=tuple(args.sensor_offset))
 
 
+def read_played_run(path, pressure_unit: str):
+    """A run file to stream (``live --replay``, ``sim-sensor``): bad rows are kept, marked
+    ``bad_input``, but a time that is not a number or goes backwards is refused, naming
+    the row (a stream is paced by its times, and a live loop never sees time run back).
+
+    Raises
+    ------
+    RunFileError
+        Missing file, missing column, or a bad ``t`` cell.
+    """
+    from ..io.columns import TIME_COLUMN
+    from ..io.errors import RunFileError
+    from ..io.runs import read_run
+
+    run_data = read_run(path, skip_bad_rows=True, pressure_unit=pressure_unit)
+    bad_t = [pr for pr in run_data.problems if pr.column == TIME_COLUMN]
+    if bad_t:
+        more = f" ({len(bad_t) - 1} more such row{'s' if len(bad_t) > 2 else ''})" if len(bad_t) > 1 else ""
+        raise RunFileError(f"{bad_t[0].describe(path)}{more}; a streamed run needs strictly increasing times",
+                           path, bad_t)
+    return run_data
+
+
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.description = (
         "Estimate contact point and tip load live, sample by sample, from an ATI Net F/T "
@@ -240,9 +263,7 @@ def run(args: argparse.Namespace) -> int:
         if not view.wait_ready():
             print_warning("the viewer process has not started within 30 s; going on without waiting")
     if args.replay is not None:
-        from ..io.runs import read_run
-
-        run_data = read_run(args.replay, skip_bad_rows=True, pressure_unit=unit)
+        run_data = read_played_run(args.replay, unit)
         source = ReplaySource.from_run(run_data, speed=args.speed)
         where = f"replay of {args.replay} at speed {args.speed:g}"
     else:

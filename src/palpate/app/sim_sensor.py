@@ -10,7 +10,7 @@ import threading
 
 from .cli.argtypes import non_negative_float, pressure_unit, probability
 from .cli.errors import UserError
-from .live import add_sensor_options, calibration, endpoint
+from .live import add_sensor_options, calibration, endpoint, read_played_run
 
 NAME = "sim-sensor"
 HELP = "serve a run as a fake Net F/T (RDT over UDP) plus pressure lines, for tests and demos"
@@ -53,12 +53,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..io.runs import read_run
     from ..live.simulator import Impairments, SensorSimulator
 
     if args.rate is not None and not (math.isfinite(args.rate) and args.rate > 0):
         raise UserError(f"--rate must be a positive number of Hz, got {args.rate}")
-    run_data = read_run(args.run, skip_bad_rows=True, pressure_unit=args.pressure_unit)
+    run_data = read_played_run(args.run, args.pressure_unit)
     imp = Impairments(loss=args.loss, duplicate=args.duplicate, reorder=args.reorder,
                       jitter=args.jitter_ms / 1e3, seed=args.seed)
     try:
