@@ -86,6 +86,20 @@ def test_parquet_bad_cell_names_row_and_column(tmp_path):
         read_run(tmp_path / "r.parquet")
 
 
+@pytest.mark.parametrize("skip", [False, True])
+def test_parquet_boolean_pressure_is_refused_with_its_type(tmp_path, skip):
+    """Issue 16 case 6: a boolean p1 cast silently to 0 / 1 Pa."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    write_run(tmp_path / "r.parquet", np.arange(4.0), np.full((4, 3), 3e4), np.ones((4, 6)))
+    tab = pq.read_table(tmp_path / "r.parquet")
+    i = tab.column_names.index("p1")
+    pq.write_table(tab.set_column(i, "p1", pa.array([True, False, True, True])), tmp_path / "r.parquet")
+    with pytest.raises(RunFileError, match=r"r\.parquet: column 'p1' is of type bool; expected numbers"):
+        read_run(tmp_path / "r.parquet", skip_bad_rows=skip)
+
+
 @pytest.mark.parametrize("text, fast", [
     ("t,p1\n0,1\n1,2\n", True),
     ("t,p1\n0,1\n\n1,2\n", False),       # blank line: the exact reader counts lines

@@ -65,10 +65,26 @@ class ArrowColumns(Mapping):
     def __contains__(self, name: object) -> bool:
         return name in self._names
 
+    def non_numeric_type(self, name: str) -> str | None:
+        """The column's type if it can hold no number (bool, timestamp, list …), else None.
+
+        Text columns are parsed cell by cell; a boolean column would cast silently to
+        0 and 1, so it is named here instead."""
+        import pyarrow as pa
+
+        typ = self.table.column(name).type
+        t = pa.types
+        if (t.is_integer(typ) or t.is_floating(typ) or t.is_decimal(typ) or t.is_string(typ)
+                or t.is_large_string(typ) or t.is_null(typ)):
+            return None
+        return str(typ)
+
     def floats(self, name: str) -> np.ndarray | None:
-        """The column as float64, or None if a cell is empty or not a number."""
+        """The column as float64, or None if a cell is empty or not a number (or the column's
+        type holds no numbers: a boolean is not read as 0 / 1)."""
         if name not in self._float:
-            self._float[name] = to_float(self.table.column(name))
+            self._float[name] = (None if self.non_numeric_type(name) is not None
+                                 else to_float(self.table.column(name)))
         return self._float[name]
 
 

@@ -304,6 +304,9 @@ def parse_numeric(table: RawTable, name: str, *, check: np.ndarray | None = None
         Rows where this column was bad (only among ``check``).
     """
     cols = table.columns
+    if isinstance(cols, ArrowColumns) and (typ := cols.non_numeric_type(name)) is not None:
+        raise RunFileError(f"{table.source()}: column {name!r} is of type {typ}; expected numbers "
+                           "(a float or integer column)", table.path)
     fast = cols.floats(name) if isinstance(cols, ArrowColumns) else None
     cells = None if fast is not None else cols[name]
     n = len(fast) if fast is not None else len(cells)
