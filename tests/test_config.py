@@ -120,3 +120,20 @@ def test_several_errors_are_all_reported(tmp_path):
     msg = config_error(path)
     assert "[module.length]" in msg and "[module.outer_radius]" in msg
     assert len(msg.splitlines()) == 2
+
+
+@pytest.mark.parametrize("name, close", [("stiff-flp", "stiff-flop"), ("tmtdyn", None)])
+def test_mistyped_robot_name_lists_the_builtins(name, close):
+    """Issue 16 case 12: a mistyped name said only "file not found"."""
+    with pytest.raises(ConfigError) as err:
+        load_robot(name)
+    msg = str(err.value)
+    assert msg.startswith(f"{name}: robot config file not found and no built-in robot of that name")
+    assert "built-in robots: stiff-flop, tmtdyn-authors, tmtdyn-stiff-flop" in msg  # robots only
+    assert (f"did you mean {close!r}" in msg) == (close is not None)
+
+
+def test_missing_path_gets_no_builtin_list(tmp_path):
+    with pytest.raises(ConfigError) as err:
+        load_robot(tmp_path / "robot")
+    assert "built-in" not in str(err.value)

@@ -9,6 +9,7 @@ error names the file (when there is one) and the key.
 
 from __future__ import annotations
 
+import difflib
 import math
 import re
 import tomllib
@@ -416,11 +417,30 @@ def chamber_angles(pair_half_angle_deg: float, layout_angle_deg: float = 0.0) ->
     return psi
 
 
+#: the table that marks a shipped config as one of its kind (for the list in an error)
+_KIND_TABLE = {"robot": "module", "phantom": "scenarios", "study": "area"}
+
+
+def builtin_names(kind: str = "robot", pattern: str = "*.toml") -> list[str]:
+    """Names of the configs of this kind shipped with the package (sorted)."""
+    table = _KIND_TABLE.get(kind)
+    names = []
+    for q in sorted(_CONFIG_DIR.glob(pattern)):
+        if table is not None:
+            try:
+                if table not in tomllib.loads(q.read_text(encoding="utf-8")):
+                    continue
+            except (OSError, tomllib.TOMLDecodeError):
+                continue
+        names.append(q.stem)
+    return names
+
+
 def builtin_config_path(name: str, kind: str = "robot", pattern: str = "*.toml") -> Path:
     """Path of a config shipped with the package; ``kind`` and ``pattern`` name the family."""
     p = _CONFIG_DIR / f"{name}.toml"
     if not p.exists():
-        avail = ", ".join(sorted(q.stem for q in _CONFIG_DIR.glob(pattern)))
+        avail = ", ".join(builtin_names(kind, pattern))
         raise ConfigError(f"no built-in {kind} named {name!r}; available: {avail}")
     return p
 
@@ -439,7 +459,13 @@ def read_config_toml(path: str | Path, kind: str) -> tuple[dict[str, Any], Path]
     if not p.exists() and p.suffix == "" and (_CONFIG_DIR / f"{p.name}.toml").exists():
         p = _CONFIG_DIR / f"{p.name}.toml"
     if not p.exists():
-        raise ConfigError(f"{path}: {kind} config file not found")
+        hint = ""
+        if p.suffix == "" and p.parent == Path("."):  # a name, not a path: perhaps a mistyped built-in
+            names = builtin_names(kind)
+            close = difflib.get_close_matches(p.name, names, n=1)
+            hint = (f" and no built-in {kind} of that name" + (f" (did you mean {close[0]!r}?)" if close else "")
+                    + f"; built-in {kind}s: {', '.join(names)}")
+        raise ConfigError(f"{path}: {kind} config file not found{hint}")
     if p.is_dir():
         raise ConfigError(f"{p}: is a directory, expected a {kind} config (.toml) file")
     try:
