@@ -428,3 +428,28 @@ def test_estimate_help_shows_the_kernel_defaults(capsys):
     assert f"default: the kernel's, {DEFAULT_RTOL:g}" in text
     assert f"default: the kernel's, {DEFAULT_ATOL:g}" in text
     assert DEFAULT_RTOL == 1e-6 and DEFAULT_ATOL == 1e-9
+
+
+@pytest.mark.parametrize("cmd", ["estimate", "solve", "simulate", "image", "demo", "study", "live", "sim-sensor",
+                                 "import-bag"])
+def test_help_has_no_restructuredtext(capsys, cmd):
+    """Issue 16 case 12: ``study --help`` showed the docstring's reST backticks."""
+    rc, out, _ = run_cli(capsys, cmd, "--help")
+    assert rc == 0 and "``" not in out and ":func:" not in out and ":class:" not in out
+
+
+def test_image_help_gives_the_window_default(capsys):
+    from palpate.imaging import ImagingSettings
+
+    rc, out, _ = run_cli(capsys, "image", "--help")
+    text = " ".join(out.split())
+    assert f"--window N smoothing window in samples (default {ImagingSettings().smoothing_window};" in text
+
+
+def test_set_takes_a_bare_word_for_a_text_setting():
+    """The README's ``--set smoothing=rts`` needs no JSON quotes."""
+    from palpate.imaging.settings import parse_overrides
+
+    assert parse_overrides(["smoothing=rts"]).smoothing == "rts"
+    assert parse_overrides(['smoothing="kalman"']).smoothing == "kalman"
+    assert parse_overrides(["smoothing_window=50"]).smoothing_window == 50

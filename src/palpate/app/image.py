@@ -28,6 +28,7 @@ from ..imaging.result import jsonable
 from ..imaging.settings import load_settings, parse_overrides
 from ..io.atomic import write_atomic
 from ..io.manifest import read_manifest
+from .cli.argtypes import int_at_least
 from .cli.errors import EXIT_INTERRUPTED, EXIT_OK, UserError, print_error, print_warning
 from .cli.progress import ProgressBar
 
@@ -241,10 +242,11 @@ def configure(p: argparse.ArgumentParser) -> None:
                    "Hertz surface, pressure offsets from free air); paper = §9 as the paper "
                    "defines them (--set still wins)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="override one setting, e.g. --set smoothing_window=50 (VALUE as JSON); "
-                   "repeatable")
-    p.add_argument("--window", type=int, metavar="N",
-                   help="moving-average window in samples (paper: 100)")
+                   help="override one setting, e.g. --set smoothing_window=50 or --set smoothing=rts "
+                   "(VALUE read as JSON, else as text); repeatable")
+    p.add_argument("--window", type=int_at_least(1), metavar="N",
+                   help="smoothing window in samples (default "
+                   f"{ImagingSettings.model_fields['smoothing_window'].default}; the paper used 100)")
     p.add_argument("--format", dest="formats", nargs="+", choices=["png", "svg", "pdf"],
                    help="figure formats (default png)")
     p.add_argument("--no-figures", action="store_true", help="tables and report only")

@@ -33,7 +33,7 @@ class StudyOptionError(UserError):
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the ``palpate study`` arguments."""
-    parser.description = __doc__.split("\n\n")[1].replace("\n", " ")
+    parser.description = __doc__.split("\n\n")[1].replace("\n", " ").replace("``", "")  # no reST in --help
     parser.add_argument("--phantoms", type=int_at_least(1, "positive"), required=True, metavar="N",
                         help="number of random phantoms")
     parser.add_argument("--seed", type=int_at_least(0, "non-negative"), default=0, metavar="S",
