@@ -15,17 +15,20 @@ from __future__ import annotations
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 sys.path.insert(0, str(Path(__file__).parent))
 import numpy as np  # noqa: E402
 from numba import njit  # noqa: E402
 
 import _common as cm  # noqa: E402
-from palpate.rod import model as M  # noqa: E402
+from palpate.rod import model, params, stretch  # noqa: E402
 from palpate.rod.forward import WORK_SIZE, forward_sample  # noqa: E402
 from palpate.rod.integrators import integrate_adaptive  # noqa: E402
 from palpate.rod.params import breakpoints, pack_params  # noqa: E402
 
+#: the kernels and constants of the model, its stretch law and its parameter layout in one namespace
+M = SimpleNamespace(**{**vars(params), **vars(stretch), **vars(model)})
 LAM_WORK = getattr(M, "LAM_WORK", 1)
 
 

@@ -15,7 +15,7 @@ import pytest
 
 from palpate.config import load_robot
 from palpate.rod import estimate, pack_params
-from palpate.rod.model import solve_stretch, stretch_residual
+from palpate.rod.stretch import solve_stretch, stretch_residual
 
 
 def _robot(beta):

@@ -16,9 +16,10 @@ from numpy.typing import ArrayLike
 from ..config import RobotConfig
 from ._jit import borrowed, kernel, parallel_kernel, prange
 from .integrators import integrate_adaptive
-from .model import LAM_WORK, base_state, orthonormalize_frame, prepare_stretch, pressure_terms, tip_outputs
+from .model import base_state, orthonormalize_frame, pressure_terms, tip_outputs
 from .params import L_M, breakpoints, pack_params
 from .state import ST_BAD_INPUT, ST_OK, Status
+from .stretch import LAM_WORK, prepare_stretch
 from .tolerances import DEFAULT_ATOL, DEFAULT_RTOL
 from .validate import batch_inputs, check_tolerances, copy_sample, shape_points_s
 

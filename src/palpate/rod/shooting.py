@@ -27,9 +27,10 @@ from ..config import RobotConfig
 from ._jit import kernel
 from .forward import DEFAULT_ATOL, DEFAULT_RTOL, WORK_SIZE, forward_sample
 from .integrators import integrate_mesh
-from .model import LAM_WORK, base_state, orthonormalize_frame, prepare_stretch, pressure_terms, tip_outputs
+from .model import base_state, orthonormalize_frame, pressure_terms, tip_outputs
 from .params import GX, GZ, L_B, L_C, L_COM, L_M, L_T, M_B, M_T, W_CAP, W_CH, breakpoints, pack_params
 from .state import ST_OK, Status
+from .stretch import LAM_WORK, prepare_stretch
 from .validate import as_samples, check_solver_settings, check_tolerances
 
 __all__ = ["solve", "ShootResult", "ShootingError", "ContactLaw"]

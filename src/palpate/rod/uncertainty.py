@@ -36,9 +36,10 @@ from ..noise import NoiseConfig
 from ._jit import kernel
 from .forward import DEFAULT_ATOL, DEFAULT_RTOL, WORK_SIZE, forward_sample
 from .integrators import dp_step
-from .model import LAM_WORK, base_state, orthonormalize_frame, prepare_stretch, pressure_terms, tip_outputs
+from .model import base_state, orthonormalize_frame, pressure_terms, tip_outputs
 from .params import breakpoints, pack_params
 from .state import ST_NON_FINITE
+from .stretch import LAM_WORK, prepare_stretch
 from .validate import batch_inputs, check_tolerances
 
 __all__ = ["OUTPUT_NAMES", "STD_COLUMNS", "UncertaintyFlag", "Uncertainty", "estimate_uncertainty",
