@@ -61,7 +61,7 @@ lint: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run_all.py
 
-# numba's on-disk cache only notices edits to a kernel's own file
+# empty numba's on-disk cache (not needed after an edit: entries are keyed on the sources, docs/numerics.md)
 clean-cache:
 	find src -name '*.nbi' -delete -o -name '*.nbc' -delete
 
