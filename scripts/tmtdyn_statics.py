@@ -30,7 +30,7 @@ def main() -> None:
     rec = read_recording(data / "Load1.csv")
     r = load_robot("tmtdyn-stiff-flop")
     unscaled = r.model_copy(update={"mount": r.mount.model_copy(update={"moment_scale": 1.0})})
-    x, frame = tracked_tip(r.tracker.for_run("Load1"), rec.tracker_tip, rec.tracker_quat)
+    x, frame = tracked_tip(r.tracker.registration(), rec.tracker_tip, rec.tracker_quat)
     w = base_reading(unscaled, rec.base - np.asarray(r.bias.base))  # raw changes, base frame
     tip = tip_reading(r, rec.tip)[:, :3]
     f_nano = np.einsum("nij,nj->ni", frame, tip)

@@ -26,6 +26,7 @@ __all__ = [
     "TipConfig",
     "EnvironmentConfig",
     "NoiseConfig",
+    "UncalibratedTrackerError",
     "RobotConfig",
     "MountConfig",
     "PressureConfig",
@@ -171,6 +172,10 @@ class NoiseConfig(_Strict):
     pressure_bias_std : (3,) per-recording offset of the pressures [Pa], default 0
     base_cov : (6, 6) full white-noise covariance of the base reading [N², N²·m, N²·m²],
         optional; its diagonal must equal ``base_std``²
+    model_position_cov : (3, 3) model error of the contact point [m²], base frame, optional
+    model_tip_force_cov : (3, 3) model error of the tip force [N²], base frame, optional.
+        Both are what the input noise does not explain: the covariance of a calibration's
+        cross-validated residuals (docs/validation.md), added to the propagated covariance
     """
 
     base_std: tuple[float, float, float, float, float, float]
@@ -178,6 +183,8 @@ class NoiseConfig(_Strict):
     base_bias_std: tuple[float, float, float, float, float, float] = (0.0,) * 6
     pressure_bias_std: tuple[float, float, float] = (0.0,) * 3
     base_cov: tuple[tuple[float, float, float, float, float, float], ...] | None = None
+    model_position_cov: tuple[tuple[float, float, float], ...] | None = None
+    model_tip_force_cov: tuple[tuple[float, float, float], ...] | None = None
 
     @field_validator(*_NOISE_LENGTHS, mode="before")
     @classmethod
@@ -205,7 +212,26 @@ class NoiseConfig(_Strict):
                                  f"base_std squared {s2.tolist()}")
             if np.linalg.eigvalsh(c).min() < -1e-12 * max(float(s2.max()), 1e-300):
                 raise ValueError("base_cov: the covariance must be positive semi-definite")
+        for key in ("model_position_cov", "model_tip_force_cov"):
+            v = getattr(self, key)
+            if v is None:
+                continue
+            c = np.asarray(v, dtype=float)
+            if c.shape != (3, 3):
+                raise ValueError(f"{key}: expected 3 rows of 3 values, got shape {c.shape}")
+            if not np.allclose(c, c.T, rtol=1e-9, atol=1e-300) or np.linalg.eigvalsh(c).min() < -1e-12 * max(
+                    float(np.abs(c).max()), 1e-300):
+                raise ValueError(f"{key}: must be a symmetric positive semi-definite covariance")
         return self
+
+    def model_covariance(self) -> np.ndarray:
+        """(9, 9) model-error covariance of the outputs [c, F_t, M_t] (zero where not given)."""
+        S = np.zeros((9, 9))
+        if self.model_position_cov is not None:
+            S[:3, :3] = np.asarray(self.model_position_cov, dtype=float)
+        if self.model_tip_force_cov is not None:
+            S[3:6, 3:6] = np.asarray(self.model_tip_force_cov, dtype=float)
+        return S
 
     def white_covariance(self) -> np.ndarray:
         """(9, 9) covariance of the per-sample (white) input noise."""
@@ -245,24 +271,36 @@ def _check_rotation(key: str, m: Mat3) -> None:
 
 
 class MountConfig(_Strict):
-    """``[mount]``: the base F/T sensor on the rig.
+    """``[mount]``: the base F/T sensor on the rig, and the tip F/T sensor's frame and cap.
 
-    A reading ``(f_s, tau_s)`` in the sensor's own frame becomes the model's base reading
-    ``F_b = s_f R f_s``, ``M_b = s_m R tau_s + offset × F_b`` (base frame, about the backbone's
-    base point). ``rotation``: sensor frame → base frame, row-major. ``tip_rotation``: the
-    tip F/T sensor's frame → the tip frame (axes of R(l_m)), row-major.
+    A base reading ``(f_s, tau_s)`` in the sensor's own frame becomes the model's base reading
+    ``F_b = s_f R K f_s``, ``M_b = s_m R tau_s + offset × F_b`` (base frame, about the backbone's
+    base point). ``rotation`` R: sensor frame → base frame, row-major. ``force_gain`` K (3, 3):
+    a full gain and cross-talk matrix of the force channels, identity by default.
+    ``tip_rotation``: the tip F/T sensor's frame → the tip frame (axes of R(l_m)), row-major.
+
+    ``tip_mass_beyond`` [kg] and ``tip_com`` (3,) [m, tip-frame axes, from the tip sensor's
+    origin]: what hangs beyond the tip sensor (its own cap), whose weight the sensor reads in
+    free air; the reference force has that weight removed (docs/validation.md).
     """
 
     rotation: Mat3 = _IDENTITY
     offset: Vec3 = (0.0, 0.0, 0.0)
     force_scale: float = Field(1.0, gt=0)
     moment_scale: float = Field(1.0, gt=0)
+    force_gain: Mat3 = _IDENTITY
     tip_rotation: Mat3 = _IDENTITY
+    tip_mass_beyond: float = Field(0.0, ge=0)
+    tip_com: Vec3 = (0.0, 0.0, 0.0)
 
     @model_validator(mode="after")
     def _check(self) -> MountConfig:
         _check_rotation("rotation", self.rotation)
         _check_rotation("tip_rotation", self.tip_rotation)
+        k = np.asarray(self.force_gain, dtype=float)
+        if not np.all(np.isfinite(k)) or abs(np.linalg.det(k)) < 1e-6:
+            raise _KeyProblem("force_gain", "force_gain must be an invertible 3x3 matrix; got det "
+                                            f"{np.linalg.det(k):.3g}")
         return self
 
 
@@ -313,19 +351,44 @@ class TrackerRegistration(_Strict):
 
 
 class TrackerConfig(TrackerRegistration):
-    """``[tracker]``: the registration used for any run, and ``[tracker.recordings.NAME]``
-    tables that replace it for the run file whose stem is NAME (a sensor remounted between
-    recordings has its own)."""
+    """``[tracker]``: the rig's registration, used for every recording of the rig whatever its
+    file name. ``[tracker.recordings.NAME]``: the registration of a remount (the tip tracker
+    sensor moved between recordings); it is used only when asked for by name
+    (``palpate validate --registration NAME``), never because a file is called NAME.
 
+    ``calibrated = false`` marks a table that no calibration or measurement has filled in
+    (identity): :meth:`registration` refuses it instead of scoring against it.
+    """
+
+    calibrated: bool = True
     recordings: dict[str, TrackerRegistration] = {}
 
-    def for_run(self, stem: str | None) -> TrackerRegistration:
-        """The registration for the run file with this stem."""
-        if stem is not None and stem in self.recordings:
-            return self.recordings[stem]
+    def registration(self, name: str | None = None) -> TrackerRegistration:
+        """The rig's registration (``name`` None) or the remount ``name``.
+
+        Raises
+        ------
+        KeyError
+            ``name`` is not a ``[tracker.recordings.NAME]`` table (the message lists them).
+        UncalibratedTrackerError
+            The rig's table has ``calibrated = false``.
+        """
+        if name is not None:
+            if name not in self.recordings:
+                known = ", ".join(sorted(self.recordings)) or "none"
+                raise KeyError(f"no tracker registration [tracker.recordings.{name}]; the config has: {known}")
+            return self.recordings[name]
+        if not self.calibrated:
+            raise UncalibratedTrackerError(
+                "the tracker of this config was never calibrated ([tracker] calibrated = false): run palpate "
+                "calibrate on a recording with tracker columns, or give --registration NAME of a remount")
         return TrackerRegistration(rotation=self.rotation, offset=self.offset,
                                    tip_sensor_offset=self.tip_sensor_offset,
                                    tip_sensor_rotation=self.tip_sensor_rotation)
+
+
+class UncalibratedTrackerError(ConfigError):
+    """A tracker registration was asked for from a config that has none."""
 
 
 class RobotConfig(_Strict):

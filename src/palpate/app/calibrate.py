@@ -10,16 +10,32 @@ from .cli.argtypes import int_at_least
 
 NAME = "calibrate"
 HELP = "fit a rig's set-up (mount, channels, offsets, E, tracker) from recordings; write a robot TOML"
+DESCRIPTION = (
+    "Fit a real rig's set-up from its recordings (docs/file-formats.md, 'Recordings'; "
+    "docs/validation.md): the chamber channel map and layout, Young's modulus and the stiffening "
+    "law, the base F/T sensor's tilt (and with --fit-also its moment scale or full 3x3 force gain "
+    "base_gain), the tip F/T sensor's own model from free air (bias, the cap beyond it, its "
+    "rotation), and the tracker's registration. The registration belongs to the rig ([tracker]): "
+    "every recording shares it unless named with --remount (its tip tracker sensor was mounted "
+    "differently; it gets [tracker.recordings.NAME]). Writes a robot TOML that --robot accepts, "
+    "with each fitted value's standard error in a comment; never overwrites without --force.")
+DEFAULT_ROBOT = "stiff-flop"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("recordings", nargs="+", metavar="RECORDING",
                         help="recording CSVs (docs/file-formats.md, 'Recordings')")
-    parser.add_argument("--robot", default="stiff-flop", help="starting robot config (path or built-in name)")
+    parser.add_argument("--robot", default=None,
+                        help=f"starting robot config (path or built-in name); default {DEFAULT_ROBOT!r}, the "
+                             "paper's 50 mm appendage, which is rarely your rig (a warning says so)")
+    parser.add_argument("--remount", action="append", default=[], metavar="STEM[=NAME]",
+                        help="the recording with this file stem had its tip tracker sensor mounted "
+                             "differently: fit it its own [tracker.recordings.NAME] (NAME defaults to STEM)")
     parser.add_argument("-o", "--out", required=True, metavar="TOML", help="robot config to write")
     parser.add_argument("--fit-also", nargs="+", default=[], metavar="NAME",
-                        help="more parameters to fit, e.g. moment_scale tip_mass base_length force_scale "
-                             "pressure_offset1 base_bias_fz (docs/file-formats.md lists them)")
+                        help="more parameters to fit, e.g. moment_scale base_gain (the nine entries of the "
+                             "3x3 force gain) tip_mass base_length force_scale pressure_offset1 base_bias_fz "
+                             "(docs/file-formats.md lists them)")
     parser.add_argument("--no-pair-search", action="store_true",
                         help="keep the starting config's channel map and layout angle")
     parser.add_argument("--max-evaluations", type=int_at_least(1), default=60, metavar="N",
@@ -35,19 +51,36 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    import numpy as np
     from rich.console import Console
 
-    from ..calibration.params import param
+    from ..calibration.params import GAIN_NAMES, param
     from ..calibration.pipeline import calibrate_setup
+    from ..calibration.setup import vector_from_rotation
     from ..calibration.toml_out import robot_toml
     from ..config import load_robot, robot_from_dict
     from ..io.atomic import atomic_output, check_writable
     from ..io.recording import read_recording
+    from .cli.errors import UserError, print_warning
 
     out = check_writable(args.out, args.force)
     console = Console(stderr=True)
-    robot = load_robot(args.robot)
     recs = [read_recording(p) for p in args.recordings]
+    if args.robot is None:
+        print_warning(f"calibrate: no --robot given: starting from {DEFAULT_ROBOT!r}, the paper's 50 mm appendage; "
+                      "give your rig's geometry (a TOML with its [module], [chambers], [tip]) with --robot")
+        args.robot = DEFAULT_ROBOT
+    robot = load_robot(args.robot)
+    remounts = {}
+    stems = [r.name for r in recs]
+    for item in args.remount:
+        stem, _, name = item.partition("=")
+        if stem not in stems:
+            raise UserError(f"--remount {item}: no recording with the file stem {stem!r} (given: {', '.join(stems)})")
+        remounts[stem] = name or stem
+    extra = []
+    for x in args.fit_also:
+        extra += GAIN_NAMES if x == "base_gain" else [x]
     for r in recs:
         console.print(f"[bold]{r.path}[/]: {len(r)} samples, {r.t[-1] - r.t[0]:.1f} s; "
                       f"columns: pressures, {', '.join(r.columns()) or 'nothing else'}")
@@ -55,16 +88,29 @@ def _run(args: argparse.Namespace) -> int:
     with console.status("calibrating …") as status:
         def progress(stage, k, cost):
             status.update(f"{stage}: model evaluation {k}, cost {cost:.4g}, {time.time() - t0:.0f} s")
-        res = calibrate_setup(robot, recs, extra=args.fit_also, progress=progress,
+        res = calibrate_setup(robot, recs, extra=extra, progress=progress, remounts=remounts,
                               search_pairs=not args.no_pair_search, max_evaluations=args.max_evaluations)
     fit = res.fit
     for note in res.notes:
         console.print(f"• {note}")
     fitted = {n: (float(v), float(s), param(n).unit) for n, v, s in zip(fit.names, fit.values, fit.stderr, strict=True)}
+    tip = res.tip_sensor
+    if tip is not None:
+        fitted["mount.tip_mass_beyond"] = (tip.mass, tip.mass_se, "kg (free air)")
+        for k, a in enumerate("xyz"):
+            fitted[f"mount.tip_com_{a}"] = (float(tip.com[k]), float(tip.com_se[k]), "m (free air)")
+            fitted[f"mount.tip_rotation_{a}"] = (float(np.degrees(vector_from_rotation(tip.rotation))[k]),
+                                                  float(tip.rotation_se_deg[k]), "deg (free air)")
     names = ", ".join(str(r.path.name) for r in recs)
+    rig = [str(r.path.name) for r in recs if r.name not in remounts and r.tracker_tip is not None]
     header = "".join(f"{n}\n" for n in args.note) + (
         f"Calibrated by palpate calibrate from {names}\n"
-        f"starting config: {args.robot}; fitted: {', '.join(fit.names)}\n"
+        + (f"tracker: [tracker] is the rig's registration (from {', '.join(rig)})"
+           + "".join(f"; [tracker.recordings.{v}] the remount of {k}" for k, v in remounts.items()) + "\n"
+           if any(r.tracker_tip is not None for r in recs) else "")
+        + f"starting config: {args.robot}; fitted: {', '.join(fit.names)}\n"
+        f"conditioning: largest / smallest singular value of the scaled Jacobian "
+        f"{1 / max(float(fit.singular_values[-1]), 1e-300):.3g}\n"
         "residual RMS: " + "; ".join(f"{k} {v:.4g}" for k, v in fit.rms.items()) + "\n"
         + ("near-singular directions: " + "; ".join(fit.singular) if fit.singular
            else "no near-singular directions"))
@@ -73,6 +119,8 @@ def _run(args: argparse.Namespace) -> int:
     with atomic_output(out, force=args.force, newline=None) as f:
         f.write(text)
     summary = {"out": str(out), "seconds": round(time.time() - t0, 1), "pairs": list(res.pairs),
+               "remounts": remounts,
+               "condition": 1 / max(float(fit.singular_values[-1]), 1e-300),
                "parameters": {n: {"value": v, "stderr": s, "unit": u} for n, (v, s, u) in fitted.items()},
                "rms": fit.rms, "singular": fit.singular, "notes": res.notes, "success": fit.success}
     if args.json:

@@ -12,13 +12,13 @@ import numpy as np
 from ..config import RobotConfig
 from ..io.recording import Recording
 from ..noise import NoiseConfig, noise_from_rest
-from ..rod import estimate, tip_wrench_from_sensor
+from ..rod import estimate
 from ..rod.uncertainty import UncertaintyFlag, estimate_uncertainty
 from .fit import CalibrationError
-from .setup import base_reading, pair_pressures, tip_reading
+from .setup import base_reading, pair_pressures, registration_of, tip_reading, tracked_tip
 from .validation import LOADED_FORCE
 
-__all__ = ["rest_noise", "tip_force_coverage"]
+__all__ = ["rest_noise", "tip_force_coverage", "model_error_covariance"]
 
 
 def rest_noise(robot: RobotConfig, rec: Recording, t_end: float) -> NoiseConfig:
@@ -31,18 +31,19 @@ def rest_noise(robot: RobotConfig, rec: Recording, t_end: float) -> NoiseConfig:
 
 
 def tip_force_coverage(robot: RobotConfig, rec: Recording, noise: NoiseConfig | None = None, *,
-                       index=None) -> dict:
+                       index=None, include_model: bool = True, registration: str | None = None) -> dict:
     """Per-component 1σ / 2σ coverage of the tip force, all samples and pushed ones.
 
-    The tip-sensor force is put into the base frame with the estimated tip frame
-    (:func:`palpate.rod.tip_wrench_from_sensor`, as ``palpate validate`` does in shooting
-    mode) and compared with the estimated tip force and its σ (white plus bias).
-    Samples whose estimate or Jacobian failed are left out and counted in ``failed``.
+    The tip-sensor force (the cap's weight removed) is put into the base frame with the
+    tracked tip frame (the estimated one without a tracker orientation) and compared with the
+    estimated tip force and its σ (white plus bias, plus the ``[noise]`` model-error term
+    unless ``include_model`` is False). Samples whose estimate or Jacobian failed are left
+    out and counted in ``failed``.
 
     Returns
     -------
-    dict with ``samples``, ``failed``, ``pushed`` (tip sensor > LOADED_FORCE), and for
-    ``all`` and ``pushed``: ``cover1``, ``cover2`` (3,) fractions for fx, fy, fz,
+    dict with ``samples``, ``failed``, ``pushed`` (corrected tip force > LOADED_FORCE), and for
+    ``all`` and ``pushed_part``: ``cover1``, ``cover2`` (3,) fractions for fx, fy, fz,
     ``sigma_median_N`` (3,), ``error_rms_N`` (3,); plus the arrays ``sigma`` (N, 3),
     ``error`` (N, 3) and ``pushed_mask`` (N,) over the samples used.
     """
@@ -51,11 +52,14 @@ def tip_force_coverage(robot: RobotConfig, rec: Recording, noise: NoiseConfig | 
     idx = np.arange(len(rec)) if index is None else np.asarray(index, dtype=int)
     w = base_reading(robot, rec.base[idx])
     p = pair_pressures(robot, rec.pressures[idx])
-    u = estimate_uncertainty(robot, w, p, noise)
+    u = estimate_uncertainty(robot, w, p, noise, include_model=include_model)
     e = estimate(robot, w, p)
     ok = (u.flag != UncertaintyFlag.FAILED) & (u.status == 0) & e.ok & np.isfinite(u.std[:, 3:6]).all(axis=1)
-    reading = tip_reading(robot, rec.tip[idx])
-    f_meas = tip_wrench_from_sensor(robot, np.where(ok[:, None, None], e.tip_frame, np.eye(3)), reading)[:, :3]
+    frame = np.where(ok[:, None, None], e.tip_frame, np.eye(3))
+    if rec.tracker_quat is not None and robot.tracker is not None:
+        _, frame = tracked_tip(registration_of(robot, registration), rec.tracker_tip[idx], rec.tracker_quat[idx])
+    reading = tip_reading(robot, rec.tip[idx], frame)
+    f_meas = np.einsum("nij,nj->ni", frame, reading[:, :3])
     sigma = u.std[ok, 3:6]
     err = u.values[ok, 3:6] - f_meas[ok]
     pushed = np.linalg.norm(reading[ok, :3], axis=1) > LOADED_FORCE
@@ -69,4 +73,15 @@ def tip_force_coverage(robot: RobotConfig, rec: Recording, noise: NoiseConfig | 
 
     return {"samples": int(len(idx)), "failed": int((~ok).sum()), "pushed": int(pushed.sum()),
             "all": part(np.ones(len(sigma), bool)), "pushed_part": part(pushed),
-            "sigma": sigma, "error": err, "pushed_mask": pushed}
+            "sigma": sigma, "error": err, "pushed_mask": pushed, "ok_index": idx[ok]}
+
+
+def model_error_covariance(errors: np.ndarray) -> np.ndarray:
+    """The model-error term (3, 3) of ``[noise]`` from cross-validated residuals (n, 3):
+    their covariance about zero (a bias the fit left counts as error), symmetric."""
+    e = np.asarray(errors, dtype=float)
+    e = e[np.all(np.isfinite(e), axis=1)]
+    if len(e) < 3:
+        raise CalibrationError(f"a model-error covariance needs at least 3 residuals; got {len(e)}")
+    c = e.T @ e / len(e)
+    return 0.5 * (c + c.T)

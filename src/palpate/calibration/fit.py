@@ -25,7 +25,7 @@ from ..config import RobotConfig
 from ..io.recording import Recording
 from ..rod import estimate, solve, tip_sensor_reading
 from .params import apply_values, param, values_of
-from .setup import base_reading, model_tracker_point, pair_pressures, tip_reading, tracked_tip
+from .setup import base_reading, model_tracker_point, pair_pressures, registration_of, tip_reading, tracked_tip
 
 __all__ = ["CalibrationError", "Weights", "Block", "FitResult", "calibrate", "blocks_for", "model_outputs"]
 
@@ -58,6 +58,7 @@ class Block:
     use_tracker: bool = False
     use_orientation: bool = False
     use_base: bool = False
+    registration: str | None = None  # the rig's tracker registration, or a remount's name
 
     @property
     def name(self) -> str:
@@ -65,30 +66,40 @@ class Block:
 
 
 def blocks_for(recordings: Sequence[Recording], *, shooting_samples: int = 40, forward_samples: int = 400,
-               free_force: float = 0.05, index: dict[str, np.ndarray] | None = None) -> list[Block]:
+               free_force: float = 0.05, index: dict[str, np.ndarray] | None = None,
+               registrations: dict[str, str] | None = None, free: dict[str, np.ndarray] | None = None) -> list[Block]:
     """The residual blocks that the recordings' columns allow.
 
     ``index`` (by recording name) restricts a recording to those samples (cross-validation).
+    ``registrations`` (recording name → remount name): recordings scored against a remount's
+    tracker registration; every other recording uses the rig's. ``free`` (recording name →
+    boolean mask over all its samples): where the tip is free, e.g. by the corrected tip force
+    (default: the raw tip force below ``free_force`` [N]).
     Raises :class:`CalibrationError` when no recording has a usable column set.
     """
     out = []
+    registrations = registrations or {}
     for rec in recordings:
         idx = np.arange(len(rec)) if index is None or rec.name not in index else np.asarray(index[rec.name])
         has_trk = rec.tracker_tip is not None
+        reg = registrations.get(rec.name)
         if rec.base is not None and (rec.tip is not None or has_trk):
             sel = idx[np.linspace(0, len(idx) - 1, min(forward_samples, len(idx))).astype(int)]
-            out.append(Block("forward", rec, sel, use_tip_force=rec.tip is not None, use_tracker=has_trk,
-                             use_orientation=has_trk and rec.tracker_quat is not None))
+            out.append(Block("forward", rec, np.unique(sel), use_tip_force=rec.tip is not None, use_tracker=has_trk,
+                             use_orientation=has_trk and rec.tracker_quat is not None, registration=reg))
         if has_trk:
-            free = idx
-            if rec.tip is not None:
-                free = idx[np.linalg.norm(rec.tip[idx, :3], axis=1) < free_force]
-            steady = free[_steady(rec, free)]
+            ok = idx
+            if free is not None and rec.name in free:
+                ok = idx[np.asarray(free[rec.name])[idx]]
+            elif rec.tip is not None:
+                ok = idx[np.linalg.norm(rec.tip[idx, :3], axis=1) < free_force]
+            steady = ok[_steady(rec, ok)]
             if len(steady) == 0:
                 continue
             sel = steady[np.linspace(0, len(steady) - 1, min(shooting_samples, len(steady))).astype(int)]
             out.append(Block("shooting", rec, np.unique(sel), use_tracker=True,
-                             use_orientation=rec.tracker_quat is not None, use_base=rec.base is not None))
+                             use_orientation=rec.tracker_quat is not None, use_base=rec.base is not None,
+                             registration=reg))
     if not out:
         have = "; ".join(f"{r.name}: {', '.join(r.columns()) or 'pressures only'}" for r in recordings)
         raise CalibrationError(
@@ -134,11 +145,11 @@ def block_residuals(robot: RobotConfig, block: Block, out: dict, w: Weights) -> 
     """Residuals (n, k) of one block in noise units; failed samples get FAIL_RESIDUAL."""
     rec, i = block.recording, block.index
     cols = []
+    reg = registration_of(robot, block.registration) if block.use_tracker else None
     if block.use_tip_force and block.kind == "forward":
-        meas = tip_reading(robot, rec.tip[i])
+        meas = tip_reading(robot, rec.tip[i], reference_frame(robot, block, out))
         cols.append((out["tip_reading"][:, :3] - meas[:, :3]) / w.force)
     if block.use_tracker:
-        reg = robot.tracker.for_run(rec.name) if robot.tracker is not None else _identity_reg()
         x, frame = tracked_tip(reg, rec.tracker_tip[i], rec.tracker_quat[i] if block.use_orientation else None)
         cols.append((model_tracker_point(robot, reg, out["contact"], out["frame"]) - x) / w.position)
         if frame is not None:
@@ -164,10 +175,17 @@ def log_rotation(D) -> np.ndarray:
     return w * f[:, None]
 
 
-def _identity_reg():
-    from ..config import TrackerRegistration
-
-    return TrackerRegistration()
+def reference_frame(robot: RobotConfig, block: Block, out: dict | None = None) -> np.ndarray | None:
+    """Tip frames (n, 3, 3) that orient the tip cap's weight on a block's samples: the tracked
+    frame where the recording has a tracker orientation (a measurement, independent of the
+    estimate), else the model's (``out["frame"]``); None when neither exists."""
+    rec, i = block.recording, block.index
+    if robot.mount.tip_mass_beyond == 0:
+        return None
+    if rec.tracker_quat is not None and robot.tracker is not None:
+        _, frame = tracked_tip(registration_of(robot, block.registration), rec.tracker_tip[i], rec.tracker_quat[i])
+        return frame
+    return None if out is None else out["frame"]
 
 
 @dataclass
@@ -192,7 +210,7 @@ class FitResult:
 def calibrate(robot: RobotConfig, recordings: Sequence[Recording], names: Sequence[str], *,
               blocks: Sequence[Block] | None = None, weights: Weights | None = None, loss: str = "soft_l1",
               max_evaluations: int = 60, progress: Callable[[int, float], None] | None = None,
-              singular_ratio: float = 1e-4) -> FitResult:
+              singular_ratio: float = 1e-4, ftol: float = 1e-3) -> FitResult:
     """Fit the parameters ``names`` (see :mod:`palpate.calibration.params`) to recordings.
 
     Parameters
@@ -266,7 +284,7 @@ def calibrate(robot: RobotConfig, recordings: Sequence[Recording], names: Sequen
             "singular fit: no residual depends on " + ", ".join(dead) + " — "
             + "; ".join(_needs(n) for n in dead))
     sol = least_squares(fun, np.zeros(len(names)), jac="2-point", diff_step=1e-3, loss=loss, f_scale=1.0,
-                        bounds=(lo, hi), max_nfev=max_evaluations, x_scale=1.0)
+                        bounds=(lo, hi), max_nfev=max_evaluations, x_scale=1.0, ftol=ftol)
     J = sol.jac
     x = x0 + sol.x * scale
     rob = build(x)
@@ -279,11 +297,14 @@ def calibrate(robot: RobotConfig, recordings: Sequence[Recording], names: Sequen
     stderr = np.sqrt(np.clip(np.diag(cov), 0, None)) * scale
     singular = []
     for k, s in enumerate(sv):
-        if s < singular_ratio * sv[0]:
+        # near-singular: small against the largest, and not determined to one typical size
+        # (``Param.scale``) along that direction; or numerically zero
+        spread = np.sqrt(s2) / s if s > 0 else np.inf
+        if s < 1e-7 * sv[0] or (s < singular_ratio * sv[0] and spread > 1.0):
             v = Vt[k]
             top = np.argsort(-np.abs(v))[:3]
             singular.append(" + ".join(f"{v[j]:+.2f}·{names[j]}" for j in top if abs(v[j]) > 0.05)
-                            + f" (singular value {s / sv[0]:.1e} of the largest)")
+                            + f" (singular value {s / sv[0]:.1e} of the largest, ± {spread:.2g} typical sizes)")
 
     return FitResult(rob, names, x, stderr, float(sol.cost), len(r), summary_rms(rob, blocks, weights, cache=None),
                      singular, sv / sv[0], bool(sol.success), str(sol.message), count[0])

@@ -1,8 +1,9 @@
 """The quantities a calibration can fit, and how a vector of them becomes a robot config.
 
 Each :class:`Param` names one scalar, its unit, a typical size (the fit works in units of
-it) and whether changing it needs the rod model re-run (``kind``). Tracker parameters are
-per recording: ``tracker_rx@NoLoad`` belongs to the recording whose stem is ``NoLoad``.
+it) and whether changing it needs the rod model re-run (``kind``). Tracker parameters
+belong to the rig (``tracker_rx``: the ``[tracker]`` table) or to a remount named in the
+calibration (``tracker_rx@NoLoad``: ``[tracker.recordings.NoLoad]``), never to a file name.
 """
 
 from __future__ import annotations
@@ -50,6 +51,8 @@ def _catalogue() -> dict[str, Param]:
         *[Param(f"mount_o{a}", "m", 1e-3, "input", f"mount.offset {a}") for a in _AX],
         Param("force_scale", "-", 0.05, "input", "mount.force_scale", 0.1, 10),
         Param("moment_scale", "-", 0.05, "input", "mount.moment_scale", 0.1, 10),
+        *[Param(f"base_gain_{a}{b}", "-", 0.05, "input", f"mount.force_gain, row {a} column {b}")
+          for a in _AX for b in _AX],
         *[Param(f"base_bias_{b}", "N" if b[0] == "f" else "N·m", 0.01 if b[0] == "f" else 3e-4, "input",
                 f"bias.base {b} beyond the model's free-hanging reading") for b in _BIAS],
         *[Param(f"tip_r{a}", "deg", 1.0, "cheap", f"mount.tip_rotation, rotation vector {a}") for a in _AX],
@@ -72,10 +75,13 @@ _TRACKER = {
 }
 
 
-def tracker_names(recording: str, orientation: bool = True) -> list[str]:
-    """Names of one recording's tracker-registration parameters."""
+def tracker_names(registration: str | None = None, orientation: bool = True) -> list[str]:
+    """Names of the rig's (``registration`` None) or one remount's tracker-registration parameters."""
     keys = [k for k in _TRACKER if orientation or not k.startswith("tracker_q")]
-    return [f"{k}@{recording}" for k in keys]
+    return [k if registration is None else f"{k}@{registration}" for k in keys]
+
+
+GAIN_NAMES = [f"base_gain_{a}{b}" for a in _AX for b in _AX]
 
 
 def param(name: str) -> Param:
@@ -83,17 +89,30 @@ def param(name: str) -> Param:
     if name in CATALOGUE:
         return CATALOGUE[name]
     base, _, rec = name.partition("@")
-    if base in _TRACKER and rec:
+    if base in _TRACKER:
         p = _TRACKER[base]
-        return Param(name, p.unit, p.scale, p.kind, f"{p.doc} ({rec})", p.lower, p.upper)
+        return Param(name, p.unit, p.scale, p.kind, f"{p.doc}" + (f" ({rec})" if rec else ""), p.lower, p.upper)
     raise KeyError(f"unknown calibration parameter {name!r}; known: {', '.join(CATALOGUE)}, "
-                   f"{', '.join(k + '@RECORDING' for k in _TRACKER)}")
+                   f"{', '.join(_TRACKER)} (the rig), {', '.join(k + '@REMOUNT' for k in _TRACKER)}")
 
 
-def _registration(data: dict, rec: str) -> dict:
-    trk = data.setdefault("tracker", {})
+def _registration(data: dict, rec: str | None) -> dict:
+    trk = data.get("tracker")
+    if trk is None:
+        # a remount alone does not calibrate the rig's own table
+        trk = data["tracker"] = {} if rec is None else {"calibrated": False}
+    if rec is None:
+        return trk
     regs = trk.setdefault("recordings", {})
     return regs.setdefault(rec, {})
+
+
+def _current_registration(robot: RobotConfig, rec: str | None):
+    if robot.tracker is None:
+        return None
+    if rec is None:
+        return robot.tracker  # its fields are the rig's registration, calibrated or not
+    return robot.tracker.recordings.get(rec)
 
 
 def values_of(robot: RobotConfig, names: list[str]) -> np.ndarray:
@@ -107,8 +126,8 @@ def values_of(robot: RobotConfig, names: list[str]) -> np.ndarray:
 
 def _get(d: dict, robot: RobotConfig, n: str) -> float:
     base, _, rec = n.partition("@")
-    if rec:
-        reg = robot.tracker.for_run(rec) if robot.tracker is not None else None
+    if base in _TRACKER:
+        reg = _current_registration(robot, rec or None)
         key = base[len("tracker_")]
         ax = _AX.index(base[-1])
         if reg is None:
@@ -136,6 +155,8 @@ def _get(d: dict, robot: RobotConfig, n: str) -> float:
         return math.degrees(vector_from_rotation(d["mount"]["tip_rotation"])[_AX.index(n[-1])])
     if n.startswith("mount_o"):
         return float(d["mount"]["offset"][_AX.index(n[-1])])
+    if n.startswith("base_gain_"):
+        return float(d["mount"]["force_gain"][_AX.index(n[-2])][_AX.index(n[-1])])
     if n.startswith("base_bias_"):
         return 0.0  # beyond the model's free-hanging reading, which the fit adds itself
     if n.startswith("tip_bias_"):
@@ -158,11 +179,11 @@ def apply_values(robot: RobotConfig, names: list[str], values, base_rest: np.nda
     bias_delta = np.zeros(6)
     for n, v in vals.items():
         base, _, rec = n.partition("@")
-        if rec:
-            if d.get("tracker") is None:
-                d["tracker"] = {}
-            reg = _registration(d, rec)
-            cur = robot.tracker.for_run(rec) if robot.tracker is not None else None
+        if base in _TRACKER:
+            reg = _registration(d, rec or None)
+            if rec == "":
+                reg["calibrated"] = True
+            cur = _current_registration(robot, rec or None)
             key, ax = base[len("tracker_")], _AX.index(base[-1])
             field = {"r": "rotation", "q": "tip_sensor_rotation", "o": "offset", "s": "tip_sensor_offset"}[key]
             if field not in reg:
@@ -206,6 +227,10 @@ def apply_values(robot: RobotConfig, names: list[str], values, base_rest: np.nda
             offs = list(d["mount"]["offset"])
             offs[_AX.index(n[-1])] = v
             d["mount"]["offset"] = offs
+        elif n.startswith("base_gain_"):
+            k = [list(row) for row in d["mount"]["force_gain"]]
+            k[_AX.index(n[-2])][_AX.index(n[-1])] = v
+            d["mount"]["force_gain"] = k
         elif n.startswith("base_bias_"):
             bias_delta[_BIAS.index(n[len("base_bias_"):])] = v
         elif n.startswith("tip_bias_"):
@@ -222,7 +247,7 @@ def apply_values(robot: RobotConfig, names: list[str], values, base_rest: np.nda
         m = d["mount"]
         R = np.asarray(m["rotation"])
         F0, M0 = np.asarray(base_rest[:3]), np.asarray(base_rest[3:])
-        fs = R.T @ F0 / m["force_scale"]
+        fs = np.linalg.solve(np.asarray(m["force_gain"]), R.T @ F0) / m["force_scale"]
         ms = R.T @ (M0 - np.cross(np.asarray(m["offset"]), F0)) / m["moment_scale"]
         d["bias"]["base"] = (np.concatenate([fs, ms]) + bias_delta).tolist()
     if d.get("tracker") is not None:

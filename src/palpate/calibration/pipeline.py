@@ -8,25 +8,28 @@
    120°, so only its parity and the angle are determined; the cyclic representative with
    the angle in (-60°, 60°] is kept.
 3. Stage A: the free, quasi-static samples by shooting (tracker and base readings).
-4. Stage B: all blocks together (adds the forward estimator against the tip sensor).
+4. The tip sensor's own model from free air (calibration/tip_sensor.py): bias, the cap
+   beyond it, its rotation; the free/loaded split then uses the corrected force.
+5. Stage B: all blocks together (adds the forward estimator against the tip sensor).
 """
 
 from __future__ import annotations
 
 import itertools
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..config import RobotConfig
 from ..io.recording import Recording, quaternion_to_matrix
 from ..rod import estimate, solve
-from .fit import Block, CalibrationError, FitResult, Weights, blocks_for, calibrate, model_outputs
+from .fit import Block, CalibrationError, FitResult, Weights, _steady, blocks_for, calibrate
 from .params import apply_values, tracker_names
-from .setup import base_reading, pair_pressures, tracked_tip, vector_from_rotation
+from .setup import base_reading, pair_pressures, registration_of, tip_reading, tracked_tip, vector_from_rotation
+from .tip_sensor import TipSensorFit, fit_tip_sensor
 
-__all__ = ["CalibrationOutcome", "calibrate_setup", "default_parameters"]
+__all__ = ["CalibrationOutcome", "calibrate_setup", "default_parameters", "free_mask"]
 
 _PERMS = [tuple(p) for p in itertools.permutations((1, 2, 3))]
 
@@ -39,26 +42,26 @@ class CalibrationOutcome:
     pairs: tuple[int, int, int]
     pairs_cost: dict[tuple[int, int, int], float]
     notes: list[str]
+    tip_sensor: TipSensorFit | None = None
+    remounts: dict[str, str] = field(default_factory=dict)
 
 
-def default_parameters(recordings: Sequence[Recording], robot: RobotConfig) -> tuple[list[str], list[str]]:
-    """(stage A, stage B) parameter names the recordings' columns determine."""
+def default_parameters(recordings: Sequence[Recording], robot: RobotConfig,
+                       remounts: dict[str, str] | None = None) -> tuple[list[str], list[str]]:
+    """(stage A, stage B) parameter names the recordings' columns determine: E, the layout and
+    the base sensor's tilt, one tracker registration for the rig and one per remount."""
+    remounts = remounts or {}
     has_base = any(r.base is not None for r in recordings)
-    has_tip = any(r.tip is not None and r.base is not None for r in recordings)
     a = ["youngs_modulus"]
     if has_base:
         a += ["layout_angle", "mount_rx", "mount_ry"]
+    seen: set = set()
     for r in recordings:
-        if r.tracker_tip is not None:
-            names = tracker_names(r.name, orientation=r.tracker_quat is not None)
-            if has_base:
-                a += names
-            else:
-                a += names  # tracker yaw is the gauge-free turn when there is no base sensor
-    b = list(a)
-    if has_tip:
-        b += ["tip_rx", "tip_ry", "tip_rz"]
-    return a, b
+        reg = remounts.get(r.name)
+        if r.tracker_tip is not None and reg not in seen:
+            seen.add(reg)
+            a += tracker_names(reg, orientation=r.tracker_quat is not None)
+    return a, list(a)
 
 
 def _rest(rec: Recording, seconds: float = 1.0) -> np.ndarray:
@@ -66,16 +69,17 @@ def _rest(rec: Recording, seconds: float = 1.0) -> np.ndarray:
     return np.flatnonzero(k) if k.any() else np.arange(min(5, len(rec)))
 
 
-def _initial_registration(robot: RobotConfig, rec: Recording) -> RobotConfig:
+def _initial_registration(robot: RobotConfig, rec: Recording, reg: str | None) -> RobotConfig:
     rest = _rest(rec)
     s = solve(robot, np.zeros((1, 3)), np.zeros((1, 6)))
     rho = s.contact[0] - robot.tip.length * s.tip_frame[0][:, 2]
     x_rest = rec.tracker_tip[rest].mean(0)
-    names = [f"tracker_o{a}@{rec.name}" for a in "xyz"]
+    at = "" if reg is None else f"@{reg}"
+    names = [f"tracker_o{a}{at}" for a in "xyz"]
     vals = list(rho - x_rest)
     if rec.tracker_quat is not None:
         Q = quaternion_to_matrix(rec.tracker_quat[rest].mean(0))
-        names += [f"tracker_q{a}@{rec.name}" for a in "xyz"]
+        names += [f"tracker_q{a}{at}" for a in "xyz"]
         vals += list(np.degrees(vector_from_rotation(s.tip_frame[0].T @ Q)))
     return apply_values(robot, names, vals)
 
@@ -109,7 +113,7 @@ def _pairs_and_layout(robot: RobotConfig, blocks: Sequence[Block]):
             meas = base_reading(r0, rec.base[idx])[:, 3:5]
             pred = s.base_wrench[:, 3:5]
         else:
-            x, _ = tracked_tip(r0.tracker.for_run(rec.name), rec.tracker_tip[idx])
+            x, _ = tracked_tip(registration_of(r0, b.registration), rec.tracker_tip[idx])
             meas = x[:, :2] - x[:, :2].mean(0)
             pred = s.contact[:, :2] - s.contact[:, :2].mean(0)
         ok = s.converged
@@ -126,50 +130,54 @@ def _pairs_and_layout(robot: RobotConfig, blocks: Sequence[Block]):
     if rec.base is not None:
         r = apply_values(r, ["layout_angle"], [ang])  # the measured moments are the model's turned by ang
     else:
-        r = apply_values(r, [f"tracker_rz@{rec.name}"], [-ang])
+        r = apply_values(r, ["tracker_rz" + ("" if b.registration is None else f"@{b.registration}")], [-ang])
     return r, costs, (perm, ang, k)
 
 
-def _kabsch_tip(robot: RobotConfig, blocks: Sequence[Block]) -> RobotConfig:
-    fw = [b for b in blocks if b.kind == "forward" and b.use_tip_force]
-    if not fw:
-        return robot
-    b = fw[0]
-    out = model_outputs(robot, b)
-    from .setup import tip_reading
-
-    eye = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
-    plain = robot.model_copy(update={"mount": robot.mount.model_copy(update={"tip_rotation": eye})})
-    meas = tip_reading(plain, b.recording.tip[b.index])[:, :3]
-    pred = out["tip_reading"][:, :3]
-    ok = out["ok"] & (np.linalg.norm(meas, axis=1) > 0.1)
-    if ok.sum() < 3:
-        return robot
-    H = meas[ok].T @ pred[ok]
-    U, _, Vt = np.linalg.svd(H)
-    d = np.sign(np.linalg.det(U @ Vt))
-    R = U @ np.diag([1, 1, d]) @ Vt  # meas -> pred
-    v = np.degrees(vector_from_rotation(R))
-    return apply_values(robot, ["tip_rx", "tip_ry", "tip_rz"], list(v))
+def free_mask(robot: RobotConfig, rec: Recording, registration: str | None = None,
+              free_force: float = 0.05) -> np.ndarray:
+    """Samples (N,) bool where the tip is free: the tip sensor's reading, with its cap's weight
+    removed (tip frames from the tracker), below ``free_force`` [N]; all True without a tip sensor."""
+    if rec.tip is None:
+        return np.ones(len(rec), bool)
+    frame = None
+    if robot.mount.tip_mass_beyond > 0:
+        _, frame = tracked_tip(registration_of(robot, registration), rec.tracker_tip, rec.tracker_quat)
+    return np.linalg.norm(tip_reading(robot, rec.tip, frame)[:, :3], axis=1) < free_force
 
 
 def calibrate_setup(robot: RobotConfig, recordings: Sequence[Recording], *, extra: Sequence[str] = (),
                     index: dict[str, np.ndarray] | None = None, weights: Weights | None = None,
                     search_pairs: bool = True, progress: Callable[[str, int, float], None] | None = None,
-                    max_evaluations: int = 60) -> CalibrationOutcome:
-    """Calibrate a set-up from recordings (module docstring). ``extra``: more parameters to fit
-    (e.g. ``moment_scale``); ``index``: samples per recording name (cross-validation)."""
+                    max_evaluations: int = 60, remounts: dict[str, str] | None = None,
+                    shooting_samples: int = 30, forward_samples: int = 240) -> CalibrationOutcome:
+    """Calibrate a set-up from recordings (module docstring).
+
+    ``extra``: more parameters to fit (e.g. ``moment_scale``, the nine ``base_gain_*``);
+    ``index``: samples per recording name (cross-validation); ``remounts``: recording name →
+    remount name, for a recording whose tip tracker sensor was mounted differently (its own
+    ``[tracker.recordings.NAME]``); every other recording shares the rig's ``[tracker]``.
+    """
     if not recordings:
         raise CalibrationError("no recordings given")
     names = [r.name for r in recordings]
     if len(set(names)) != len(names):
-        raise CalibrationError(f"recordings need distinct file names (their stems select a tracker registration); "
+        raise CalibrationError(f"recordings need distinct file names (--remount names them); "
                                f"got {', '.join(map(str, names))}")
+    remounts = dict(remounts or {})
+    unknown = [k for k in remounts if k not in names]
+    if unknown:
+        raise CalibrationError(f"--remount {', '.join(unknown)}: no such recording (given: {', '.join(names)})")
     notes = []
-    blocks = blocks_for(recordings, index=index)
+    kw = dict(index=index, registrations=remounts, shooting_samples=shooting_samples,
+              forward_samples=forward_samples)
+    blocks = blocks_for(recordings, **kw)
+    seen: set = set()
     for rec in recordings:
-        if rec.tracker_tip is not None:
-            robot = _initial_registration(robot, rec)
+        reg = remounts.get(rec.name)
+        if rec.tracker_tip is not None and reg not in seen:
+            seen.add(reg)
+            robot = _initial_registration(robot, rec, reg)
     if any(r.base is not None for r in recordings):
         # the model must solve every forward sample: switch the stiffening law on where it does not
         fw = [b for b in blocks if b.kind == "forward"]
@@ -188,8 +196,8 @@ def calibrate_setup(robot: RobotConfig, recordings: Sequence[Recording], *, extr
             ranked = ", ".join(f"{list(p)} {c:.3f}" for p, c in sorted(pairs_cost.items(), key=lambda kv: kv[1]))
             notes.append(f"channel map p1..p3 -> pairs {list(best[0])}, turn {best[1]:.1f} deg, moment/position "
                          f"scale {best[2]:.3f}; relative residual of each map: {ranked}")
-    a, b = default_parameters(recordings, robot)
-    a = a + [x for x in extra if x not in a]
+    a, b = default_parameters(recordings, robot, remounts)
+    a = a + [x for x in extra if x not in a and not x.startswith("base_gain_")]  # free air cannot tell a gain
     b = b + [x for x in extra if x not in b]
     stages = []
 
@@ -202,13 +210,30 @@ def calibrate_setup(robot: RobotConfig, recordings: Sequence[Recording], *, extr
                        progress=prog("A: free samples, shooting"), max_evaluations=max_evaluations)
         stages.append(("A: free samples, shooting", fa))
         robot = fa.robot
-    robot = _kabsch_tip(robot, blocks)
+    tip_fit = None
+    with_tip = [r for r in recordings if r.tip is not None and r.tracker_quat is not None]
+    if with_tip:
+        # the tip sensor's own model from free air (steady, raw force below 0.05 N), then the
+        # free/loaded split by the corrected force
+        rec = with_tip[0]
+        reg = remounts.get(rec.name)
+        idx = np.arange(len(rec)) if index is None or rec.name not in index else np.asarray(index[rec.name])
+        raw_free = idx[np.linalg.norm(rec.tip[idx, :3], axis=1) < 0.05]
+        raw_free = raw_free[_steady(rec, raw_free)]
+        robot, tip_fit = fit_tip_sensor(robot, rec, raw_free, registration=reg)
+        notes.append(f"tip sensor from {tip_fit.samples} free-air samples of {rec.name}: cap beyond it "
+                     f"{tip_fit.mass * 1e3:.2f} ± {tip_fit.mass_se * 1e3:.2f} g at "
+                     f"{np.round(tip_fit.com * 1e3, 1).tolist()} mm, mount {tip_fit.angle_deg:.1f}° from the tip "
+                     f"frame; free-air residual {tip_fit.rms_force_N:.4f} N (constant alone "
+                     f"{tip_fit.rms_force_const_N:.4f} N)")
+        free = {r.name: free_mask(robot, r, remounts.get(r.name)) for r in recordings
+                if r.tip is not None and r.tracker_quat is not None}
+        blocks = blocks_for(recordings, free=free, **kw)
+    elif any(r.tip is not None and r.base is not None for r in recordings):
+        b += ["tip_rx", "tip_ry", "tip_rz"]  # no tracker orientation: the rotation from the pushes
     fb = calibrate(robot, recordings, b, blocks=blocks, weights=weights, progress=prog("B: all samples"),
                    max_evaluations=max_evaluations)
     stages.append(("B: all samples", fb))
-    return CalibrationOutcome(fb.robot, fb, stages, tuple(fb.robot.pressure.pairs), pairs_cost, notes)
+    return CalibrationOutcome(fb.robot, fb, stages, tuple(fb.robot.pressure.pairs), pairs_cost, notes,
+                              tip_fit, remounts)
 
-
-def with_blocks(blocks: Sequence[Block], **changes) -> list[Block]:
-    """Copies of blocks with fields changed (e.g. ``use_base=False``)."""
-    return [replace(b, **changes) for b in blocks]

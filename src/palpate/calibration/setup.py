@@ -11,7 +11,8 @@ import numpy as np
 from ..config import RobotConfig, TrackerRegistration
 
 __all__ = ["raw_to_model", "pair_pressures", "base_reading", "tip_reading", "tracked_tip", "model_tracker_point",
-           "rotation_from_vector", "vector_from_rotation", "rotation_angle_deg"]
+           "rotation_from_vector", "vector_from_rotation", "rotation_angle_deg", "registration_of",
+           "tip_cap_weight"]
 
 
 def raw_to_model(robot: RobotConfig, base_raw: np.ndarray, pressures_raw: np.ndarray):
@@ -42,18 +43,56 @@ def base_reading(robot: RobotConfig, raw) -> np.ndarray:
     raw base F/T channels (N, 6) in the sensor frame (``[bias]`` then ``[mount]``)."""
     m = robot.mount
     w = np.asarray(raw, dtype=float) + np.asarray(robot.bias.base)
+    RK = np.asarray(m.rotation) @ np.asarray(m.force_gain)
     R = np.asarray(m.rotation)
-    F = m.force_scale * w[..., :3] @ R.T
+    F = m.force_scale * w[..., :3] @ RK.T
     M = m.moment_scale * w[..., 3:] @ R.T + np.cross(np.asarray(m.offset), F)
     return np.concatenate([F, M], axis=-1)
 
 
-def tip_reading(robot: RobotConfig, raw) -> np.ndarray:
+def tip_reading(robot: RobotConfig, raw, tip_frame=None) -> np.ndarray:
     """Tip-sensor reading (N, 6) in the model's tip-sensor frame (axes of R(l_m), about its
-    origin, docs/model.md §7) from the raw tip F/T channels (N, 6) (``[bias]``, ``mount.tip_rotation``)."""
+    origin, docs/model.md §7) from the raw tip F/T channels (N, 6) (``[bias]``, ``mount.tip_rotation``),
+    with the weight of the cap beyond the sensor (``mount.tip_mass_beyond`` at ``mount.tip_com``)
+    removed: what the contact alone puts on the sensor.
+
+    ``tip_frame`` (N, 3, 3) R(l_m) in the base frame orients gravity; it is needed when the
+    config has a cap mass (ValueError otherwise).
+    """
     w = np.asarray(raw, dtype=float) + np.asarray(robot.bias.tip)
     R = np.asarray(robot.mount.tip_rotation)
-    return np.concatenate([w[..., :3] @ R.T, w[..., 3:] @ R.T], axis=-1)
+    out = np.concatenate([w[..., :3] @ R.T, w[..., 3:] @ R.T], axis=-1)
+    if robot.mount.tip_mass_beyond > 0:
+        if tip_frame is None:
+            raise ValueError("tip_reading: the config has a cap beyond the tip sensor (mount.tip_mass_beyond); "
+                             "its weight needs the tip frame")
+        out = out - tip_cap_weight(robot, tip_frame)
+    return out
+
+
+def tip_cap_weight(robot: RobotConfig, tip_frame) -> np.ndarray:
+    """What the cap beyond the tip sensor puts on it by its weight (N, 6): force and moment about
+    the sensor origin in tip-frame axes [N, N·m], for tip frames R(l_m) (N, 3, 3) in the base frame."""
+    m = robot.mount
+    g = np.asarray(robot.environment.gravity, dtype=float)
+    f = m.tip_mass_beyond * np.einsum("...ji,j->...i", np.asarray(tip_frame, dtype=float), g)  # R^T m g
+    tau = np.cross(np.asarray(m.tip_com), f)
+    return np.concatenate([f, tau], axis=-1)
+
+
+def registration_of(robot: RobotConfig, name: str | None = None) -> TrackerRegistration:
+    """The tracker registration of the rig (``name`` None) or of the remount ``name``.
+
+    Raises :class:`palpate.config.UncalibratedTrackerError` when the config has no
+    ``[tracker]`` table or one marked ``calibrated = false``, KeyError for an unknown remount.
+    """
+    from ..config import UncalibratedTrackerError
+
+    if robot.tracker is None:
+        raise UncalibratedTrackerError(
+            "the robot config has no [tracker] table: its tracker was never calibrated, so tracked positions "
+            "cannot be compared (run palpate calibrate on a recording with tracker columns)")
+    return robot.tracker.registration(name)
 
 
 def tracked_tip(reg: TrackerRegistration, position, quaternion=None):

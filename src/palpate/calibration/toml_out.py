@@ -31,7 +31,12 @@ def _val(v) -> str:
 
 
 def _key_of(name: str) -> tuple[str, str]:
-    """(table, key) of a calibration parameter in the config."""
+    """(table, key) of a calibration parameter in the config, or of a dotted ``table.key``."""
+    if "." in name and "@" not in name:
+        table, _, key = name.rpartition(".")
+        if key[-2:] in ("_x", "_y", "_z"):
+            key = key[:-2]  # one component of a vector or a rotation vector
+        return table, key
     doc = param(name).doc
     first = doc.split(" ")[0].split(",")[0]
     table, _, key = first.partition(".")
@@ -42,8 +47,9 @@ def _key_of(name: str) -> tuple[str, str]:
 
 
 def robot_toml(robot: RobotConfig, header: str = "", fitted: dict[str, tuple[float, float, str]] | None = None) -> str:
-    """TOML text of ``robot``. ``fitted``: parameter name → (value, standard error, unit); each
-    becomes a comment beside its key (``# fitted: 1.2e5 ± 3e3 Pa``)."""
+    """TOML text of ``robot``. ``fitted``: parameter name (or a dotted ``table.key`` fitted
+    outside the catalogue, e.g. ``mount.tip_mass_beyond``) → (value, standard error, unit);
+    each becomes a comment beside its key (``# fitted: 1.2e5 ± 3e3 Pa``)."""
     d = robot.model_dump()
     notes: dict[tuple[str, str], list[str]] = {}
     for name, (v, se, unit) in (fitted or {}).items():

@@ -14,7 +14,15 @@ from ..config import RobotConfig
 from ..io.recording import Recording
 from ..rod import estimate, solve, tip_sensor_reading, tip_wrench_from_sensor
 from .fit import CalibrationError
-from .setup import base_reading, model_tracker_point, pair_pressures, rotation_angle_deg, tip_reading, tracked_tip
+from .setup import (
+    base_reading,
+    model_tracker_point,
+    pair_pressures,
+    registration_of,
+    rotation_angle_deg,
+    tip_reading,
+    tracked_tip,
+)
 
 __all__ = ["ValidationResult", "validate_recording", "error_metrics", "stats", "nearest_samples",
            "LOADED_FORCE"]
@@ -44,8 +52,11 @@ class ValidationResult:
     """Paired estimate and measurement arrays of one recording (base frame, SI), NaN where absent.
 
     ``position_est`` / ``position_meas`` (N, 3): tracker point; ``force_est`` / ``force_meas``
-    (N, 3): tip-sensor force in its frame; ``angle_err`` (N,) [deg]; ``status`` (N,) int,
-    0 = the model gave a solution; ``shape`` (N, M, 3) backbone or None.
+    (N, 3): tip-sensor force in the model's tip-frame axes (measured: the cap's weight removed);
+    ``angle_err`` (N,) [deg]: model tip frame vs tracked tip frame; ``status`` (N,) int,
+    0 = the model gave a solution; ``shape`` (N, M, 3) backbone or None;
+    ``force_est_base`` / ``force_meas_base`` (N, 3): the tip force in the base frame (measured:
+    turned by the tracked tip frame where there is one, else by the model's).
     """
 
     mode: str
@@ -57,36 +68,64 @@ class ValidationResult:
     force_meas: np.ndarray | None
     angle_err: np.ndarray | None
     shape: np.ndarray | None = None
+    force_est_base: np.ndarray | None = None
+    force_meas_base: np.ndarray | None = None
+
+    @property
+    def loaded(self) -> np.ndarray:
+        """(N,) bool: the (corrected) tip-sensor force above LOADED_FORCE; all False without one."""
+        if self.force_meas is None:
+            return np.zeros(len(self.t), bool)
+        return np.linalg.norm(self.force_meas, axis=1) > LOADED_FORCE
+
+
+def _along_across(err: np.ndarray, ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """|error| along the measured force's direction and across it (n,), [N]."""
+    n = np.linalg.norm(ref, axis=1, keepdims=True)
+    d = ref / np.where(n > 0, n, 1.0)
+    along = np.sum(err * d, axis=1)
+    across = np.linalg.norm(err - along[:, None] * d, axis=1)
+    return np.abs(along), across
 
 
 def error_metrics(res: ValidationResult, index=None) -> dict:
     """The figures of a validation: the keys ``palpate validate --json`` prints.
 
-    ``index`` restricts them to those samples (``--at``). Errors of samples the model could
-    not solve are not averaged; their number is ``failed``.
+    ``index`` restricts them to those samples (``--at``, a fold); percentages are of the
+    peak force within them. Errors of samples the model could not solve are not averaged;
+    their number is ``failed``. ``*_loaded`` keys: samples whose corrected tip-sensor force
+    exceeds LOADED_FORCE (pushed).
     """
     n = len(res.t)
     idx = np.arange(n) if index is None else np.asarray(index, dtype=int)
     ok = res.status[idx] == 0
     out: dict = {"mode": res.mode, "samples": int(len(idx)), "failed": int(np.count_nonzero(~ok))}
     pos = force = force_all = pct = ang = None
+    loaded = ok & res.loaded[idx]
+    pe = None
     if res.position_est is not None and res.position_meas is not None:
-        e = np.linalg.norm(res.position_est[idx] - res.position_meas[idx], axis=1) * 1e3
-        pos = stats(e[ok])
+        pe = np.linalg.norm(res.position_est[idx] - res.position_meas[idx], axis=1) * 1e3
+        pos = stats(pe[ok])
     if res.force_est is not None and res.force_meas is not None:
-        mag = np.linalg.norm(res.force_meas[idx], axis=1)
-        e = np.linalg.norm(res.force_est[idx] - res.force_meas[idx], axis=1)
-        loaded = ok & (mag > LOADED_FORCE)
-        force = stats(e[loaded])
-        force_all = stats(e[ok])
-        peak = float(np.nanmax(np.linalg.norm(res.force_meas, axis=1)))
+        e = res.force_est[idx] - res.force_meas[idx]
+        en = np.linalg.norm(e, axis=1)
+        force = stats(en[loaded])
+        force_all = stats(en[ok])
+        peak = float(np.nanmax(np.linalg.norm(res.force_meas[idx], axis=1)))
         if force is not None and peak > 0:
             pct = {k: 100.0 * v / peak for k, v in force.items()}
         out["tip_force_peak_N"] = peak
         out["loaded_samples"] = int(np.count_nonzero(loaded))
-        if res.position_est is not None and res.position_meas is not None:
-            e = np.linalg.norm(res.position_est[idx] - res.position_meas[idx], axis=1) * 1e3
-            out["tip_position_error_mm_loaded"] = stats(e[loaded])
+        if pe is not None:
+            out["tip_position_error_mm_loaded"] = stats(pe[loaded])
+        along, across = _along_across(e[loaded], res.force_meas[idx][loaded])
+        out["tip_force_error_along_N_loaded"] = stats(along)
+        out["tip_force_error_across_N_loaded"] = stats(across)
+        if res.force_est_base is not None and res.force_meas_base is not None:
+            eb = np.linalg.norm(res.force_est_base[idx] - res.force_meas_base[idx], axis=1)
+            out["tip_force_error_base_frame_N_loaded"] = stats(eb[loaded])
+        if res.angle_err is not None:
+            out["tip_orientation_error_deg_loaded"] = stats(res.angle_err[idx][loaded])
     if res.angle_err is not None:
         ang = stats(res.angle_err[idx][ok])
     out.update(tip_position_error_mm=pos, tip_force_error_N=force, tip_force_error_N_all=force_all,
@@ -95,13 +134,16 @@ def error_metrics(res: ValidationResult, index=None) -> dict:
 
 
 def validate_recording(robot: RobotConfig, rec: Recording, mode: str | None = None, *,
-                       shape_points: int = 0, index=None) -> ValidationResult:
+                       shape_points: int = 0, index=None, registration: str | None = None) -> ValidationResult:
     """Run the model on a recording in ``mode`` (``forward`` when base readings exist, else
     ``shooting``) and pair its outputs with the recording's measurements.
 
-    Shooting uses the measured tip load when the recording has a tip sensor (its frame taken
-    from a first solve with zero load, then solved again), else zero tip load.
-    ``index`` runs only those samples (the rest are NaN with status -1).
+    ``registration``: None scores the tracker against the rig's ``[tracker]``; a name, against
+    the remount ``[tracker.recordings.NAME]``. A recording with tracker columns and a config
+    whose tracker was never calibrated raises :class:`palpate.config.UncalibratedTrackerError`
+    before any model runs. Shooting uses the measured tip load when the recording has a tip
+    sensor (its frame taken from a first solve with zero load, then solved again), else zero
+    tip load. ``index`` runs only those samples (the rest are NaN with status -1).
     """
     if mode is None:
         mode = "forward" if rec.base is not None else "shooting"
@@ -112,10 +154,13 @@ def validate_recording(robot: RobotConfig, rec: Recording, mode: str | None = No
     if rec.tracker_tip is None and rec.tip is None:
         raise CalibrationError(f"{rec.path}: nothing to validate against: the recording has neither tracker "
                                "columns (em_tip_x, em_tip_y, em_tip_z) nor tip F/T columns (tip_fx … tip_mz)")
+    reg = registration_of(robot, registration) if rec.tracker_tip is not None else None
+    mframe = x = None
+    if reg is not None:
+        x, mframe = tracked_tip(reg, rec.tracker_tip, rec.tracker_quat)
     n = len(rec)
     idx = np.arange(n) if index is None else np.asarray(index, dtype=int)
     p = pair_pressures(robot, rec.pressures[idx])
-    tip_meas = tip_reading(robot, rec.tip) if rec.tip is not None else None
     shape = None
     if mode == "forward":
         e = estimate(robot, base_reading(robot, rec.base[idx]), p, shape_points=shape_points)
@@ -123,13 +168,13 @@ def validate_recording(robot: RobotConfig, rec: Recording, mode: str | None = No
         shape = e.shape
     else:
         s = solve(robot, p, np.zeros((len(idx), 6)))
-        if tip_meas is not None:
+        if rec.tip is not None:
             # the measured force is in the tip frame, which the solve itself moves: a few
             # fixed-point rounds; a point push, so the moment about the contact point is zero
-            reading = tip_meas[idx].copy()
-            reading[:, 3:] = 0.0
             for _ in range(3):
                 frame0 = np.where(s.converged[:, None, None], s.tip_frame, np.eye(3))
+                reading = tip_reading(robot, rec.tip[idx], mframe[idx] if mframe is not None else frame0)
+                reading[:, 3:] = 0.0
                 load = tip_wrench_from_sensor(robot, frame0, reading)
                 load[:, 3:] = 0.0
                 s = solve(robot, p, load)
@@ -139,28 +184,28 @@ def validate_recording(robot: RobotConfig, rec: Recording, mode: str | None = No
             shape = e.shape
     status_sub = np.where(ok, 0, 1)
 
-    def full(a, width):
-        out = np.full((n, *a.shape[1:]), np.nan) if width else None
+    def full(a):
+        out = np.full((n, *a.shape[1:]), np.nan)
         out[idx] = a
         return out
 
     status = np.full(n, -1)
     status[idx] = status_sub
-    pos_est = pos_meas = f_est = f_meas = ang = None
-    if rec.tracker_tip is not None:
-        reg = robot.tracker.for_run(rec.name) if robot.tracker is not None else None
-        if reg is None:
-            from ..config import TrackerRegistration
-            reg = TrackerRegistration()
-        x, mframe = tracked_tip(reg, rec.tracker_tip, rec.tracker_quat)
-        pos_est = full(model_tracker_point(robot, reg, contact, frame), 3)
+    pos_est = pos_meas = f_est = f_meas = ang = fb_est = fb_meas = None
+    if reg is not None:
+        pos_est = full(model_tracker_point(robot, reg, contact, frame))
         pos_meas = x
         if mframe is not None:
             ang = np.full(n, np.nan)
             ang[idx] = rotation_angle_deg(mframe[idx], frame)
-    if tip_meas is not None:
-        f_est = full(tip_sensor_reading(robot, contact, frame, wrench)[:, :3], 3)
-        f_meas = tip_meas[:, :3]
+    if rec.tip is not None:
+        model_frame = full(np.where(ok[:, None, None], frame, np.nan))
+        ref = mframe if mframe is not None else model_frame
+        f_meas = tip_reading(robot, rec.tip, np.where(np.isfinite(ref), ref, np.eye(3)))[:, :3]
+        f_meas = np.where(np.isfinite(ref).all(axis=(1, 2))[:, None], f_meas, np.nan)
+        f_est = full(tip_sensor_reading(robot, contact, frame, wrench)[:, :3])
+        fb_est = full(wrench[:, :3])
+        fb_meas = np.einsum("nij,nj->ni", ref, f_meas)
     if shape is not None:
-        shape = full(shape, 3)
-    return ValidationResult(mode, rec.t, status, pos_est, pos_meas, f_est, f_meas, ang, shape)
+        shape = full(shape)
+    return ValidationResult(mode, rec.t, status, pos_est, pos_meas, f_est, f_meas, ang, shape, fb_est, fb_meas)

@@ -319,7 +319,8 @@ def propagate(jacobian: np.ndarray, input_cov: np.ndarray) -> np.ndarray:
 
 def estimate_uncertainty(robot: RobotConfig, base_wrench, pressures, noise: NoiseConfig | None = None, *,
                          rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL,
-                         include_bias: bool = True, merge_steps: bool = True) -> Uncertainty:
+                         include_bias: bool = True, merge_steps: bool = True,
+                         include_model: bool = True) -> Uncertainty:
     """Estimate with per-sample covariance by linearised propagation of the input noise.
 
     Parameters
@@ -331,6 +332,9 @@ def estimate_uncertainty(robot: RobotConfig, base_wrench, pressures, noise: Nois
     rtol, atol : tolerances of the adaptive integration (as :func:`estimate`)
     include_bias : put the per-recording offsets into ``cov`` and ``std`` (default);
         ``cov_white`` never has them
+    include_model : add the ``[noise]`` model-error term (``model_position_cov``,
+        ``model_tip_force_cov``) to ``cov`` and ``std`` (default; zero when absent);
+        ``cov_white`` never has it
     merge_steps : differentiate on the accepted mesh with pairs of steps merged (default;
         ~40 % cheaper, the Jacobian then carries a ~1e-4 relative discretisation error,
         irrelevant for a σ), or on the accepted mesh itself
@@ -364,6 +368,8 @@ def estimate_uncertainty(robot: RobotConfig, base_wrench, pressures, noise: Nois
                    sqrt_cov(S), bool(merge_steps), values, jac, nonlin, status, jstatus)
     cov = propagate(jac, S)
     cov_w = propagate(jac, Sw)
+    if include_model:
+        cov = cov + noise.model_covariance()  # the calibration's model error (docs/uncertainty.md)
     std = np.sqrt(np.maximum(np.einsum("nii->ni", cov), 0.0))
     flag = np.where(nonlin > NONLINEAR_LIMIT, UncertaintyFlag.NONLINEAR, UncertaintyFlag.OK)
     flag = np.where((status != 0) | (jstatus != 0), UncertaintyFlag.FAILED, flag).astype(np.int8)
