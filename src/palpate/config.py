@@ -530,4 +530,36 @@ def load_robot(path: str | Path = "stiff-flop") -> RobotConfig:
         the message names the file and the key.
     """
     data, p = read_config_toml(path, "robot")
-    return robot_from_dict(data, str(p))
+    robot = robot_from_dict(data, str(p))
+    check_modulus(robot, str(p))
+    return robot
+
+
+#: a module that its own weight would stretch by more than this is not a probe (a modulus
+#: in kPa written as Pa stretches it by some 1000 %)
+MAX_WEIGHT_STRAIN = 0.5
+
+
+def check_modulus(robot: RobotConfig, source: str = "<config>") -> None:
+    """Refuse a Young's modulus the module could not stand up with (plausibility).
+
+    The axial strain of the hanging module under its own weight and the tip's,
+    m g / (E A_m) (docs/model.md §4, §6), must stay below :data:`MAX_WEIGHT_STRAIN`.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``source`` and ``[module.youngs_modulus]``.
+    """
+    mod, ch = robot.module, robot.chambers
+    area = math.pi * (mod.outer_radius**2 - mod.inner_radius**2)
+    if ch is not None:
+        area -= 6 * math.pi * ch.radius**2
+    weight = robot.total_mass * float(np.linalg.norm(robot.environment.gravity))
+    strain = weight / (mod.youngs_modulus * area)
+    if strain > MAX_WEIGHT_STRAIN:
+        raise ConfigError(
+            f"{source}: [module.youngs_modulus] {mod.youngs_modulus:g} Pa is implausibly soft: the "
+            f"module's own weight and the tip's ({weight:.3g} N) would stretch it by {100 * strain:.0f} %, "
+            f"beyond what the model holds. A modulus in kPa written as Pa? ({mod.youngs_modulus:g} kPa "
+            f"is youngs_modulus = {mod.youngs_modulus:g}e3)")
