@@ -384,7 +384,7 @@ def test_pressures_in_atm_read_as_pa_warn(tmp_path, capsys, fake_rod):
     run = write_run(tmp_path / "run.csv", np.arange(n) * 0.02, p, b)
     rc, out, err = run_cli(capsys, "estimate", run, "-o", tmp_path / "o.csv")
     assert rc == 0
-    assert "palpate: warning:" in err and "below 10 Pa" in err and "pressure unit" in err
+    assert "palpate: warning:" in err and "every pressure is below 3.15e+03 Pa" in err and "pressure unit" in err
 
 
 def test_most_rows_ballooning_warn(tmp_path, capsys, fake_rod):
@@ -453,3 +453,27 @@ def test_set_takes_a_bare_word_for_a_text_setting():
     assert parse_overrides(["smoothing=rts"]).smoothing == "rts"
     assert parse_overrides(['smoothing="kalman"']).smoothing == "kalman"
     assert parse_overrides(["smoothing_window=50"]).smoothing_window == 50
+
+
+def test_pressures_in_kpa_read_as_pa_warn(tmp_path, capsys):
+    """Issue 16 case 2: kPa values slipped past the 10 Pa floor, contact up to 43 mm off."""
+    n = 5
+    p = np.tile([25.3, 42.6, 50.7], (n, 1))  # kPa values, written as if they were Pa
+    b = np.tile([0.01, 0.02, 0.45, 0.001, 0.002, 0.003], (n, 1))
+    run = write_run(tmp_path / "run.csv", np.arange(n) * 0.02, p, b)
+    rc, out, err = run_cli(capsys, "estimate", run, "-o", tmp_path / "o.csv")
+    assert rc == 0
+    assert f"palpate: warning: {run}: every pressure is below 3.15e+03 Pa" in err
+    assert "largest 50.7 Pa, read as Pa" in err and "kPa" in err
+
+
+def test_a_huge_base_force_is_named(tmp_path, capsys):
+    """Issue 16 case 7: base_fz = 1e6 gave no_stretch_root without a word naming it."""
+    n = 5
+    p = np.tile([25.3e3, 42.6e3, 50.7e3], (n, 1))
+    b = np.tile([0.01, 0.02, 0.45, 0.001, 0.002, 0.003], (n, 1))
+    b[2, 2] = 1e6
+    run = write_run(tmp_path / "run.csv", np.arange(n) * 0.02, p, b)
+    rc, out, err = run_cli(capsys, "estimate", run, "-o", tmp_path / "o.csv")
+    assert rc == 0
+    assert f"{run}: line 4 (data row 3), column 'base_fz': 1e+06 N is beyond any force this robot" in err

@@ -31,7 +31,7 @@ def _experiment(tmp_path, pressures):
 def test_atm_values_in_a_pa_file_are_flagged(tmp_path):
     man = _experiment(tmp_path, np.tile([0.25, 0.42, 0.5], (40, 1)))
     _, _, warns = load_runs(man, estimator=_estimator(0))
-    assert any("r.csv" in w and "below 10 Pa" in w for w in warns), warns
+    assert any("r.csv" in w and "every pressure is below 3.15e+03 Pa" in w for w in warns), warns
 
 
 def test_ballooning_runs_are_flagged(tmp_path):

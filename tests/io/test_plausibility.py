@@ -35,3 +35,66 @@ def test_plausible_runs_are_quiet(p, names):
 def test_warns_with_its_own_category():
     with pytest.warns(PressureUnitWarning, match="below 10 Pa"):
         warn_pressure_units(np.full((2, 3), 0.5))
+
+
+# --- against the robot's own working range (issue 16 cases 2, 4, 7) ----------------------
+
+from palpate.config import ConfigError, builtin_robot_path, load_robot  # noqa: E402
+from palpate.io.plausibility import check_base_wrench, working_range  # noqa: E402
+
+ROBOT = load_robot("stiff-flop")
+PAPER_P = np.array([[0.25, 0.42, 0.5], [0.1, 0.5, 0.7]]) * ATM  # the paper's pressures [Pa]
+
+
+def test_working_range_of_the_stiff_flop_module():
+    """E·A_m / (6 A_p) by hand from configs/stiff-flop.toml (docs/model.md §3–§4)."""
+    a_m = np.pi * (0.0125**2 - 0.0045**2) - 6 * np.pi * 0.0025**2
+    rng = working_range(ROBOT)
+    assert rng.max_force == pytest.approx(120e3 * a_m)
+    assert rng.stiffness_pressure == pytest.approx(120e3 * a_m / (6 * np.pi * 0.0025**2))
+    assert rng.acting_pressure == pytest.approx(0.01 * rng.stiffness_pressure)
+
+
+def test_kpa_read_as_pa_is_flagged_against_the_robot():
+    """Case 2: kPa values (25-71) read as Pa passed the fixed 10 Pa floor."""
+    as_kpa = PAPER_P / 1e3
+    assert check_pressure_units(as_kpa, unit="Pa") == []  # the floor alone misses it
+    notes = check_pressure_units(as_kpa, unit="Pa", source="run.csv", robot=ROBOT)
+    assert len(notes) == 1 and notes[0].startswith("run.csv: every pressure is below 3.15e+03 Pa")
+    assert "kPa" in notes[0] and "largest 70.9 Pa" in notes[0]
+    assert check_pressure_units(PAPER_P, ["ok", "ok"], robot=ROBOT) == []  # the right unit
+
+
+def test_ballooning_at_plausible_pressures_does_not_blame_the_unit():
+    """Case 4: with the pressures in range, no_stretch_root points at the config or readings."""
+    notes = check_pressure_units(PAPER_P, ["no_stretch_root"] * 2, robot=ROBOT)
+    assert len(notes) == 1 and "not a pressure unit" in notes[0] and "modulus" in notes[0]
+    notes = check_pressure_units(PAPER_P * ATM, ["no_stretch_root"] * 2, unit="atm", robot=ROBOT)
+    assert len(notes) == 1 and "check its pressure unit" in notes[0]
+
+
+def test_a_huge_base_reading_is_named_with_row_and_column():
+    """Case 7: base_fz = 1e6 came back no_stretch_root without a word."""
+    w = np.tile([0.0, 0.0, 0.45, 0.002, 0.0, 0.0], (5, 1))
+    assert check_base_wrench(w, ROBOT) == []
+    w[3, 2] = 1e6
+    w[4, 4] = -50.0
+    notes = check_base_wrench(w, ROBOT, source="run.csv", rows=np.arange(1, 6), lines=np.arange(2, 7))
+    assert len(notes) == 1
+    assert notes[0].startswith("run.csv: line 5 (data row 4), column 'base_fz': 1e+06 N is beyond any force")
+    assert "2 rows hold such readings" in notes[0]
+
+
+def test_a_modulus_in_kpa_written_as_pa_is_refused(tmp_path):
+    """Case 4: youngs_modulus = 120 was accepted; every row came back no_stretch_root."""
+    text = builtin_robot_path().read_text().replace("youngs_modulus = 120e3", "youngs_modulus = 120")
+    (tmp_path / "soft.toml").write_text(text)
+    with pytest.raises(ConfigError, match=r"soft\.toml: \[module\.youngs_modulus\] 120 Pa is implausibly soft"):
+        load_robot(tmp_path / "soft.toml")
+    (tmp_path / "ok.toml").write_text(text.replace("youngs_modulus = 120", "youngs_modulus = 20e3"))
+    assert load_robot(tmp_path / "ok.toml").module.youngs_modulus == 20e3  # a soft silicone is fine
+
+
+@pytest.mark.parametrize("name", ["stiff-flop", "tmtdyn-authors", "tmtdyn-stiff-flop"])
+def test_shipped_robots_are_plausible(name):
+    load_robot(name)

@@ -19,7 +19,7 @@ import numpy as np
 from ..config import RobotConfig, load_robot
 from ..io.atomic import check_writable
 from ..io.estimates import write_estimate, write_shape
-from ..io.plausibility import PressureUnitWarning, warn_pressure_units
+from ..io.plausibility import PlausibilityWarning, warn_base_wrench, warn_pressure_units
 from ..io.runs import RunData, read_run
 from ..io.table import check_input_file
 from .cli.argtypes import ROBOT_HELP, UNITS, int_at_least, positive_float, pressure_unit, rtol
@@ -70,8 +70,9 @@ class EstimateSummary:
         :func:`estimate_file` reads the run file meanwhile.
     warnings
         Notes of the reader (empty spreadsheet rows skipped) and plausibility warnings
-        about the input (a wrong pressure unit), the latter also issued as
-        :class:`~palpate.io.plausibility.PressureUnitWarning`.
+        about the input against the robot's working range (a wrong pressure unit, a base
+        reading beyond any load the module carries), the latter also issued as
+        :class:`~palpate.io.plausibility.PlausibilityWarning`.
     """
 
     n_samples: int
@@ -267,9 +268,9 @@ def estimate_file(run_path: str | Path, out_path: str | Path | None,
 
     Warns
     -----
-    PressureUnitWarning
-        The pressures look like they were given in the wrong unit (see
-        :func:`palpate.io.plausibility.check_pressure_units`).
+    PlausibilityWarning
+        The pressures look like they were given in the wrong unit, or a base reading is
+        beyond what the robot can carry (see :mod:`palpate.io.plausibility`).
     """
     t_start = time.perf_counter()
     # Fail before the (possibly long) estimation, and before the kernel loads, rather than after it.
@@ -317,9 +318,11 @@ def estimate_file(run_path: str | Path, out_path: str | Path | None,
     if shape_path is not None:
         write_shape(shape_path, res.shape_s, res.shape, t=run.t, status=res.status, force=force)
     row_names = np.array([names[int(c)] for c in codes])[inverse.reshape(-1)]
+    valid = run.valid
     notes = list(run.notes) + warn_pressure_units(
-        run.pressures[run.valid], row_names[run.valid],
-        unit=pressure_unit, source=str(run_path))
+        run.pressures[valid], row_names[valid], unit=pressure_unit, source=str(run_path), robot=robot)
+    notes += warn_base_wrench(run.base_wrench[valid], robot, source=str(run_path),
+                              rows=np.flatnonzero(valid) + 1, lines=np.asarray(run.lines)[valid])
     return EstimateSummary(
         n_samples=run.n_samples,
         n_estimated=int(np.count_nonzero(run.valid)),
@@ -419,7 +422,7 @@ def run(args: argparse.Namespace) -> int:
     bar = ProgressBar("never" if args.quiet else args.progress, threshold=chunk, unit="samples")
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore", PressureUnitWarning)  # in summary.warnings
+            warnings.simplefilter("ignore", PlausibilityWarning)  # in summary.warnings
             summary = estimate_file(
                 args.run, args.output, args.robot, shape_path=args.shape,
                 shape_points=args.shape_points, rtol=args.rtol, atol=args.atol,

@@ -353,7 +353,7 @@ def runs_from_tables(man: Manifest, tables: list[tuple[ManifestRun, dict[str, np
 
             root_fail = est_status[ok] == int(Status.NO_STRETCH_ROOT)
             warns.extend(check_pressure_units(
-                pr[ok], np.where(root_fail, "no_stretch_root", "other"), unit="Pa", source=name))
+                pr[ok], np.where(root_fail, "no_stretch_root", "other"), unit="Pa", source=name, robot=robot))
             load_T = None
             if tip is not None:
                 load_T = tip_sensor_to_base(tip, frame, robot.tip.length, robot.tip.sensor_offset)

@@ -22,7 +22,7 @@ from .estimates import (
     write_shape,
 )
 from .manifest import Manifest, ManifestError, ManifestRun, read_manifest
-from .plausibility import PressureUnitWarning, check_pressure_units
+from .plausibility import PlausibilityWarning, PressureUnitWarning, check_pressure_units
 from .runs import (
     OPTIONAL_COLUMNS,
     REQUIRED_COLUMNS,
@@ -56,6 +56,7 @@ __all__ = [
     "ManifestRun",
     "ManifestError",
     "read_manifest",
+    "PlausibilityWarning",
     "PressureUnitWarning",
     "check_pressure_units",
 ]
