@@ -226,6 +226,19 @@ def test_bad_inputs_give_messages_and_the_rest(tmp_path):
     assert good and abs(good[0].stat.M - 300.0) < 1e-6
 
 
+def test_no_usable_run_is_an_error_not_no_nodule(tmp_path, capsys):
+    """Issue 16 case 3: every run missing warned, printed "no nodule detected" and exit 0."""
+    runs = linear_spring_experiment(kz=300.0, repeats=1, t_contact=8.0)
+    man = write_experiment(tmp_path / "in", runs)
+    for r in runs:
+        (tmp_path / "in" / r.name).unlink()
+    line = _image_cli(capsys, man, "-o", tmp_path / "out", "--no-progress")
+    assert f"{man}: nothing to image: none of its runs could be read" in line
+    assert "no nodule" not in line
+    html = (tmp_path / "out" / "index.html").read_text()
+    assert "FAILED" in html and "nothing to image" in html
+
+
 def test_failure_leaves_a_report_that_says_so(tmp_path):
     (tmp_path / "in").mkdir()
     (tmp_path / "in" / "manifest.json").write_text("{not json")

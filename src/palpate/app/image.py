@@ -77,7 +77,10 @@ def image_experiment(manifest_path: str | Path, out_dir: str | Path,
     Raises
     ------
     ManifestError
-        Only when the manifest itself is unusable; every other problem becomes a warning.
+        When the manifest itself is unusable.
+    ImagingInputError
+        When no run has a single estimated sample (every file missing, say); the report
+        says so. Every other problem becomes a warning.
 
     Output files (in ``out_dir``): ``index.html`` (the report), ``table1.md``,
     ``table1.csv``, ``pairs.csv``, ``summary.json`` is *not* written here (the demo's),
@@ -124,6 +127,7 @@ def _image(mpath: Path, out: Path, s: ImagingSettings, bar, estimator, figures: 
             bar.update(advance=1, description=f"estimating {name}")
 
     runs, man, warns = load_runs(mpath, s, estimator=estimator, progress=tick)
+    _require_usable(mpath, runs, warns)
     h = s.surface_height or man.surface_height
     nod = man.nodule
     true_nod = (nod.x_t, nod.y_t) if nod else None
@@ -161,6 +165,19 @@ def _image(mpath: Path, out: Path, s: ImagingSettings, bar, estimator, figures: 
         bar.update(advance=1, description="done")
     res.elapsed_s = time.perf_counter() - t0
     return res
+
+
+def _require_usable(mpath: Path, runs, warns: list[str]) -> None:
+    """"No nodule" from no data would be a wrong answer: without a single estimated sample
+    the imaging stops with an error that says why (the loader's warnings)."""
+    from ..imaging import ImagingInputError
+
+    if any(np.isfinite(np.asarray(r.contact, dtype=float)).all(axis=-1).any() for r in runs):
+        return
+    what = ("none of its runs could be read" if not runs
+            else f"none of its {len(runs)} run(s) has a single estimated sample")
+    why = "; ".join(warns[:3]) + (f"; and {len(warns) - 3} more" if len(warns) > 3 else "")
+    raise ImagingInputError(f"{mpath}: nothing to image: {what}" + (f" ({why})" if why else ""))
 
 
 def _guard(res: ImagingResult, key: str, fn: Callable[[], Path]) -> None:
