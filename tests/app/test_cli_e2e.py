@@ -9,10 +9,7 @@ import json
 import numpy as np
 import pytest
 
-rod = pytest.importorskip("palpate.rod")
-if not hasattr(rod, "estimate") or not hasattr(rod, "solve"):
-    pytest.skip("palpate.rod does not export estimate/solve yet", allow_module_level=True)
-
+from palpate import rod
 from palpate.app.cli.main import main  # noqa: E402
 from palpate.config import load_robot  # noqa: E402
 from palpate.io import read_estimate, read_shape, write_run  # noqa: E402

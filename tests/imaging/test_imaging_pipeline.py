@@ -112,7 +112,7 @@ def imaged(tmp_path_factory):
     out = root / "out"
     # tare off: the test double's base columns are not real base readings;
     # surface_exponent 1: the tissue is a linear spring, not Hertzian
-    st = ImagingSettings(figure_formats=("png", "svg"), tare="none", surface_exponent=1.0)
+    st = ImagingSettings(tare="none", surface_exponent=1.0)  # PNG only: svg and pdf in tests/plot
     res = image_experiment(man, out, st, progress=False, estimator=fake_estimator)
     return res, out, runs
 
@@ -127,7 +127,7 @@ def test_report_and_every_figure_written(imaged):
              "fig9_surface_3d", "fig_maps"}
     assert set(res.figures) == names, res.warnings
     for paths in res.figures.values():
-        assert {p.suffix for p in paths} == {".png", ".svg"}
+        assert {p.suffix for p in paths} == {".png"}
         for p in paths:
             assert p.is_file() and p.stat().st_size > 1000, p
     assert html.count("data:image/png;base64,") == len(names)

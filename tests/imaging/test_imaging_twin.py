@@ -22,9 +22,6 @@ from pathlib import Path
 
 import pytest
 
-sim = pytest.importorskip("palpate.sim.experiment")
-pytest.importorskip("palpate.rod")
-
 from palpate.app.image import image_experiment  # noqa: E402
 from palpate.app.simulate import simulate_experiment  # noqa: E402
 from palpate.imaging import ImagingSettings  # noqa: E402

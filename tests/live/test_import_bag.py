@@ -2,13 +2,11 @@
 
 import numpy as np
 import pytest
+from rosbags.rosbag2 import Writer  # noqa: E402
+from rosbags.typesys import Stores, get_typestore  # noqa: E402
 
 from palpate.app.cli.main import main
 from palpate.io import read_run
-
-pytest.importorskip("rosbags")
-from rosbags.rosbag2 import Writer  # noqa: E402
-from rosbags.typesys import Stores, get_typestore  # noqa: E402
 
 STORE = get_typestore(Stores.ROS2_HUMBLE)
 T = STORE.types

@@ -107,7 +107,6 @@ def test_view_without_rerun_names_the_extra(run_file, tmp_path, capsys, monkeypa
 
 
 def test_save_view_recording(run_file, tmp_path, capsys):
-    pytest.importorskip("rerun")
     assert main(["live", "--replay", str(run_file), "--speed", "4", "-o", str(tmp_path / "x.csv"),
                  "--save", str(tmp_path / "v.rrd")]) == 0
     err = capsys.readouterr().err

@@ -4,12 +4,9 @@ import os
 import time
 
 import numpy as np
-import pytest
 
 from palpate.live.sources import LiveSample
 from palpate.rod import Estimator
-
-pytest.importorskip("rerun")
 
 
 def test_slow_viewer_drops_frames_without_blocking(robot, inputs, tmp_path):

@@ -11,12 +11,11 @@ import signal
 import threading
 import time
 
+import distributed
 import pytest
 
 from palpate.app import study as app
 from palpate.app.cli.main import main
-
-distributed = pytest.importorskip("distributed")
 
 TINY = """
 [area]

@@ -39,7 +39,6 @@ def _read(path):
 
 
 def test_uncertainty_columns_and_covariance_file(tmp_path, run_file):
-    pytest.importorskip("pyarrow")
     from palpate.io.covariance import read_covariance
 
     run, _ = run_file
