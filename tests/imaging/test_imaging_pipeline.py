@@ -112,7 +112,7 @@ def imaged(tmp_path_factory):
     out = root / "out"
     # tare off: the test double's base columns are not real base readings;
     # surface_exponent 1: the tissue is a linear spring, not Hertzian
-    st = ImagingSettings(figure_formats=("png", "svg"), tare="none", surface_exponent=1.0)
+    st = ImagingSettings(tare="none", surface_exponent=1.0)  # PNG only: svg and pdf in tests/plot
     res = image_experiment(man, out, st, progress=False, estimator=fake_estimator)
     return res, out, runs
 
@@ -127,7 +127,7 @@ def test_report_and_every_figure_written(imaged):
              "fig9_surface_3d", "fig_maps"}
     assert set(res.figures) == names, res.warnings
     for paths in res.figures.values():
-        assert {p.suffix for p in paths} == {".png", ".svg"}
+        assert {p.suffix for p in paths} == {".png"}
         for p in paths:
             assert p.is_file() and p.stat().st_size > 1000, p
     assert html.count("data:image/png;base64,") == len(names)
@@ -224,6 +224,19 @@ def test_bad_inputs_give_messages_and_the_rest(tmp_path):
     # the rest is still produced: I-III and II-III give k* = 300 N/m
     good = [r for r in res.core.pair_table if r.quantity == "k*_zB" and r.scenario == "II-III"]
     assert good and abs(good[0].stat.M - 300.0) < 1e-6
+
+
+def test_no_usable_run_is_an_error_not_no_nodule(tmp_path, capsys):
+    """Issue 16 case 3: every run missing warned, printed "no nodule detected" and exit 0."""
+    runs = linear_spring_experiment(kz=300.0, repeats=1, t_contact=8.0)
+    man = write_experiment(tmp_path / "in", runs)
+    for r in runs:
+        (tmp_path / "in" / r.name).unlink()
+    line = _image_cli(capsys, man, "-o", tmp_path / "out", "--no-progress")
+    assert f"{man}: nothing to image: none of its runs could be read" in line
+    assert "no nodule" not in line
+    html = (tmp_path / "out" / "index.html").read_text()
+    assert "FAILED" in html and "nothing to image" in html
 
 
 def test_failure_leaves_a_report_that_says_so(tmp_path):
