@@ -53,7 +53,8 @@ class ManifestRun(_Strict):
         contact [atm] (for the record)
     indentation : rigid runs: the set indentation [m] (required for them)
 
-    The other keys are the twin's per-run counts, for the record.
+    The other keys are the twin's per-run counts and, under a reality, its run-to-run
+    draw (``reality``), for the record.
     """
 
     file: str = Field(min_length=1)
@@ -74,6 +75,7 @@ class ManifestRun(_Strict):
     contact_time: float | None = None
     slider_start: float | None = None
     variation: dict[str, Any] | None = None
+    reality: dict[str, Any] | None = None
 
     @model_validator(mode="after")
     def _rigid_has_indentation(self) -> ManifestRun:
@@ -96,6 +98,8 @@ class Manifest(_Strict):
         for rigid-probe runs), or ``None`` for real runs
     nodule : the true nodule centre, if known
     seed, noise, variation, generator, sample_rate, sim_status, summary : for the record
+    reality : the twin's ``[reality]`` (docs/simulator.md §7): its table, the phantom's
+        draw and the true robot simulated; absent for ``none`` and real runs
     """
 
     format: str
@@ -111,6 +115,7 @@ class Manifest(_Strict):
     nodule: NoduleTruth | None = None
     sim_status: dict[str, str] | None = None
     summary: dict[str, Any] | None = None
+    reality: dict[str, Any] | None = None
     runs: list[ManifestRun] = Field(min_length=1)
 
     @property

@@ -22,6 +22,7 @@ from ..io.errors import OutputDirectoryError
 from ..io.manifest import MANIFEST_FORMAT, Manifest, ManifestRun
 from .parallel import resolve_workers, simulate_runs
 from .phantom import RIGID_SCENARIO, PhantomConfig, check_rigid_probe_clearance, load_phantom
+from .reality import RealityConfig, draw_reality, load_reality, true_robot
 from .runs import OFF_PHANTOM, RunResult, RunSpec, SimulationWarning
 from .sensors import noise_from_sensors
 
@@ -139,6 +140,8 @@ def _manifest_entry(res: RunResult, phantom: PhantomConfig) -> ManifestRun:
               "off_phantom_samples", "contact_samples", "contact_time", "slider_start",
               "variation"):
         e[k] = res.info[k]
+    if "reality" in res.info:
+        e["reality"] = res.info["reality"]
     return ManifestRun(**e)
 
 
@@ -147,7 +150,8 @@ def run_experiment(scenarios=("I", "II", "III", "IV"), repeats: int = 3, passes:
                    phantom: PhantomConfig | str | Path | None = None,
                    robot: RobotConfig | str | Path | None = None, variation: bool = True,
                    progress: Callable[[int, int, str], None] | None = None,
-                   workers: int | None = 1) -> ExperimentRuns:
+                   workers: int | None = 1,
+                   reality: RealityConfig | str | Path | None = None) -> ExperimentRuns:
     """Simulate the paper's probing experiment; return the runs and their manifest.
 
     Writes nothing: :func:`palpate.app.simulate.simulate_experiment` writes the run files
@@ -170,6 +174,10 @@ def run_experiment(scenarios=("I", "II", "III", "IV"), repeats: int = 3, passes:
     progress : called as ``progress(done_samples, total_samples, run_file)``
     workers : processes that simulate runs side by side (None: every core; 1: this
         process alone). The runs are the same bit for bit whatever the count.
+    reality : replaces the phantom's ``[reality]`` table: a
+        :class:`~palpate.sim.reality.RealityConfig`, ``"none"``, a preset name
+        (``"tmtdyn"``) or a TOML file with a ``[reality]`` table (docs/simulator.md §7).
+        None keeps the phantom's. The manifest's robot stays the given (nominal) config.
 
     Returns
     -------
@@ -192,6 +200,8 @@ def run_experiment(scenarios=("I", "II", "III", "IV"), repeats: int = 3, passes:
         phantom = load_phantom("phantom" if phantom is None else phantom)
     if not isinstance(robot, RobotConfig):
         robot = load_robot("stiff-flop" if robot is None else robot)
+    if reality is not None:
+        phantom = phantom.model_copy(update={"reality": load_reality(reality)})
     if robot.tip.sphere_radius <= 0 and any(s != RIGID_SCENARIO for s in scenarios):
         raise ConfigError("robot: [tip.sphere_radius] must be positive to touch the phantom")
     specs = plan_runs(phantom, scenarios, repeats, passes)
@@ -244,10 +254,22 @@ def run_experiment(scenarios=("I", "II", "III", "IV"), repeats: int = 3, passes:
                     "7": "a sensor saturated", str(OFF_PHANTOM): "contact off the block"},
         summary=summary,
         runs=[_manifest_entry(r, phantom) for r in results],
+        **_reality_record(phantom, robot, seed),
     )
     for m in msgs:
         warnings.warn(m, SimulationWarning, stacklevel=2)
     return ExperimentRuns(manifest, results, summary, msgs, time.perf_counter() - t_start)
+
+
+def _reality_record(phantom: PhantomConfig, robot: RobotConfig, seed: int) -> dict:
+    """The manifest's ``reality`` key (nothing for ``none``): the table, the phantom's draw
+    and the true appendage simulated (the runs' own draws are in ``runs[].reality``)."""
+    if phantom.reality.is_none:
+        return {}
+    d = draw_reality(phantom.reality, seed, robot)
+    return {"reality": {"config": phantom.reality.model_dump(mode="json", exclude_none=True),
+                        "drawn": d.to_dict(),
+                        "true_robot": true_robot(robot, d).model_dump(mode="json", exclude_none=True)}}
 
 
 def _with_twin_noise(robot: RobotConfig, phantom: PhantomConfig, noise: bool) -> RobotConfig:

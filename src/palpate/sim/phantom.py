@@ -23,6 +23,7 @@ from pydantic import Field, ValidationError, model_validator
 
 from ..config import ConfigError, StrictModel, builtin_config_path, format_validation, read_config_toml
 from ..units import ATM
+from .reality import RealityConfig
 
 __all__ = [
     "ATM",
@@ -302,6 +303,9 @@ class PhantomConfig(_Strict):
     rigid_probe: RigidProbeConfig = RigidProbeConfig()
     sensors: SensorsConfig
     variation: VariationConfig = VariationConfig()
+    # how the twin's true appendage and sensors differ from the robot config
+    # (docs/simulator.md §7); the default changes nothing
+    reality: RealityConfig = RealityConfig()
 
     @model_validator(mode="after")
     def _check(self) -> PhantomConfig:
@@ -337,8 +341,10 @@ class PhantomConfig(_Strict):
         return tuple(self.scenarios) + (RIGID_SCENARIO,)
 
     def to_dict(self) -> dict[str, Any]:
-        """TOML-shaped dict (lists, no None), as stored in the manifest."""
-        return self.model_dump(mode="json", exclude_none=True)
+        """TOML-shaped dict (lists, no None), as stored in the manifest; without the
+        ``reality`` table when it is ``none`` (the files stay as they were)."""
+        return self.model_dump(mode="json", exclude_none=True,
+                               exclude={"reality"} if self.reality.is_none else None)
 
 
 def check_rigid_probe_clearance(phantom: PhantomConfig, source: str = "phantom") -> None:

@@ -33,6 +33,7 @@ from ..rod.frames import rigid_probe_reading_from_load
 from ..units import ATM
 from .contact import NOUT, OUT_DELTA, OUT_FN, ContactLaw, contact_batch, surface_height_map
 from .phantom import PhantomConfig
+from .reality import RealityDraw, apply_run_reality, draw_reality, true_robot
 from .sensors import ft_sensor, pressure_transmitter
 from .truth import secant_stiffness
 
@@ -199,7 +200,8 @@ def _settled_contact(robot: RobotConfig, phantom: PhantomConfig, p_star: np.ndar
 def simulate_continuum_run(robot: RobotConfig, phantom: PhantomConfig, spec: RunSpec, *,
                            seed: int = 0, noise: bool = True, variation: bool = True,
                            law: ContactLaw | None = None,
-                           on_sample: Callable[[int], None] | None = None) -> RunResult:
+                           on_sample: Callable[[int], None] | None = None,
+                           reality: RealityDraw | None = None) -> RunResult:
     """Simulate one continuum-probe run (scenarios I-III).
 
     Parameters
@@ -211,11 +213,19 @@ def simulate_continuum_run(robot: RobotConfig, phantom: PhantomConfig, spec: Run
     variation : False removes the run-to-run variation of the set-up
     law : contact law for the robot's tip sphere (built from the phantom if None)
     on_sample : called with the number of samples done, for progress bars
+    reality : the phantom's drawn reality (default: drawn from ``phantom.reality`` and
+        ``seed``; ``none`` draws nothing). ``robot`` is then the config the estimator is
+        given, the appendage simulated is :func:`~palpate.sim.reality.true_robot`.
 
     Returns
     -------
     RunResult with the columns :data:`CONTINUUM_COLUMNS`.
     """
+    if reality is None and not phantom.reality.is_none:
+        reality = draw_reality(phantom.reality, seed, robot)
+    nominal = robot
+    if reality is not None:
+        robot = true_robot(robot, reality)
     sc = phantom.scenarios[spec.scenario]
     su = phantom.setup
     if law is None:
@@ -322,11 +332,15 @@ def simulate_continuum_run(robot: RobotConfig, phantom: PhantomConfig, spec: Run
 
     # sensors: a fixed order of draws from the sensor generator
     ideal = not noise
-    base_m, base_sat = ft_sensor(base, phantom.sensors.base, rng_sens, t, ideal)
+    base_in, tip_in, pres_in = base, tipw, pres
+    if reality is not None:  # what the true sensors see (docs/simulator.md §7)
+        base_in, tip_in, pres_in, real_info = apply_run_reality(
+            nominal, reality, seed, spec.seed_key, t, base, pres, frame, tipw, noise)
+    base_m, base_sat = ft_sensor(base_in, phantom.sensors.base, rng_sens, t, ideal)
     tip_true = np.full((n, 6), np.nan)
-    tip_true[ok] = tip_sensor_reading(robot, contact[ok], frame[ok], tipw[ok])
+    tip_true[ok] = tip_sensor_reading(robot, contact[ok], frame[ok], tip_in[ok])
     tip_m, tip_sat = ft_sensor(tip_true, phantom.sensors.tip, rng_sens, t, ideal)
-    p_m, p_sat = pressure_transmitter(pres, phantom.sensors.pressure, rng_sens, ideal)
+    p_m, p_sat = pressure_transmitter(pres_in, phantom.sensors.pressure, rng_sens, ideal)
     sat = ok & (base_sat | tip_sat | p_sat)
     status[sat] = int(Status.SATURATED)
     status[off & (status == 0)] = OFF_PHANTOM
@@ -356,6 +370,8 @@ def simulate_continuum_run(robot: RobotConfig, phantom: PhantomConfig, spec: Run
     info["substepped_samples"] = substepped
     info["free_tip"] = c_free.tolist()
     info["settled_tip"] = c_set.tolist()
+    if reality is not None:
+        info["reality"] = real_info
     _emit(msgs, off, spec)
     return RunResult(spec, cols, info, msgs)
 
