@@ -281,3 +281,24 @@ def test_tmtdyn_run_records_its_draws(short_phantom):
     np.testing.assert_array_equal(ca["t"], cb["t"])
     again = run_experiment(scenarios=("III",), repeats=1, seed=1, phantom=ph, reality="tmtdyn")
     assert _digest(again) == _digest(a)
+
+
+# ------------------------------------------------------------------------ command line
+
+def test_reality_option_of_simulate_study_demo():
+    from palpate.app.cli.main import build_parser
+
+    p = build_parser()
+    for cmd in (["simulate", "--out", "x"], ["study", "--phantoms", "1", "-o", "x"], ["demo"]):
+        assert p.parse_args(cmd + ["--reality", "tmtdyn"]).reality == "tmtdyn"
+        assert p.parse_args(cmd).reality is None
+
+
+def test_simulate_cli_refuses_an_unknown_reality(tmp_path, capsys):
+    from palpate.app.cli.main import main
+
+    rc = main(["simulate", "--out", str(tmp_path / "o"), "--scenarios", "III", "--repeats", "1",
+               "--reality", "tmtdin", "--quiet"])
+    assert rc != 0
+    assert "unknown preset 'tmtdin'" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())

@@ -84,7 +84,7 @@ def _verdict(h: dict[str, Any]) -> dict[str, bool | None]:
 
 def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: int = 0,
              passes: int = 3, repeats: int = 3, progress: bool = True,
-             workers: int | None = None) -> int:
+             workers: int | None = None, reality=None) -> int:
     """Run the demo; return the exit code (0 when everything was written).
 
     Parameters
@@ -97,6 +97,8 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
     progress : progress bars on stderr
     workers : processes for the simulation and the second imaging (None: every core;
         1: all in this process). The numbers do not depend on it.
+    reality : the twin's ``[reality]`` (``"none"``, ``"tmtdyn"``, a TOML file; default the
+        phantom's, none): the estimator is given the nominal robot (docs/simulator.md §7)
     """
     from ..imaging.paper_figures import PAPER_FIG9
     from ..rod import estimate
@@ -112,7 +114,7 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
     out.mkdir(parents=True, exist_ok=True)
     exp_dir = out / "experiment"
     exp = simulate_experiment(exp_dir, passes=passes, repeats=repeats, seed=seed,
-                              progress=progress, force=True, workers=workers)
+                              progress=progress, force=True, workers=workers, reality=reality)
     t_sim = time.perf_counter() - t0
     manifest = exp_dir / "manifest.json"
     # the two imagings are independent: with two or more cores the preset paper's runs
@@ -231,8 +233,11 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--out", default="demo-output", metavar="DIR",
                    help="output directory (default %(default)s)")
     p.add_argument("--force", action="store_true", help="replace an existing output directory")
+    from .cli.argtypes import add_reality_option
+
+    add_reality_option(p)
 
 
 def run(args: argparse.Namespace) -> int:
-    rc = run_demo(Path(args.out), force=args.force)
+    rc = run_demo(Path(args.out), force=args.force, reality=args.reality)
     return rc if isinstance(rc, int) and not isinstance(rc, bool) else 0

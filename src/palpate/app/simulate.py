@@ -20,7 +20,7 @@ from ..io.errors import OutputDirectoryError
 from ..io.manifest import manifest_json
 from ..io.table import write_table
 from ..sim import RIGID_SCENARIO, PhantomConfig, RunResult, run_experiment
-from .cli.argtypes import int_at_least
+from .cli.argtypes import add_reality_option, int_at_least
 from .cli.errors import EXIT_OK, print_warning
 from .cli.progress import ProgressBar
 
@@ -86,7 +86,7 @@ def simulate_experiment(out_dir, scenarios=("I", "II", "III", "IV"), repeats: in
                         phantom: PhantomConfig | str | Path | None = None,
                         robot: RobotConfig | str | Path | None = None, progress: bool = True,
                         force: bool = False, variation: bool = True,
-                        workers: int | None = 1) -> ExperimentResult:
+                        workers: int | None = 1, reality=None) -> ExperimentResult:
     """Simulate the paper's probing experiment and write it to ``out_dir``.
 
     Parameters
@@ -94,7 +94,7 @@ def simulate_experiment(out_dir, scenarios=("I", "II", "III", "IV"), repeats: in
     out_dir : directory for the run CSVs and ``manifest.json`` (created if missing)
     progress : show a progress bar (rich, on stderr)
     force : overwrite the run files and manifest of a non-empty ``out_dir``
-    scenarios, repeats, passes, seed, noise, phantom, robot, variation, workers
+    scenarios, repeats, passes, seed, noise, phantom, robot, variation, workers, reality
         See :func:`palpate.sim.run_experiment`.
 
     Returns
@@ -117,7 +117,7 @@ def simulate_experiment(out_dir, scenarios=("I", "II", "III", "IV"), repeats: in
             bar.update(done, total, description=what)
 
         exp = run_experiment(scenarios, repeats, passes, seed, noise, phantom, robot, variation,
-                             progress=tick, workers=workers)
+                             progress=tick, workers=workers, reality=reality)
         bar.finish()
     finally:
         bar.close()
@@ -160,6 +160,7 @@ def configure(p: argparse.ArgumentParser) -> None:
                    "(default %(default)s, the paper's set-up)")
     p.add_argument("--robot", default="stiff-flop", metavar="ROBOT.toml",
                    help="robot config: a TOML file or a built-in name (default %(default)s)")
+    add_reality_option(p)
     p.add_argument("--force", action="store_true",
                    help="overwrite the run files and manifest in a non-empty DIR")
     p.add_argument("--workers", type=positive, default=None, metavar="N",
@@ -180,7 +181,7 @@ def run(args: argparse.Namespace) -> int:
             args.out, scenarios=tuple(args.scenarios), repeats=args.repeats,
             passes=args.passes, seed=args.seed, noise=args.noise, phantom=args.phantom,
             robot=args.robot, progress=not args.quiet, force=args.force,
-            variation=args.variation, workers=args.workers)
+            variation=args.variation, workers=args.workers, reality=args.reality)
     for w in caught:
         print_warning(w.message)
     if not args.quiet:

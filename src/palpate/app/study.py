@@ -54,6 +54,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-o", "--out", required=True, metavar="DIR",
                         help="study directory (created; reusing it resumes the study)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    from .cli.argtypes import add_reality_option
+
+    add_reality_option(parser)
 
 
 def load_config(args: argparse.Namespace):
@@ -116,6 +119,10 @@ def run_in_dir(args: argparse.Namespace, *, client=None, delay_s: float = 0.0,
     t0 = time.perf_counter()
     cfg = load_config(args)
     base = load_phantom(cfg.phantom)
+    if getattr(args, "reality", None) is not None:  # every phantom's own draw of it
+        from ..sim.reality import load_reality
+
+        base = base.model_copy(update={"reality": load_reality(args.reality)})
     robot = load_robot(cfg.robot)
     try:
         check_area(cfg, base)

@@ -32,7 +32,8 @@ from ..config import ConfigError, RobotConfig, StrictModel, builtin_config_path,
 
 __all__ = ["RealityConfig", "RealityDraw", "RunReality", "load_reality", "reality_from_dict",
            "builtin_reality_names", "draw_reality", "draw_run_reality", "true_robot",
-           "distal_mass_load", "base_sensor_reality", "run_noise_rng", "apply_run_reality", "pressure_reality", "REALITY_NONE"]
+           "distal_mass_load", "base_sensor_reality", "run_noise_rng", "apply_run_reality",
+           "pressure_reality", "REALITY_NONE"]
 
 Vec3 = tuple[float, float, float]
 Vec6 = tuple[float, float, float, float, float, float]

@@ -11,7 +11,7 @@ from ...units import PRESSURE_UNITS, UnitError, canonical_pressure_unit
 
 __all__ = ["positive_float", "non_negative_float", "probability", "rtol", "finite_float", "int_at_least",
            "pressure_unit",
-           "protect_negative_numbers", "UNITS", "ROBOT_HELP"]
+           "protect_negative_numbers", "UNITS", "ROBOT_HELP", "add_reality_option"]
 
 UNITS = ", ".join(PRESSURE_UNITS)
 ROBOT_HELP = "robot config: a TOML file or the name of a built-in config (default: %(default)s)"
@@ -86,3 +86,11 @@ _NEGATIVE_VALUE = re.compile(r"^-(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?\s*[A-Za-z]
 
 def protect_negative_numbers(argv: Sequence[str]) -> list[str]:
     return [" " + a if _NEGATIVE_VALUE.match(a) else a for a in argv]
+
+
+def add_reality_option(p: argparse.ArgumentParser) -> None:
+    """``--reality NAME|FILE.toml`` (simulate, study, demo; docs/simulator.md §7)."""
+    p.add_argument("--reality", default=None, metavar="NAME|FILE.toml",
+                   help="how the twin's true appendage and sensors differ from the robot config "
+                   "the estimator is given: none, tmtdyn (as wrong as the calibrated TMTDyn rig) "
+                   "or a TOML file with a [reality] table (default: the phantom config's, none)")
