@@ -9,69 +9,19 @@ error names the file (when there is one) and the key.
 
 from __future__ import annotations
 
-import difflib
 import math
-import re
-import tomllib
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
 
-__all__ = [
-    "ConfigError",
-    "ModuleConfig",
-    "ChambersConfig",
-    "BaseConfig",
-    "TipConfig",
-    "EnvironmentConfig",
-    "NoiseConfig",
-    "UncalibratedTrackerError",
-    "RobotConfig",
-    "MountConfig",
-    "PressureConfig",
-    "BiasConfig",
-    "TrackerConfig",
-    "TrackerRegistration",
-    "is_rotation",
-    "StrictModel",
-    "format_validation",
-    "load_robot",
-    "builtin_robot_path",
-]
+from .base import ConfigError, StrictModel, _KeyProblem, read_config_toml, validate_config
+from .rig import BiasConfig, MountConfig, PressureConfig, TrackerConfig
 
-_CONFIG_DIR = Path(__file__).parent / "configs"
-
-
-class ConfigError(ValueError):
-    """A configuration that cannot be used; the message names the file and key."""
-
-
-class _KeyProblem(ValueError):
-    """A cross-field check that failed; ``key`` names the offending key.
-
-    ``key`` is relative to the table whose validator raised it (``"braid_angle"`` in
-    ``[chambers]``) or dotted from the top level (``"chambers.offset"``), so the
-    message can point at the key rather than at the table.
-    """
-
-    def __init__(self, key: str, message: str):
-        super().__init__(message)
-        self.key = key
-
-
-class StrictModel(BaseModel):
-    """The one base of every config model (robot, phantom, imaging settings).
-
-    Unknown keys are errors (a misspelt key must not fall back to a default), models
-    are frozen, and ``inf`` / ``nan`` are refused: for a length or a modulus they are a
-    typo, not a value. Report its :class:`~pydantic.ValidationError` with
-    :func:`format_validation`.
-    """
-
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-
+__all__ = ["ModuleConfig", "ChambersConfig", "BaseConfig", "TipConfig", "EnvironmentConfig",
+           "NoiseConfig", "RobotConfig", "chamber_angles", "robot_from_dict", "load_robot",
+           "check_modulus", "MAX_WEIGHT_STRAIN"]
 
 _Strict = StrictModel
 
@@ -252,146 +202,6 @@ class NoiseConfig(_Strict):
         """(9, 9) input covariance: white noise plus, by default, the offsets."""
         S = self.white_covariance()
         return S + self.bias_covariance() if include_bias else S
-# ---- set-up tables of a real rig (docs/file-formats.md); the defaults change nothing
-_IDENTITY = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
-Vec3 = tuple[float, float, float]
-Mat3 = tuple[Vec3, Vec3, Vec3]
-
-
-def is_rotation(m, tol: float = 1e-6) -> bool:
-    """True when ``m`` (3, 3) is a proper rotation to ``tol``."""
-    a = np.asarray(m, dtype=float)
-    return a.shape == (3, 3) and np.allclose(a.T @ a, np.eye(3), atol=tol) and abs(np.linalg.det(a) - 1) < tol
-
-
-def _check_rotation(key: str, m: Mat3) -> None:
-    if not is_rotation(m):
-        a = np.asarray(m, dtype=float)
-        raise _KeyProblem(key, f"{key} must be a rotation matrix (orthonormal, det +1, to 1e-6); got "
-                               f"|R^T R - I| = {np.abs(a.T @ a - np.eye(3)).max():.3g}, det = {np.linalg.det(a):.6g}")
-
-
-class MountConfig(_Strict):
-    """``[mount]``: the base F/T sensor on the rig, and the tip F/T sensor's frame and cap.
-
-    A base reading ``(f_s, tau_s)`` in the sensor's own frame becomes the model's base reading
-    ``F_b = s_f R K f_s``, ``M_b = s_m R tau_s + offset × F_b`` (base frame, about the backbone's
-    base point). ``rotation`` R: sensor frame → base frame, row-major. ``force_gain`` K (3, 3):
-    a full gain and cross-talk matrix of the force channels, identity by default.
-    ``tip_rotation``: the tip F/T sensor's frame → the tip frame (axes of R(l_m)), row-major.
-
-    ``tip_mass_beyond`` [kg] and ``tip_com`` (3,) [m, tip-frame axes, from the tip sensor's
-    origin]: what hangs beyond the tip sensor (its own cap), whose weight the sensor reads in
-    free air; the reference force has that weight removed (docs/validation.md).
-    """
-
-    rotation: Mat3 = _IDENTITY
-    offset: Vec3 = (0.0, 0.0, 0.0)
-    force_scale: float = Field(1.0, gt=0)
-    moment_scale: float = Field(1.0, gt=0)
-    force_gain: Mat3 = _IDENTITY
-    tip_rotation: Mat3 = _IDENTITY
-    tip_mass_beyond: float = Field(0.0, ge=0)
-    tip_com: Vec3 = (0.0, 0.0, 0.0)
-
-    @model_validator(mode="after")
-    def _check(self) -> MountConfig:
-        _check_rotation("rotation", self.rotation)
-        _check_rotation("tip_rotation", self.tip_rotation)
-        k = np.asarray(self.force_gain, dtype=float)
-        if not np.all(np.isfinite(k)) or abs(np.linalg.det(k)) < 1e-6:
-            raise _KeyProblem("force_gain", "force_gain must be an invertible 3x3 matrix; got det "
-                                            f"{np.linalg.det(k):.3g}")
-        return self
-
-
-class PressureConfig(_Strict):
-    """``[pressure]``: recorded channels → chamber pairs.
-
-    ``pairs[k]`` is the chamber pair (1–3) that channel ``p{k+1}`` drives; ``offsets`` [Pa]
-    are subtracted from the channels before the map.
-    """
-
-    pairs: tuple[int, int, int] = (1, 2, 3)
-    offsets: Vec3 = (0.0, 0.0, 0.0)
-
-    @field_validator("pairs")
-    @classmethod
-    def _perm(cls, v):
-        if sorted(v) != [1, 2, 3]:
-            raise ValueError(f"must be a permutation of [1, 2, 3]; got {list(v)}")
-        return v
-
-
-class BiasConfig(_Strict):
-    """``[bias]``: readings at rest that a biased sensor subtracted, added back to its channels.
-
-    ``base``: [fx, fy, fz, mx, my, mz] in the base sensor's frame [N, N·m]; ``tip``: likewise
-    in the tip sensor's frame.
-    """
-
-    base: tuple[float, float, float, float, float, float] = (0.0,) * 6
-    tip: tuple[float, float, float, float, float, float] = (0.0,) * 6
-
-
-class TrackerRegistration(_Strict):
-    """One registration of a tracker: ``x_base = rotation @ x_tracker + offset``; the tracked
-    tip sensor sits at ``tip_sensor_offset`` in the tip frame (axes of R(l_m)) from the module tip.
-    ``tip_sensor_rotation``: tip tracker sensor frame → tip frame."""
-
-    rotation: Mat3 = _IDENTITY
-    offset: Vec3 = (0.0, 0.0, 0.0)
-    tip_sensor_offset: Vec3 = (0.0, 0.0, 0.0)
-    tip_sensor_rotation: Mat3 = _IDENTITY
-
-    @model_validator(mode="after")
-    def _check(self) -> TrackerRegistration:
-        _check_rotation("rotation", self.rotation)
-        _check_rotation("tip_sensor_rotation", self.tip_sensor_rotation)
-        return self
-
-
-class TrackerConfig(TrackerRegistration):
-    """``[tracker]``: the rig's registration, used for every recording of the rig whatever its
-    file name. ``[tracker.recordings.NAME]``: the registration of a remount (the tip tracker
-    sensor moved between recordings); it is used only when asked for by name
-    (``palpate validate --registration NAME``), never because a file is called NAME.
-
-    ``calibrated = false`` marks a table that no calibration or measurement has filled in
-    (identity): :meth:`registration` refuses it instead of scoring against it.
-    """
-
-    calibrated: bool = True
-    recordings: dict[str, TrackerRegistration] = {}
-
-    def registration(self, name: str | None = None) -> TrackerRegistration:
-        """The rig's registration (``name`` None) or the remount ``name``.
-
-        Raises
-        ------
-        KeyError
-            ``name`` is not a ``[tracker.recordings.NAME]`` table (the message lists them).
-        UncalibratedTrackerError
-            The rig's table has ``calibrated = false``.
-        """
-        if name is not None:
-            if name not in self.recordings:
-                known = ", ".join(sorted(self.recordings)) or "none"
-                raise KeyError(f"no tracker registration [tracker.recordings.{name}]; the config has: {known}")
-            return self.recordings[name]
-        if not self.calibrated:
-            raise UncalibratedTrackerError(
-                "the tracker of this config was never calibrated ([tracker] calibrated = false): run palpate "
-                "calibrate on a recording with tracker columns, or give --registration NAME of a remount")
-        return TrackerRegistration(rotation=self.rotation, offset=self.offset,
-                                   tip_sensor_offset=self.tip_sensor_offset,
-                                   tip_sensor_rotation=self.tip_sensor_rotation)
-
-
-class UncalibratedTrackerError(ConfigError):
-    """A tracker registration was asked for from a config that has none."""
-
-
 class RobotConfig(_Strict):
     """A whole appendage. Build it with :func:`load_robot` or from a dict.
 
@@ -480,102 +290,9 @@ def chamber_angles(pair_half_angle_deg: float, layout_angle_deg: float = 0.0) ->
     return psi
 
 
-#: the table that marks a shipped config as one of its kind (for the list in an error)
-_KIND_TABLE = {"robot": "module", "phantom": "scenarios", "study": "area"}
-
-
-def builtin_names(kind: str = "robot", pattern: str = "*.toml") -> list[str]:
-    """Names of the configs of this kind shipped with the package (sorted)."""
-    table = _KIND_TABLE.get(kind)
-    names = []
-    for q in sorted(_CONFIG_DIR.glob(pattern)):
-        if table is not None:
-            try:
-                if table not in tomllib.loads(q.read_text(encoding="utf-8")):
-                    continue
-            except (OSError, tomllib.TOMLDecodeError):
-                continue
-        names.append(q.stem)
-    return names
-
-
-def builtin_config_path(name: str, kind: str = "robot", pattern: str = "*.toml") -> Path:
-    """Path of a config shipped with the package; ``kind`` and ``pattern`` name the family."""
-    p = _CONFIG_DIR / f"{name}.toml"
-    if not p.exists():
-        avail = ", ".join(builtin_names(kind, pattern))
-        raise ConfigError(f"no built-in {kind} named {name!r}; available: {avail}")
-    return p
-
-
-def builtin_robot_path(name: str = "stiff-flop") -> Path:
-    """Path of a robot config shipped with the package (``stiff-flop``)."""
-    return builtin_config_path(name, "robot")
-
-
-def read_config_toml(path: str | Path, kind: str) -> tuple[dict[str, Any], Path]:
-    """Parse a config TOML file, or a built-in one given by name; errors name the file.
-
-    Returns the parsed mapping and the path it came from.
-    """
-    p = Path(path)
-    if not p.exists() and p.suffix == "" and (_CONFIG_DIR / f"{p.name}.toml").exists():
-        p = _CONFIG_DIR / f"{p.name}.toml"
-    if not p.exists():
-        hint = ""
-        if p.suffix == "" and p.parent == Path("."):  # a name, not a path: perhaps a mistyped built-in
-            names = builtin_names(kind)
-            close = difflib.get_close_matches(p.name, names, n=1)
-            hint = (f" and no built-in {kind} of that name" + (f" (did you mean {close[0]!r}?)" if close else "")
-                    + f"; built-in {kind}s: {', '.join(names)}")
-        raise ConfigError(f"{path}: {kind} config file not found{hint}")
-    if p.is_dir():
-        raise ConfigError(f"{p}: is a directory, expected a {kind} config (.toml) file")
-    try:
-        return tomllib.loads(p.read_text(encoding="utf-8")), p
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"{p}: not valid TOML: {err}") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"{p}: not a UTF-8 text file, expected a {kind} config (.toml)") from None
-    except OSError as err:
-        raise ConfigError(f"{p}: cannot read {kind} config: {err.strerror}") from None
-
-
-_KEY_PREFIX = re.compile(r"^([A-Za-z_][A-Za-z0-9_.]*): (.*)$", re.DOTALL)
-
-
-def format_validation(err: ValidationError, source: str) -> str:
-    """One line per problem, ``SOURCE: [table.key] message``, for every config model.
-
-    A validator names the key it is about by raising :class:`_KeyProblem`, or by
-    starting its message with ``key: ``.
-    """
-    lines = []
-    for e in err.errors():
-        loc = [str(x) for x in e["loc"]]
-        msg = e["msg"].removeprefix("Value error, ")
-        problem = (e.get("ctx") or {}).get("error")
-        prefixed = _KEY_PREFIX.match(msg) if e["type"] == "value_error" else None
-        if isinstance(problem, _KeyProblem):
-            loc.append(problem.key)
-        elif prefixed:
-            loc.append(prefixed.group(1))
-            msg = prefixed.group(2)
-        elif e["type"] not in ("missing", "extra_forbidden") and not isinstance(
-            e.get("input"), (dict, list, tuple)
-        ):
-            msg += f" (got {e['input']!r})"  # show the offending value itself
-        key = ".".join(loc) or "(top level)"
-        lines.append(f"{source}: [{key}] {msg}")
-    return "\n".join(lines)
-
-
 def robot_from_dict(data: dict[str, Any], source: str = "<dict>") -> RobotConfig:
     """Validate a parsed TOML mapping; raise :class:`ConfigError` naming ``source`` and key."""
-    try:
-        return RobotConfig.model_validate(data)
-    except ValidationError as err:
-        raise ConfigError(format_validation(err, source)) from None
+    return validate_config(RobotConfig, data, source)
 
 
 def load_robot(path: str | Path = "stiff-flop") -> RobotConfig:
