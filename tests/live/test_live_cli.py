@@ -107,7 +107,6 @@ def test_view_without_rerun_names_the_extra(run_file, tmp_path, capsys, monkeypa
 
 
 def test_save_view_recording(run_file, tmp_path, capsys):
-    pytest.importorskip("rerun")
     assert main(["live", "--replay", str(run_file), "--speed", "4", "-o", str(tmp_path / "x.csv"),
                  "--save", str(tmp_path / "v.rrd")]) == 0
     err = capsys.readouterr().err
@@ -138,3 +137,39 @@ def test_ctrl_c_stops_cleanly(run_file, tmp_path):
     rows = rows_of(out)
     assert 0 < len(rows) < 400
     assert f"{len(rows):,} rows" in err
+
+
+@pytest.mark.parametrize("existing", [False, True])
+def test_no_sensor_leaves_no_file(tmp_path, capsys, existing):
+    """Issue 16 case 8: timing out on a silent sensor is an error (exit 1) that says nothing
+    was written; no header-only file is left behind, and a file replaced with --force
+    stays as it was."""
+    ft, pp = free_port(), free_port()
+    out = tmp_path / "live.csv"
+    if existing:
+        out.write_text("earlier run\n")
+    rc = main(["live", "--netft", f"127.0.0.1:{ft}", "--pressure-udp", f"127.0.0.1:{pp}", "-o", str(out),
+               "--start-timeout", "0.3", "--duration", "5", *(["--force"] if existing else [])])
+    err = capsys.readouterr().err
+    assert rc == 1, err
+    assert "no packet within 0.3 s" in err and f"{out} was not written" in err
+    assert f"wrote {out}" not in err
+    if existing:
+        assert out.read_text() == "earlier run\n"
+    else:
+        assert not out.exists()
+
+
+@pytest.mark.parametrize("command", ["sim-sensor", "live"])
+def test_a_run_whose_time_goes_back_is_refused_with_its_row(inputs, tmp_path, capsys, command):
+    """Issue 16 case 9: sim-sensor played a run whose time went backwards."""
+    t, P, W = inputs
+    t = np.array(t, dtype=float)
+    t[5] = t[2]  # data row 6 steps back in time
+    run = write_run(tmp_path / "back.csv", t, P, W)
+    argv = (["sim-sensor", "--run", str(run), "--netft-port", str(free_port()), "--wait", "1"]
+            if command == "sim-sensor" else ["live", "--replay", str(run), "-o", str(tmp_path / "o.csv")])
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert f"{run}: line 7 (data row 6), column 't': time must be strictly increasing" in err
+    assert not (tmp_path / "o.csv").exists()

@@ -11,7 +11,8 @@ import sys
 import warnings
 
 from ..estimation.batch import DEFAULT_CHUNK, EstimateSummary, estimate_file
-from ..io.plausibility import PressureUnitWarning
+from ..io.plausibility import PlausibilityWarning
+from ..io.table import check_input_file
 from .cli.argtypes import ROBOT_HELP, UNITS, int_at_least, positive_float, pressure_unit, rtol
 from .cli.errors import EXIT_OK, print_warning
 from .cli.progress import ProgressBar
@@ -80,11 +81,12 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_input_file(args.run, "run file")  # a typo is reported before the kernel loads
     chunk = args.chunk or DEFAULT_CHUNK
     bar = ProgressBar("never" if args.quiet else args.progress, threshold=chunk, unit="samples")
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore", PressureUnitWarning)  # in summary.warnings
+            warnings.simplefilter("ignore", PlausibilityWarning)  # in summary.warnings
             summary = estimate_file(
                 args.run, args.output, args.robot, shape_path=args.shape,
                 shape_points=args.shape_points, rtol=args.rtol, atol=args.atol,

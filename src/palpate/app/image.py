@@ -31,6 +31,7 @@ from ..imaging.result import jsonable
 from ..imaging.settings import load_settings, parse_overrides
 from ..io.atomic import write_atomic
 from ..io.manifest import Manifest, read_manifest
+from .cli.argtypes import int_at_least
 from .cli.errors import EXIT_INTERRUPTED, EXIT_OK, UserError, print_error, print_warning
 from .cli.progress import ProgressBar
 
@@ -80,7 +81,10 @@ def image_experiment(manifest_path: str | Path, out_dir: str | Path,
     Raises
     ------
     ManifestError
-        Only when the manifest itself is unusable; every other problem becomes a warning.
+        When the manifest itself is unusable.
+    ImagingInputError
+        When no run has a single estimated sample (every file missing, say); the report
+        says so. Every other problem becomes a warning.
 
     Output files (in ``out_dir``): ``index.html`` (the report), ``table1.md``,
     ``table1.csv``, ``pairs.csv``, ``summary.json`` is *not* written here (the demo's),
@@ -194,6 +198,19 @@ def _image(runs: list[EstimatedRun], man: Manifest, warns: list[str], mpath: Pat
     return res
 
 
+def _require_usable(mpath: Path, runs, warns: list[str]) -> None:
+    """"No nodule" from no data would be a wrong answer: without a single estimated sample
+    the imaging stops with an error that says why (the loader's warnings)."""
+    from ..imaging import ImagingInputError
+
+    if any(np.isfinite(np.asarray(r.contact, dtype=float)).all(axis=-1).any() for r in runs):
+        return
+    what = ("none of its runs could be read" if not runs
+            else f"none of its {len(runs)} run(s) has a single estimated sample")
+    why = "; ".join(warns[:3]) + (f"; and {len(warns) - 3} more" if len(warns) > 3 else "")
+    raise ImagingInputError(f"{mpath}: nothing to image: {what}" + (f" ({why})" if why else ""))
+
+
 def _guard(res: ImagingResult, key: str, fn: Callable[[], Path]) -> None:
     try:
         res.files[key] = fn()
@@ -273,10 +290,11 @@ def configure(p: argparse.ArgumentParser) -> None:
                    "Hertz surface, pressure offsets from free air); paper = §9 as the paper "
                    "defines them (--set still wins)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="override one setting, e.g. --set smoothing_window=50 (VALUE as JSON); "
-                   "repeatable")
-    p.add_argument("--window", type=int, metavar="N",
-                   help="moving-average window in samples (paper: 100)")
+                   help="override one setting, e.g. --set smoothing_window=50 or --set smoothing=rts "
+                   "(VALUE read as JSON, else as text); repeatable")
+    p.add_argument("--window", type=int_at_least(1), metavar="N",
+                   help="smoothing window in samples (default "
+                   f"{ImagingSettings.model_fields['smoothing_window'].default}; the paper used 100)")
     p.add_argument("--format", dest="formats", nargs="+", choices=["png", "svg", "pdf"],
                    help="figure formats (default png)")
     p.add_argument("--no-figures", action="store_true", help="tables and report only")

@@ -217,7 +217,7 @@ def _continuum(run: RunData, robot: RobotConfig, s: EstimationSettings, estimato
     # a wrong pressure unit estimates without error, to a wrong answer: say so
     root_fail = est_status[ok] == int(Status.NO_STRETCH_ROOT)
     warns.extend(check_pressure_units(
-        pr[ok], np.where(root_fail, "no_stretch_root", "other"), unit="Pa", source=name))
+        pr[ok], np.where(root_fail, "no_stretch_root", "other"), unit="Pa", source=name, robot=robot))
     load_T = None
     if tip is not None:
         load_T = tip_sensor_to_base(tip, frame, robot.tip.length, robot.tip.sensor_offset)

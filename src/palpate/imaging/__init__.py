@@ -7,7 +7,7 @@ imaging produced. Writing tables, figures and the report is the app's job
 Cosserat core (:mod:`palpate.rod`) nor matplotlib.
 """
 
-from .core import ImagingCore, paper_comparison, process_runs
+from .core import ImagingCore, ImagingInputError, paper_comparison, process_runs
 from .detect import detect_nodule, detect_probe
 from .estimates import (
     flat_stiffness,
@@ -33,7 +33,7 @@ from .types import (
 )
 
 __all__ = [
-    "ImagingResult", "process_runs", "ImagingCore", "RunProfile", "PairProfile", "Maps",
+    "ImagingResult", "ImagingInputError", "process_runs", "ImagingCore", "RunProfile", "PairProfile", "Maps",
     "TableRow", "Source", "ALL_SCENARIOS",
     "Metrics", "SurfaceError", "StiffnessError", "NoduleSummary", "ProbeDetection",
     "ImagingSettings", "ImagingSettingsError", "load_settings", "parse_overrides",

@@ -39,7 +39,11 @@ from .settings import ImagingSettings
 from .tables import pair_table, run_table
 from .types import Maps, NoduleDetection, PairProfile, RunProfile, Source, TableRow
 
-__all__ = ["ImagingCore", "process_runs", "paper_comparison"]
+__all__ = ["ImagingCore", "ImagingInputError", "process_runs", "paper_comparison"]
+
+
+class ImagingInputError(ValueError):
+    """An experiment that cannot be imaged at all; the message says why."""
 
 
 @dataclass(frozen=True)

@@ -10,66 +10,18 @@ error names the file (when there is one) and the key.
 from __future__ import annotations
 
 import math
-import re
-import tomllib
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
 
-__all__ = [
-    "ConfigError",
-    "ModuleConfig",
-    "ChambersConfig",
-    "BaseConfig",
-    "TipConfig",
-    "EnvironmentConfig",
-    "NoiseConfig",
-    "RobotConfig",
-    "MountConfig",
-    "PressureConfig",
-    "BiasConfig",
-    "TrackerConfig",
-    "TrackerRegistration",
-    "is_rotation",
-    "StrictModel",
-    "format_validation",
-    "load_robot",
-    "builtin_robot_path",
-]
+from .base import ConfigError, StrictModel, _KeyProblem, read_config_toml, validate_config
+from .rig import BiasConfig, MountConfig, PressureConfig, TrackerConfig
 
-_CONFIG_DIR = Path(__file__).parent / "configs"
-
-
-class ConfigError(ValueError):
-    """A configuration that cannot be used; the message names the file and key."""
-
-
-class _KeyProblem(ValueError):
-    """A cross-field check that failed; ``key`` names the offending key.
-
-    ``key`` is relative to the table whose validator raised it (``"braid_angle"`` in
-    ``[chambers]``) or dotted from the top level (``"chambers.offset"``), so the
-    message can point at the key rather than at the table.
-    """
-
-    def __init__(self, key: str, message: str):
-        super().__init__(message)
-        self.key = key
-
-
-class StrictModel(BaseModel):
-    """The one base of every config model (robot, phantom, imaging settings).
-
-    Unknown keys are errors (a misspelt key must not fall back to a default), models
-    are frozen, and ``inf`` / ``nan`` are refused: for a length or a modulus they are a
-    typo, not a value. Report its :class:`~pydantic.ValidationError` with
-    :func:`format_validation`.
-    """
-
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-
+__all__ = ["ModuleConfig", "ChambersConfig", "BaseConfig", "TipConfig", "EnvironmentConfig",
+           "NoiseConfig", "RobotConfig", "chamber_angles", "robot_from_dict", "load_robot",
+           "check_modulus", "MAX_WEIGHT_STRAIN"]
 
 _Strict = StrictModel
 
@@ -171,6 +123,10 @@ class NoiseConfig(_Strict):
     pressure_bias_std : (3,) per-recording offset of the pressures [Pa], default 0
     base_cov : (6, 6) full white-noise covariance of the base reading [N², N²·m, N²·m²],
         optional; its diagonal must equal ``base_std``²
+    model_position_cov : (3, 3) model error of the contact point [m²], base frame, optional
+    model_tip_force_cov : (3, 3) model error of the tip force [N²], base frame, optional.
+        Both are what the input noise does not explain: the covariance of a calibration's
+        cross-validated residuals (docs/validation.md), added to the propagated covariance
     """
 
     base_std: tuple[float, float, float, float, float, float]
@@ -178,6 +134,8 @@ class NoiseConfig(_Strict):
     base_bias_std: tuple[float, float, float, float, float, float] = (0.0,) * 6
     pressure_bias_std: tuple[float, float, float] = (0.0,) * 3
     base_cov: tuple[tuple[float, float, float, float, float, float], ...] | None = None
+    model_position_cov: tuple[tuple[float, float, float], ...] | None = None
+    model_tip_force_cov: tuple[tuple[float, float, float], ...] | None = None
 
     @field_validator(*_NOISE_LENGTHS, mode="before")
     @classmethod
@@ -205,7 +163,26 @@ class NoiseConfig(_Strict):
                                  f"base_std squared {s2.tolist()}")
             if np.linalg.eigvalsh(c).min() < -1e-12 * max(float(s2.max()), 1e-300):
                 raise ValueError("base_cov: the covariance must be positive semi-definite")
+        for key in ("model_position_cov", "model_tip_force_cov"):
+            v = getattr(self, key)
+            if v is None:
+                continue
+            c = np.asarray(v, dtype=float)
+            if c.shape != (3, 3):
+                raise ValueError(f"{key}: expected 3 rows of 3 values, got shape {c.shape}")
+            if not np.allclose(c, c.T, rtol=1e-9, atol=1e-300) or np.linalg.eigvalsh(c).min() < -1e-12 * max(
+                    float(np.abs(c).max()), 1e-300):
+                raise ValueError(f"{key}: must be a symmetric positive semi-definite covariance")
         return self
+
+    def model_covariance(self) -> np.ndarray:
+        """(9, 9) model-error covariance of the outputs [c, F_t, M_t] (zero where not given)."""
+        S = np.zeros((9, 9))
+        if self.model_position_cov is not None:
+            S[:3, :3] = np.asarray(self.model_position_cov, dtype=float)
+        if self.model_tip_force_cov is not None:
+            S[3:6, 3:6] = np.asarray(self.model_tip_force_cov, dtype=float)
+        return S
 
     def white_covariance(self) -> np.ndarray:
         """(9, 9) covariance of the per-sample (white) input noise."""
@@ -225,109 +202,6 @@ class NoiseConfig(_Strict):
         """(9, 9) input covariance: white noise plus, by default, the offsets."""
         S = self.white_covariance()
         return S + self.bias_covariance() if include_bias else S
-# ---- set-up tables of a real rig (docs/file-formats.md); the defaults change nothing
-_IDENTITY = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
-Vec3 = tuple[float, float, float]
-Mat3 = tuple[Vec3, Vec3, Vec3]
-
-
-def is_rotation(m, tol: float = 1e-6) -> bool:
-    """True when ``m`` (3, 3) is a proper rotation to ``tol``."""
-    a = np.asarray(m, dtype=float)
-    return a.shape == (3, 3) and np.allclose(a.T @ a, np.eye(3), atol=tol) and abs(np.linalg.det(a) - 1) < tol
-
-
-def _check_rotation(key: str, m: Mat3) -> None:
-    if not is_rotation(m):
-        a = np.asarray(m, dtype=float)
-        raise _KeyProblem(key, f"{key} must be a rotation matrix (orthonormal, det +1, to 1e-6); got "
-                               f"|R^T R - I| = {np.abs(a.T @ a - np.eye(3)).max():.3g}, det = {np.linalg.det(a):.6g}")
-
-
-class MountConfig(_Strict):
-    """``[mount]``: the base F/T sensor on the rig.
-
-    A reading ``(f_s, tau_s)`` in the sensor's own frame becomes the model's base reading
-    ``F_b = s_f R f_s``, ``M_b = s_m R tau_s + offset × F_b`` (base frame, about the backbone's
-    base point). ``rotation``: sensor frame → base frame, row-major. ``tip_rotation``: the
-    tip F/T sensor's frame → the tip frame (axes of R(l_m)), row-major.
-    """
-
-    rotation: Mat3 = _IDENTITY
-    offset: Vec3 = (0.0, 0.0, 0.0)
-    force_scale: float = Field(1.0, gt=0)
-    moment_scale: float = Field(1.0, gt=0)
-    tip_rotation: Mat3 = _IDENTITY
-
-    @model_validator(mode="after")
-    def _check(self) -> MountConfig:
-        _check_rotation("rotation", self.rotation)
-        _check_rotation("tip_rotation", self.tip_rotation)
-        return self
-
-
-class PressureConfig(_Strict):
-    """``[pressure]``: recorded channels → chamber pairs.
-
-    ``pairs[k]`` is the chamber pair (1–3) that channel ``p{k+1}`` drives; ``offsets`` [Pa]
-    are subtracted from the channels before the map.
-    """
-
-    pairs: tuple[int, int, int] = (1, 2, 3)
-    offsets: Vec3 = (0.0, 0.0, 0.0)
-
-    @field_validator("pairs")
-    @classmethod
-    def _perm(cls, v):
-        if sorted(v) != [1, 2, 3]:
-            raise ValueError(f"must be a permutation of [1, 2, 3]; got {list(v)}")
-        return v
-
-
-class BiasConfig(_Strict):
-    """``[bias]``: readings at rest that a biased sensor subtracted, added back to its channels.
-
-    ``base``: [fx, fy, fz, mx, my, mz] in the base sensor's frame [N, N·m]; ``tip``: likewise
-    in the tip sensor's frame.
-    """
-
-    base: tuple[float, float, float, float, float, float] = (0.0,) * 6
-    tip: tuple[float, float, float, float, float, float] = (0.0,) * 6
-
-
-class TrackerRegistration(_Strict):
-    """One registration of a tracker: ``x_base = rotation @ x_tracker + offset``; the tracked
-    tip sensor sits at ``tip_sensor_offset`` in the tip frame (axes of R(l_m)) from the module tip.
-    ``tip_sensor_rotation``: tip tracker sensor frame → tip frame."""
-
-    rotation: Mat3 = _IDENTITY
-    offset: Vec3 = (0.0, 0.0, 0.0)
-    tip_sensor_offset: Vec3 = (0.0, 0.0, 0.0)
-    tip_sensor_rotation: Mat3 = _IDENTITY
-
-    @model_validator(mode="after")
-    def _check(self) -> TrackerRegistration:
-        _check_rotation("rotation", self.rotation)
-        _check_rotation("tip_sensor_rotation", self.tip_sensor_rotation)
-        return self
-
-
-class TrackerConfig(TrackerRegistration):
-    """``[tracker]``: the registration used for any run, and ``[tracker.recordings.NAME]``
-    tables that replace it for the run file whose stem is NAME (a sensor remounted between
-    recordings has its own)."""
-
-    recordings: dict[str, TrackerRegistration] = {}
-
-    def for_run(self, stem: str | None) -> TrackerRegistration:
-        """The registration for the run file with this stem."""
-        if stem is not None and stem in self.recordings:
-            return self.recordings[stem]
-        return TrackerRegistration(rotation=self.rotation, offset=self.offset,
-                                   tip_sensor_offset=self.tip_sensor_offset,
-                                   tip_sensor_rotation=self.tip_sensor_rotation)
-
-
 class RobotConfig(_Strict):
     """A whole appendage. Build it with :func:`load_robot` or from a dict.
 
@@ -416,77 +290,9 @@ def chamber_angles(pair_half_angle_deg: float, layout_angle_deg: float = 0.0) ->
     return psi
 
 
-def builtin_config_path(name: str, kind: str = "robot", pattern: str = "*.toml") -> Path:
-    """Path of a config shipped with the package; ``kind`` and ``pattern`` name the family."""
-    p = _CONFIG_DIR / f"{name}.toml"
-    if not p.exists():
-        avail = ", ".join(sorted(q.stem for q in _CONFIG_DIR.glob(pattern)))
-        raise ConfigError(f"no built-in {kind} named {name!r}; available: {avail}")
-    return p
-
-
-def builtin_robot_path(name: str = "stiff-flop") -> Path:
-    """Path of a robot config shipped with the package (``stiff-flop``)."""
-    return builtin_config_path(name, "robot")
-
-
-def read_config_toml(path: str | Path, kind: str) -> tuple[dict[str, Any], Path]:
-    """Parse a config TOML file, or a built-in one given by name; errors name the file.
-
-    Returns the parsed mapping and the path it came from.
-    """
-    p = Path(path)
-    if not p.exists() and p.suffix == "" and (_CONFIG_DIR / f"{p.name}.toml").exists():
-        p = _CONFIG_DIR / f"{p.name}.toml"
-    if not p.exists():
-        raise ConfigError(f"{path}: {kind} config file not found")
-    if p.is_dir():
-        raise ConfigError(f"{p}: is a directory, expected a {kind} config (.toml) file")
-    try:
-        return tomllib.loads(p.read_text(encoding="utf-8")), p
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"{p}: not valid TOML: {err}") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"{p}: not a UTF-8 text file, expected a {kind} config (.toml)") from None
-    except OSError as err:
-        raise ConfigError(f"{p}: cannot read {kind} config: {err.strerror}") from None
-
-
-_KEY_PREFIX = re.compile(r"^([A-Za-z_][A-Za-z0-9_.]*): (.*)$", re.DOTALL)
-
-
-def format_validation(err: ValidationError, source: str) -> str:
-    """One line per problem, ``SOURCE: [table.key] message``, for every config model.
-
-    A validator names the key it is about by raising :class:`_KeyProblem`, or by
-    starting its message with ``key: ``.
-    """
-    lines = []
-    for e in err.errors():
-        loc = [str(x) for x in e["loc"]]
-        msg = e["msg"].removeprefix("Value error, ")
-        problem = (e.get("ctx") or {}).get("error")
-        prefixed = _KEY_PREFIX.match(msg) if e["type"] == "value_error" else None
-        if isinstance(problem, _KeyProblem):
-            loc.append(problem.key)
-        elif prefixed:
-            loc.append(prefixed.group(1))
-            msg = prefixed.group(2)
-        elif e["type"] not in ("missing", "extra_forbidden") and not isinstance(
-            e.get("input"), (dict, list, tuple)
-        ):
-            msg += f" (got {e['input']!r})"  # show the offending value itself
-        key = ".".join(loc) or "(top level)"
-        lines.append(f"{source}: [{key}] {msg}")
-    return "\n".join(lines)
-
-
 def robot_from_dict(data: dict[str, Any], source: str = "<dict>") -> RobotConfig:
     """Validate a parsed TOML mapping; raise :class:`ConfigError` naming ``source`` and key."""
-    try:
-        return RobotConfig.model_validate(data)
-    except ValidationError as err:
-        raise ConfigError(format_validation(err, source)) from None
+    return validate_config(RobotConfig, data, source)
 
 
 def load_robot(path: str | Path = "stiff-flop") -> RobotConfig:
@@ -504,4 +310,36 @@ def load_robot(path: str | Path = "stiff-flop") -> RobotConfig:
         the message names the file and the key.
     """
     data, p = read_config_toml(path, "robot")
-    return robot_from_dict(data, str(p))
+    robot = robot_from_dict(data, str(p))
+    check_modulus(robot, str(p))
+    return robot
+
+
+#: a module that its own weight would stretch by more than this is not a probe (a modulus
+#: in kPa written as Pa stretches it by some 1000 %)
+MAX_WEIGHT_STRAIN = 0.5
+
+
+def check_modulus(robot: RobotConfig, source: str = "<config>") -> None:
+    """Refuse a Young's modulus the module could not stand up with (plausibility).
+
+    The axial strain of the hanging module under its own weight and the tip's,
+    m g / (E A_m) (docs/model.md §4, §6), must stay below :data:`MAX_WEIGHT_STRAIN`.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``source`` and ``[module.youngs_modulus]``.
+    """
+    mod, ch = robot.module, robot.chambers
+    area = math.pi * (mod.outer_radius**2 - mod.inner_radius**2)
+    if ch is not None:
+        area -= 6 * math.pi * ch.radius**2
+    weight = robot.total_mass * float(np.linalg.norm(robot.environment.gravity))
+    strain = weight / (mod.youngs_modulus * area)
+    if strain > MAX_WEIGHT_STRAIN:
+        raise ConfigError(
+            f"{source}: [module.youngs_modulus] {mod.youngs_modulus:g} Pa is implausibly soft: the "
+            f"module's own weight and the tip's ({weight:.3g} N) would stretch it by {100 * strain:.0f} %, "
+            f"beyond what the model holds. A modulus in kPa written as Pa? ({mod.youngs_modulus:g} kPa "
+            f"is youngs_modulus = {mod.youngs_modulus:g}e3)")
