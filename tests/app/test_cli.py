@@ -338,13 +338,13 @@ def test_demo_passes_its_options(tmp_path, capsys, monkeypatch):
 
     got = {}
 
-    def run_demo(out_dir, force=False):
-        got.update(out_dir=out_dir, force=force)
+    def run_demo(out_dir, force=False, reality=None):
+        got.update(out_dir=out_dir, force=force, reality=reality)
         return 0
 
     monkeypatch.setattr(palpate.app.demo, "run_demo", run_demo)
     rc, _, _ = run_cli(capsys, "demo", "-o", tmp_path / "d", "--force")
-    assert rc == 0 and got == {"out_dir": tmp_path / "d", "force": True}
+    assert rc == 0 and got == {"out_dir": tmp_path / "d", "force": True, "reality": None}
     assert isinstance(got["out_dir"], Path)
 
 
