@@ -13,7 +13,9 @@ import json
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import Field, ValidationError, model_validator
+
+from ..config import StrictModel
 
 __all__ = ["MANIFEST_FORMAT", "Manifest", "ManifestRun", "NoduleTruth", "ManifestError",
            "read_manifest", "manifest_json", "manifest_from_dict"]
@@ -25,18 +27,16 @@ class ManifestError(ValueError):
     """A manifest that cannot be used; the message names the file and the key."""
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
-class NoduleTruth(_Strict):
+class NoduleTruth(StrictModel):
     """The true nodule centre in phantom coordinates [m]."""
 
     x_t: float
     y_t: float
 
 
-class ManifestRun(_Strict):
+class ManifestRun(StrictModel):
     """One run of the experiment.
 
     Attributes
@@ -84,7 +84,7 @@ class ManifestRun(_Strict):
         return self
 
 
-class Manifest(_Strict):
+class Manifest(StrictModel):
     """A probing experiment: its runs and the set-up the imaging needs.
 
     Attributes

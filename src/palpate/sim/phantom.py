@@ -19,9 +19,9 @@ import math
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import Field, ValidationError, model_validator
+from pydantic import Field, model_validator
 
-from ..config import ConfigError, StrictModel, builtin_config_path, format_validation, read_config_toml
+from ..config import ConfigError, StrictModel, builtin_config_path, read_config_toml, validate_config
 from .reality import RealityConfig
 
 __all__ = [
@@ -370,10 +370,7 @@ def check_rigid_probe_clearance(phantom: PhantomConfig, source: str = "phantom")
 
 def phantom_from_dict(data: dict[str, Any], source: str = "<dict>") -> PhantomConfig:
     """Validate a parsed TOML mapping; raise :class:`ConfigError` naming ``source`` and key."""
-    try:
-        return PhantomConfig.model_validate(data)
-    except ValidationError as err:
-        raise ConfigError(format_validation(err, source)) from None
+    return validate_config(PhantomConfig, data, source)
 
 
 def builtin_phantom_path(name: str = "phantom") -> Path:

@@ -11,9 +11,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from ..config import ConfigError, builtin_config_path, format_validation, read_config_toml
+from ..config import StrictModel, builtin_config_path, read_config_toml, validate_config
 
 __all__ = [
     "NUTS",
@@ -53,8 +53,6 @@ NUTS: dict[str, NutSize] = {
 }
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 def _check_range(key: str, r: Range, lo: float | None = None) -> None:
@@ -64,7 +62,7 @@ def _check_range(key: str, r: Range, lo: float | None = None) -> None:
         raise ValueError(f"{key}: {r[0]} is below {lo}")
 
 
-class NoduleRanges(_Strict):
+class NoduleRanges(StrictModel):
     """``[nodule]``: is there a nut, how deep, which size, how rotated."""
 
     rate: float = Field(0.5, ge=0, le=1, description="probability that a phantom has a nodule")
@@ -87,7 +85,7 @@ class NoduleRanges(_Strict):
         return self
 
 
-class AreaConfig(_Strict):
+class AreaConfig(StrictModel):
     """``[area]``: the probed area; nodule and hump centres are uniform over it (x_t, y_t) [m]."""
 
     x: Range = (-0.004, 0.004)
@@ -100,13 +98,13 @@ class AreaConfig(_Strict):
         return self
 
 
-class TissueRanges(_Strict):
+class TissueRanges(StrictModel):
     """``[tissue]``: Young's modulus = the phantom's times U(1 - r, 1 + r)."""
 
     modulus_rel: float = Field(0.2, ge=0, lt=1, description="relative half-range r")
 
 
-class HumpRanges(_Strict):
+class HumpRanges(StrictModel):
     """``[hump]``: a Gaussian surface hump (like the paper's ~0.4 mm one), or none."""
 
     rate: float = Field(0.5, ge=0, le=1, description="probability that a phantom has a hump")
@@ -122,7 +120,7 @@ class HumpRanges(_Strict):
         return self
 
 
-class ExperimentSize(_Strict):
+class ExperimentSize(StrictModel):
     """``[experiment]``: the probing experiment run on every phantom (the default size).
 
     ``subsets`` are the scenario subsets each phantom is imaged with (from the same
@@ -150,7 +148,7 @@ class ExperimentSize(_Strict):
         return self
 
 
-class StudyConfig(_Strict):
+class StudyConfig(StrictModel):
     """The whole study configuration. Build it with :func:`load_study_config`."""
 
     phantom: str = Field("phantom", description="base phantom config (path or built-in name)")
@@ -185,10 +183,7 @@ class StudyConfig(_Strict):
 
 def study_config_from_dict(data: dict[str, Any], source: str = "<dict>") -> StudyConfig:
     """Validate a parsed TOML mapping; raise :class:`ConfigError` naming ``source`` and key."""
-    try:
-        return StudyConfig.model_validate(data)
-    except ValidationError as err:
-        raise ConfigError(format_validation(err, source)) from None
+    return validate_config(StudyConfig, data, source)
 
 
 def load_study_config(path: str | Path = "study") -> StudyConfig:
