@@ -91,19 +91,3 @@ def test_bad_arguments_are_clear():
         smooth("median", [0.0, 1.0], np.zeros((2, 1)), np.ones((1, 1)), 1.0)
     with pytest.raises(ValueError, match="lag"):
         process_noise_for_lag(0.0, 1.0)
-
-
-def test_streaming_filter_gives_the_batch_numbers():
-    from palpate.filtering import StreamingKalman
-
-    t, x, z = _random_walk(300, 0.01, 1.0, d=2, seed=4)
-    z[40:45] = np.nan
-    R = np.array([[1.0, 0.3], [0.3, 0.5]])
-    batch, _, _ = kalman_filter(t, z, R, [0.01, 0.02])
-    live = StreamingKalman([0.01, 0.02])
-    for k in range(len(t)):
-        xk, Pk = live.update(t[k], z[k], R)
-        np.testing.assert_allclose(xk, batch.x[k], rtol=1e-12, atol=1e-14)
-        np.testing.assert_allclose(Pk, batch.P[k], rtol=1e-12, atol=1e-14)
-    with pytest.raises(ValueError, match="increase"):
-        live.update(t[-1], z[-1], R)

@@ -6,7 +6,6 @@ docs/uncertainty.md.
 
 from .kalman import (
     SmoothResult,
-    StreamingKalman,
     kalman_filter,
     process_noise_for_lag,
     rts_smoother,
@@ -15,4 +14,4 @@ from .kalman import (
 )
 
 __all__ = ["SmoothResult", "kalman_filter", "rts_smoother", "smooth", "steady_state_gain",
-           "process_noise_for_lag", "StreamingKalman"]
+           "process_noise_for_lag"]

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["SmoothResult", "kalman_filter", "rts_smoother", "smooth", "steady_state_gain",
-           "process_noise_for_lag", "StreamingKalman", "DEFAULT_LAG", "SMOOTHING_METHODS"]
+           "process_noise_for_lag", "DEFAULT_LAG", "SMOOTHING_METHODS"]
 
 #: default ramp lag of the causal filter [samples]: that of a 25-sample moving average
 DEFAULT_LAG = 12.0
@@ -161,42 +161,3 @@ def smooth(method: str, t, z, R, q) -> SmoothResult:
     if method == "rts":
         return rts_smoother(filt, xp, Pp)
     raise ValueError(f"smoothing method must be 'kalman', 'rts' or 'none'; got {method!r}")
-
-
-class StreamingKalman:
-    """The causal filter of :func:`kalman_filter`, one sample at a time (for live use).
-
-    ``update(t, z, R)`` returns the filtered ``(x (D,), P (D, D))``; a non-finite ``z`` or
-    ``R`` is a prediction only. The same numbers as :func:`kalman_filter` on the batch.
-    """
-
-    def __init__(self, q):
-        self.q = np.asarray(q, dtype=float)
-        if np.any(self.q < 0) or not np.all(np.isfinite(self.q)):
-            raise ValueError(f"q must be finite and non-negative; got {self.q}")
-        self.x: np.ndarray | None = None
-        self.P: np.ndarray | None = None
-        self.last_t: float | None = None
-
-    def update(self, t: float, z, R) -> tuple[np.ndarray | None, np.ndarray | None]:
-        z = np.asarray(z, dtype=float)
-        R = np.asarray(R, dtype=float)
-        if self.last_t is not None and not t > self.last_t:
-            raise ValueError(f"time must increase: got t={t} after t={self.last_t}")
-        ok = bool(np.all(np.isfinite(z)) and np.all(np.isfinite(R)))
-        if self.x is None:
-            if ok:
-                self.x, self.P = z.copy(), R.copy()
-                self.last_t = t
-            return self.x, self.P
-        dt = t - self.last_t
-        self.last_t = t
-        Pk = self.P + np.diag(np.broadcast_to(self.q, z.shape) * dt)
-        if ok:
-            S = Pk + R
-            G = np.linalg.solve(S.T, Pk.T).T
-            self.x = self.x + G @ (z - self.x)
-            IG = np.eye(z.shape[0]) - G
-            Pk = IG @ Pk @ IG.T + G @ R @ G.T
-        self.P = Pk
-        return self.x, self.P

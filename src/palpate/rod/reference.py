@@ -1,4 +1,8 @@
-"""Plain scipy reference, slow; for validation and benchmarking.
+"""Plain scipy reference, slow; the documented reference for validation and benchmarking.
+
+Kept in the package (not under tests/) because the benchmarks' plain-scipy baselines
+(``benchmarks/bench_simulate.py``, ``bench_uncertainty.py``, ``bench_stream.py``) and
+``tests/rod/test_reference.py`` both run it; nothing in palpate's own pipeline calls it.
 
 An independent implementation of the forward problem of docs/model.md (§2–§8) for ONE
 sample, written from docs/model.md with numpy/scipy only: it shares no code with the
@@ -279,7 +283,11 @@ class ReferenceModel:
 def reference_forward(robot: RobotConfig, base_wrench: ArrayLike, pressures: ArrayLike, rtol: float = 1e-10,
                       atol: float = 1e-12, method: str = "DOP853", *, model: ReferenceModel | None = None,
                       lam_step: float = LAMBDA_WALK_STEP, stretch_rule: str = "walk") -> dict:
-    """Plain scipy reference, slow; for validation and benchmarking.
+    """Plain scipy reference, slow; the documented reference for validation and benchmarking.
+
+Kept in the package (not under tests/) because the benchmarks' plain-scipy baselines
+(``benchmarks/bench_simulate.py``, ``bench_uncertainty.py``, ``bench_stream.py``) and
+``tests/rod/test_reference.py`` both run it; nothing in palpate's own pipeline calls it.
 
     The forward problem of docs/model.md §8 for one sample: base reading + pressures →
     contact point, tip load and tip frame, by :func:`scipy.integrate.solve_ivp` over
