@@ -24,7 +24,7 @@ from enum import IntEnum
 
 __all__ = ["Status", "RHO", "ROT", "N", "M", "STATE_SIZE",
            "ST_OK", "ST_BAD_INPUT", "ST_NO_STRETCH_ROOT", "ST_STEP_UNDERFLOW", "ST_MAX_STEPS",
-           "ST_NON_FINITE", "ST_NOT_CONVERGED", "ST_SATURATED", "ST_OFF_PHANTOM"]
+           "ST_NON_FINITE"]
 
 RHO = slice(0, 3)
 ROT = slice(3, 12)
@@ -63,7 +63,7 @@ class Status(IntEnum):
             return f"unknown({int(code)})"
 
 
-# The same codes as plain module-level ints, for the compiled kernels: numba freezes
+# The codes the compiled kernels return, as plain module-level ints: numba freezes
 # module globals at compile time, so these cost nothing in the kernels (an IntEnum member
 # would not type in nopython code).
 ST_OK = int(Status.OK)
@@ -72,6 +72,3 @@ ST_NO_STRETCH_ROOT = int(Status.NO_STRETCH_ROOT)
 ST_STEP_UNDERFLOW = int(Status.STEP_UNDERFLOW)
 ST_MAX_STEPS = int(Status.MAX_STEPS)
 ST_NON_FINITE = int(Status.NON_FINITE)
-ST_NOT_CONVERGED = int(Status.NOT_CONVERGED)
-ST_SATURATED = int(Status.SATURATED)
-ST_OFF_PHANTOM = int(Status.OFF_PHANTOM)
