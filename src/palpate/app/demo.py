@@ -22,6 +22,7 @@ from typing import Any
 
 from ..io.atomic import write_atomic
 from ..io.errors import OutputDirectoryError
+from .cli.argtypes import int_at_least, positive_float
 
 __all__ = ["NAME", "HELP", "configure", "run", "run_demo", "TARGETS", "REFINED", "PAPER_PRESET"]
 
@@ -84,7 +85,7 @@ def _verdict(h: dict[str, Any]) -> dict[str, bool | None]:
 
 def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: int = 0,
              passes: int = 3, repeats: int = 3, progress: bool = True,
-             workers: int | None = None) -> int:
+             workers: int | None = None, sample_rate: float | None = None, figures: bool = True) -> int:
     """Run the demo; return the exit code (0 when everything was written).
 
     Parameters
@@ -97,6 +98,10 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
     progress : progress bars on stderr
     workers : processes for the simulation and the second imaging (None: every core;
         1: all in this process). The numbers do not depend on it.
+    sample_rate : the twin's sampling rate [Hz] (None: the phantom's, 50 Hz); with a
+        lower one, fewer passes and repeats and no figures the demo is a smoke run of a
+        few seconds, not the paper's statistics
+    figures : draw the figures (most of the imaging's time)
     """
     from ..imaging.paper_figures import PAPER_FIG9
     from ..rod import estimate
@@ -111,7 +116,13 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
                                    "to replace a previous demo's files")
     out.mkdir(parents=True, exist_ok=True)
     exp_dir = out / "experiment"
-    exp = simulate_experiment(exp_dir, passes=passes, repeats=repeats, seed=seed,
+    phantom = None
+    if sample_rate is not None:
+        from ..sim.phantom import load_phantom
+
+        phantom = load_phantom()
+        phantom = phantom.model_copy(update={"setup": phantom.setup.model_copy(update={"sample_rate": sample_rate})})
+    exp = simulate_experiment(exp_dir, passes=passes, repeats=repeats, seed=seed, phantom=phantom,
                               progress=progress, force=True, workers=workers)
     t_sim = time.perf_counter() - t0
     manifest = exp_dir / "manifest.json"
@@ -120,13 +131,13 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
     side = resolve_workers(workers, 2) > 1
     pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) if side else None
     try:
-        job = pool.submit(_image_paper, manifest, out / "paper", 1) if pool else None
-        img = image_experiment(manifest, out, progress=progress,
+        job = pool.submit(_image_paper, manifest, out / "paper", 1, figures) if pool else None
+        img = image_experiment(manifest, out, progress=progress, figures=figures,
                                estimator=partial(estimate, workers=1) if side else None,
                                links=[("the same experiment imaged with the preset paper "
                                        "(docs/model.md §9)", "paper/index.html")])
         m = img.summary()
-        mp = job.result() if job else _image_paper(manifest, out / "paper", None)
+        mp = job.result() if job else _image_paper(manifest, out / "paper", None, figures)
     finally:
         if pool:
             pool.shutdown(cancel_futures=True)
@@ -151,7 +162,8 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
         "paper_figures": PAPER_FIG9,
         "continuum_only": m.get("continuum_only"),
         "experiment": {"runs": len(exp.files), "seed": seed, "passes": passes,
-                       "repeats": repeats, "invalid_samples": exp.summary.get("invalid_samples")
+                       "repeats": repeats, "sample_rate_hz": sample_rate, "figures": figures,
+                       "invalid_samples": exp.summary.get("invalid_samples")
                        if isinstance(exp.summary, dict) else None},
         "report": str(out / "index.html"),
         "warnings": list(img.warnings),
@@ -162,13 +174,13 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
     return 0 if img.complete else 1
 
 
-def _image_paper(manifest: Path, out: Path, estimate_workers: int | None) -> dict[str, Any]:
+def _image_paper(manifest: Path, out: Path, estimate_workers: int | None, figures: bool = True) -> dict[str, Any]:
     """The imaging with the preset paper (maybe in another process); its summary."""
     from ..imaging import ImagingSettings
     from ..rod import estimate
     from .image import image_experiment
 
-    res = image_experiment(manifest, out, ImagingSettings(**PAPER_PRESET), progress=False,
+    res = image_experiment(manifest, out, ImagingSettings(**PAPER_PRESET), progress=False, figures=figures,
                            estimator=partial(estimate, workers=estimate_workers),
                            links=[("the main report (defaults, docs/model.md §9.1)",
                                    "../index.html")])
@@ -231,8 +243,23 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--out", default="demo-output", metavar="DIR",
                    help="output directory (default %(default)s)")
     p.add_argument("--force", action="store_true", help="replace an existing output directory")
+    p.add_argument("--passes", type=int_at_least(1), default=3, metavar="N",
+                   help="lateral passes of each scenario, for the 2D maps (default %(default)s)")
+    p.add_argument("--repeats", type=int_at_least(1), default=3, metavar="N",
+                   help="runs per scenario and pass (default %(default)s; 1 with --passes 1 is a "
+                   "quick look, not the paper's statistics)")
+    p.add_argument("--seed", type=int_at_least(0), default=0, metavar="S",
+                   help="seed of the twin (default %(default)s)")
+    p.add_argument("--workers", type=int_at_least(1), default=None, metavar="N",
+                   help="processes (default: every core); the numbers do not depend on it")
+    p.add_argument("--sample-rate", type=positive_float, default=None, metavar="HZ",
+                   help="the twin's sampling rate (default: the phantom's, 50 Hz)")
+    p.add_argument("--no-figures", action="store_true", help="tables, summary and reports without figures")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
 
 
 def run(args: argparse.Namespace) -> int:
-    rc = run_demo(Path(args.out), force=args.force)
+    rc = run_demo(Path(args.out), force=args.force, seed=args.seed, passes=args.passes, repeats=args.repeats,
+                  progress=not args.no_progress, workers=args.workers, sample_rate=args.sample_rate,
+                  figures=not args.no_figures)
     return rc if isinstance(rc, int) and not isinstance(rc, bool) else 0

@@ -1,0 +1,57 @@
+"""A small ``palpate demo`` end to end (twin at 10 Hz, one pass, one repeat, no figures):
+it runs in seconds, writes both reports and a ``summary.json`` with the documented keys."""
+
+import json
+import math
+
+import pytest
+
+from palpate.app.cli.main import main
+from palpate.app.demo import TARGETS
+
+HEADLINE = ("tip_force_error_pct", "surface_error_mm", "kz_error_pct", "ky_error_pct", "nodule_error_mm",
+            "nodule_detected", "nodule_probe", "nodule_detected_continuum", "nodule_error_mm_continuum")
+KEYS = (*HEADLINE, "elapsed_s", "simulate_s", "targets", "meets_target", "settings", "paper",
+        "paper_comparison", "paper_figures", "continuum_only", "experiment", "report", "warnings", "imaging")
+
+
+def _number_or_none(v):
+    return v is None or (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v))
+
+
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory):
+    out = tmp_path_factory.mktemp("demo")
+    rc = main(["demo", "-o", str(out), "--force", "--passes", "1", "--repeats", "1", "--sample-rate", "10",
+               "--no-figures", "--workers", "1", "--no-progress"])
+    return rc, out, json.loads((out / "summary.json").read_text())
+
+
+def test_small_demo_writes_both_reports(demo):
+    rc, out, s = demo
+    assert rc == 0
+    assert (out / "index.html").is_file() and (out / "paper" / "index.html").is_file()
+    assert s["report"] == str(out / "index.html") and s["paper"]["report"] == str(out / "paper" / "index.html")
+    runs = json.loads((out / "experiment" / "manifest.json").read_text())["runs"]
+    assert s["experiment"] == {**s["experiment"], "runs": len(runs), "passes": 1, "repeats": 1, "seed": 0,
+                               "sample_rate_hz": 10.0, "figures": False}
+    assert {r["scenario"] for r in runs} == {"I", "II", "III", "IV"}
+
+
+def test_summary_json_keys_and_types(demo):
+    _, _, s = demo
+    missing = [k for k in KEYS if k not in s]
+    assert not missing, missing
+    assert s["targets"] == TARGETS
+    for block in (s, s["paper"]):
+        assert all(k in block for k in HEADLINE)
+        # a scenario whose run is too short at 10 Hz after trimming has no figure (a warning says so)
+        assert block["tip_force_error_pct"] and set(block["tip_force_error_pct"]) <= {"I", "II", "III"}
+        assert all(_number_or_none(v) for v in block["tip_force_error_pct"].values())
+        for k in ("surface_error_mm", "kz_error_pct", "ky_error_pct", "nodule_error_mm", "nodule_error_mm_continuum"):
+            assert _number_or_none(block[k]), (k, block[k])
+        assert isinstance(block["nodule_detected"], bool) and isinstance(block["nodule_detected_continuum"], bool)
+        assert set(block["meets_target"]) == set(TARGETS)
+        assert all(v in (True, False, None) for v in block["meets_target"].values())
+    assert s["elapsed_s"] > s["simulate_s"] > 0
+    assert isinstance(s["warnings"], list) and all(isinstance(w, str) for w in s["warnings"])
