@@ -22,7 +22,7 @@ from typing import Any
 
 from ..io.atomic import write_atomic
 from ..io.errors import OutputDirectoryError
-from .cli.argtypes import int_at_least, positive_float
+from .cli.argtypes import add_reality_option, int_at_least, positive_float
 
 __all__ = ["NAME", "HELP", "configure", "run", "run_demo", "TARGETS", "REFINED", "PAPER_PRESET"]
 
@@ -85,7 +85,8 @@ def _verdict(h: dict[str, Any]) -> dict[str, bool | None]:
 
 def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: int = 0,
              passes: int = 3, repeats: int = 3, progress: bool = True,
-             workers: int | None = None, sample_rate: float | None = None, figures: bool = True) -> int:
+             workers: int | None = None, sample_rate: float | None = None, figures: bool = True,
+             reality=None) -> int:
     """Run the demo; return the exit code (0 when everything was written).
 
     Parameters
@@ -102,6 +103,8 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
         lower one, fewer passes and repeats and no figures the demo is a smoke run of a
         few seconds, not the paper's statistics
     figures : draw the figures (most of the imaging's time)
+    reality : the twin's ``[reality]`` (``"none"``, ``"tmtdyn"``, a TOML file; default the
+        phantom's, none): the estimator is given the nominal robot (docs/simulator.md §7)
     """
     from ..imaging.paper_figures import PAPER_FIG9
     from ..rod import estimate
@@ -123,7 +126,7 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
         phantom = load_phantom()
         phantom = phantom.model_copy(update={"setup": phantom.setup.model_copy(update={"sample_rate": sample_rate})})
     exp = simulate_experiment(exp_dir, passes=passes, repeats=repeats, seed=seed, phantom=phantom,
-                              progress=progress, force=True, workers=workers)
+                              progress=progress, force=True, workers=workers, reality=reality)
     t_sim = time.perf_counter() - t0
     manifest = exp_dir / "manifest.json"
     # the two imagings are independent: with two or more cores the preset paper's runs
@@ -256,10 +259,11 @@ def configure(p: argparse.ArgumentParser) -> None:
                    help="the twin's sampling rate (default: the phantom's, 50 Hz)")
     p.add_argument("--no-figures", action="store_true", help="tables, summary and reports without figures")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    add_reality_option(p)
 
 
 def run(args: argparse.Namespace) -> int:
     rc = run_demo(Path(args.out), force=args.force, seed=args.seed, passes=args.passes, repeats=args.repeats,
                   progress=not args.no_progress, workers=args.workers, sample_rate=args.sample_rate,
-                  figures=not args.no_figures)
+                  figures=not args.no_figures, reality=args.reality)
     return rc if isinstance(rc, int) and not isinstance(rc, bool) else 0
