@@ -31,10 +31,10 @@ def main(argv=None):
     info = cm.start(args, "bench_estimate: batch forward estimation")
     from palpate.rod import DEFAULT_ATOL, DEFAULT_RTOL, estimate
 
-    n_unique = 200 if args.quick else 1000
-    n_batch = 20_000 if args.quick else 200_000
-    n_acc = 20 if args.quick else 100
-    repeats = 3 if args.quick else 5
+    n_unique = 50 if args.quick else 1000
+    n_batch = 5_000 if args.quick else 200_000
+    n_acc = 6 if args.quick else 100
+    repeats = 2 if args.quick else 5
     rob = cm.robot()
     W, P, T, dropped = cm.realistic_inputs(rob, n_unique, args.seed)
     print(f"settings: rtol {DEFAULT_RTOL:g}, atol {DEFAULT_ATOL:g} (defaults); batch {n_batch} "

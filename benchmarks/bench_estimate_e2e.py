@@ -1,6 +1,6 @@
 """`palpate estimate` end to end on a large run CSV (read, estimate on all cores, write), vs scipy.
 
-A run file of 1,000,000 rows (``--quick``: 100,000) is made from realistic base readings
+A run file of 1,000,000 rows (``--quick``: 20,000) is made from realistic base readings
 (shot from random tip loads, tiled), then ``palpate estimate RUN -o OUT`` is timed as a
 fresh process, start to finish (the numba cache is warmed first by a small file). The
 breakdown (read / estimate / write) comes from the same run in this process. Baseline:
@@ -39,7 +39,7 @@ def main(argv=None):
     from palpate.app.estimate import estimate_file
     from palpate.io import write_run
 
-    n = args.rows or (100_000 if args.quick else 1_000_000)
+    n = args.rows or (20_000 if args.quick else 1_000_000)
     rob = cm.robot()
     W, P, _, dropped = cm.realistic_inputs(rob, 300, args.seed)
     env = dict(os.environ)
@@ -74,7 +74,7 @@ def main(argv=None):
               f"({n / s.estimate_time:,.0f}/s on {numba.get_num_threads()} threads); read + write "
               f"{io_s:.2f} s; status {s.status_counts}")
 
-    nb = 20 if args.quick else 50
+    nb = 5 if args.quick else 50
     method, rtol_b, dt = cm.baseline_times(rob, W, P, args.baseline, nb)
     base_rate = 1.0 / float(np.mean(dt))
     ratio = rate / base_rate

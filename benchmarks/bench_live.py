@@ -45,7 +45,7 @@ def _realtime_child() -> None:
 
 def main(argv=None):
     p = cm.base_parser(__doc__.splitlines()[0])
-    p.add_argument("--seconds", type=float, default=None, help="stream length (default 20 s, quick 5 s)")
+    p.add_argument("--seconds", type=float, default=None, help="stream length (default 20 s, quick 2 s)")
     p.add_argument("--rate", type=float, default=1000.0, help="sensor rate [Hz] (default 1000)")
     p.add_argument("--realtime", action="store_true",
                    help="as palpate live --realtime: SCHED_FIFO for the receiving thread (and for the "
@@ -60,7 +60,7 @@ def main(argv=None):
     from palpate.live import CsvSink, LivePipeline, NetFTSource, PressureListener
     from palpate.rod import Estimator
 
-    seconds = args.seconds or (5.0 if args.quick else 20.0)
+    seconds = args.seconds or (2.0 if args.quick else 20.0)
     n = int(seconds * args.rate)
     rob = cm.robot()
     W, P, _, dropped = cm.realistic_inputs(rob, 200, args.seed)
@@ -135,7 +135,7 @@ def main(argv=None):
           f"{'PASS' if ok_p99 else 'FAIL'}; no sample lost {'PASS' if ok_loss else 'FAIL'} "
           f"({lost_wire} not received, {ss.lost} counted lost)")
 
-    nb = 20 if args.quick else 60
+    nb = 5 if args.quick else 60
     method, rtol_b, db = cm.baseline_times(rob, W, P, args.baseline, nb)
     b_med = float(np.median(db)) * 1e6
     print(f"baseline: scipy reference_forward ({method} rtol {rtol_b:g}) median {b_med / 1e3:.2f} ms per "

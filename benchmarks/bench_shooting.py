@@ -119,10 +119,10 @@ def main(argv=None):
     from palpate.rod import DEFAULT_ATOL, DEFAULT_RTOL, solve
     from palpate.rod.reference import straight_base_wrench
 
-    n_warm = 100 if args.quick else 1000
-    n_cold = 30 if args.quick else 200
-    n_bwarm = 10 if args.quick else 40
-    n_bcold = 5 if args.quick else 20
+    n_warm = 30 if args.quick else 1000
+    n_cold = 10 if args.quick else 200
+    n_bwarm = 3 if args.quick else 40
+    n_bcold = 2 if args.quick else 20
     rob = cm.robot()
     tight = dict(rtol=1e-12, atol=1e-15, tol_force=1e-12, tol_moment=1e-13)
     print(f"settings: forward rtol {DEFAULT_RTOL:g}, atol {DEFAULT_ATOL:g}; residual tolerances "

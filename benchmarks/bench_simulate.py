@@ -5,7 +5,7 @@ continuum appendage, plus the rigid probe (scenario IV, 3 repeats x 4 indentatio
 each run with ~20 s of probing at 50 Hz. Target: <= 20 s on the project's 2-core
 machine.
 
-    .venv/bin/python benchmarks/bench_simulate.py [--probing 20] [--repeats 3] [--out DIR]
+    .venv/bin/python benchmarks/bench_simulate.py [--probing 20] [--repeats 3] [--out DIR] [--quick] [--json OUT]
 
 ``--probing`` is the probing time per run after the 1 s approach; for more than the
 default config's 15 s, the tissue block is lengthened in y so that every contact stays
@@ -16,6 +16,7 @@ on the phantom (the physics per sample is unchanged). The numba kernels are comp
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
 import sys
@@ -50,9 +51,17 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=None, help="output directory (default: a temporary one)")
     ap.add_argument("--workers", type=int, default=1,
                     help="processes simulating runs side by side (the files do not depend on it)")
-    ap.add_argument("--baseline-samples", type=int, default=10,
-                    help="samples for the plain-scipy baseline (0: skip)")
+    ap.add_argument("--baseline-samples", type=int, default=None,
+                    help="samples for the plain-scipy baseline (default 10, quick 2; 0: skip)")
+    ap.add_argument("--quick", action="store_true",
+                    help="a smoke run: 1 s of probing, 1 repeat, 2 baseline samples (indicative only)")
+    ap.add_argument("--json", metavar="PATH", default=None, help="also write the results as JSON")
+    ap.add_argument("--no-pin", action="store_true", help="accepted for run_all (this benchmark is not pinned)")
     args = ap.parse_args(argv)
+    if args.quick:
+        args.probing, args.repeats = min(args.probing, 1.0), 1
+    if args.baseline_samples is None:
+        args.baseline_samples = 2 if args.quick else 10
 
     t_import = time.perf_counter()
     from palpate.app.simulate import simulate_experiment
@@ -109,14 +118,27 @@ def main(argv=None) -> int:
     print(f"time:     {elapsed:.2f} s ({1e3 * elapsed / max(cont_samples, 1):.3f} ms per "
           f"continuum sample; import {t_import:.2f} s, warm-up/JIT {warm:.2f} s not counted)")
     target = 20.0
-    print(f"target:   <= {target:g} s -> {'PASS' if elapsed <= target else 'FAIL'}")
+    print(f"target:   <= {target:g} s -> {'PASS' if elapsed <= target else 'FAIL'}"
+          + (" (--quick: not the benchmark set)" if args.quick else ""))
+    ours_ms = base_ms = None
+    n_ok = 0
     if args.baseline_samples > 0:
         ours_ms, base_ms, n_ok = _baseline(robot, ph, args.baseline_samples)
         print(f"baseline: plain scipy (root/hybr over solve_ivp DOP853 rtol 1e-7, the same contact "
               f"law), {n_ok}/{args.baseline_samples} samples converged: {base_ms:.1f} ms per "
               f"sample vs ours {ours_ms:.2f} ms on the same samples -> {base_ms / ours_ms:.0f}x; "
               f"the whole set would take ~{base_ms * cont_samples / 6e4:.0f} min")
-    return 0 if elapsed <= target else 1
+    if args.json:
+        Path(args.json).write_text(json.dumps(dict(
+            bench="simulate", quick=args.quick, machine=dict(text=_machine(), loadavg=list(os.getloadavg())),
+            settings=dict(scenarios=scen, repeats=args.repeats, duration_s=duration, probing_s=args.probing,
+                          sample_rate=su.sample_rate, workers=args.workers, seed=args.seed),
+            runs=s["runs"], samples=s["samples"], continuum_samples=cont_samples, invalid=s["invalid_samples"],
+            elapsed_s=elapsed, ms_per_continuum_sample=1e3 * elapsed / max(cont_samples, 1), target_s=target,
+            baseline_ms=base_ms, ours_ms=ours_ms, baseline_converged=n_ok, baseline_samples=args.baseline_samples,
+            ratio=(base_ms / ours_ms) if base_ms and ours_ms else None), indent=2))
+    # a benchmark reports its target; it does not fail on it (the machine may be loaded)
+    return 0
 
 
 def _baseline(robot, ph, n):

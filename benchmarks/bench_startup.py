@@ -85,7 +85,7 @@ def main(argv=None):
     p = cm.base_parser(__doc__.splitlines()[0])
     args = p.parse_args(argv)
     info = cm.start(args, "bench_startup: compile time and CLI start-up")
-    reps = 2 if args.quick else 5
+    reps = 1 if args.quick else 5
     n_rows = 500
     tmp = Path(tempfile.mkdtemp(prefix="palpate-bench-"))
     try:

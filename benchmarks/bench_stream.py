@@ -43,10 +43,10 @@ def main(argv=None):
     from palpate.rod import DEFAULT_ATOL, DEFAULT_RTOL, Estimator, estimate
     from palpate.rod.reference import ReferenceModel, reference_forward
 
-    n_unique = 200 if args.quick else 500
-    n_stream = 5_000 if args.quick else 50_000
-    n_base = 30 if args.quick else 200
-    n_acc = 12 if args.quick else 30
+    n_unique = 50 if args.quick else 500
+    n_stream = 2_000 if args.quick else 50_000
+    n_base = 10 if args.quick else 200
+    n_acc = 5 if args.quick else 30
     rob = cm.robot()
     W, P, _, dropped = cm.realistic_inputs(rob, n_unique, args.seed)
     Ws, Ps = cm.tiled(W, n_stream), cm.tiled(P, n_stream)

@@ -1,11 +1,12 @@
 """`palpate study` on 1 and on 2 local workers: wall time, core time, speed-up.
 
-    python benchmarks/bench_study.py [--phantoms 6] [--repeats 1] [--seed 1] [--json out.json]
+    python benchmarks/bench_study.py [--phantoms 6] [--repeats 1] [--seed 1] [--json out.json] [--quick]
 
 Runs the same study (same seed, phantoms and size) with ``--workers 1`` and ``--workers
 2`` in fresh directories, and prints the machine, the load average before and after
 (the machine may be shared), the wall time of each, the core time per phantom and
-the speed-up. The rows of the two runs must be equal (checked).
+the speed-up. The rows of the two runs must be equal (checked). ``--quick``: two phantoms
+of a tiny study (two 2.5 s runs each, :data:`QUICK_CONFIG`), a smoke run.
 """
 
 from __future__ import annotations
@@ -20,11 +21,24 @@ import tempfile
 import time
 from pathlib import Path
 
+#: the study of ``--quick``: two short runs per phantom on a small area
+QUICK_CONFIG = """
+[area]
+x = [-0.001, 0.001]
+y = [0.098, 0.102]
+[experiment]
+scenarios = ["I", "II"]
+repeats = 1
+passes = 1
+duration = 2.5
+subsets = [["I"]]
+"""
+
 
 def _study(out: Path, workers: int, a) -> tuple[float, dict]:
     cmd = [sys.executable, "-m", "palpate", "study", "--phantoms", str(a.phantoms), "--seed",
            str(a.seed), "--repeats", str(a.repeats), "--workers", str(workers), "-o", str(out),
-           "--no-progress"]
+           "--no-progress"] + (["--config", str(a.config)] if a.config else [])
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
     wall = time.perf_counter() - t0
@@ -44,10 +58,17 @@ def main() -> int:
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--json", type=Path)
+    ap.add_argument("--quick", action="store_true", help="two phantoms of a tiny study (a smoke run)")
+    ap.add_argument("--no-pin", action="store_true", help="accepted for run_all (this benchmark is not pinned)")
     a = ap.parse_args()
+    a.config = None
     load0 = os.getloadavg()
     res = {}
     with tempfile.TemporaryDirectory() as tmp:
+        if a.quick:
+            a.phantoms = min(a.phantoms, 2)
+            a.config = Path(tmp) / "quick-study.toml"
+            a.config.write_text(QUICK_CONFIG)
         for w in (1, 2):
             wall, st = _study(Path(tmp) / f"w{w}", w, a)
             res[w] = {"wall_s": wall, "study_elapsed_s": st["elapsed_s"],
@@ -57,7 +78,8 @@ def main() -> int:
     out = {"machine": {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(),
                        "python": platform.python_version()},
            "load_average_1min": [load0[0], load1[0]],
-           "settings": vars(a) | {"json": None}, "runs": res,
+           "bench": "study", "quick": a.quick,
+           "settings": vars(a) | {"json": None, "config": "quick" if a.quick else "study.toml"}, "runs": res,
            "speedup": res[1]["study_elapsed_s"] / res[2]["study_elapsed_s"],
            "rows_equal": same}
     print(json.dumps(out, indent=2, default=str))

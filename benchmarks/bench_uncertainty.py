@@ -55,9 +55,9 @@ def main(argv=None):
 
     rob = cm.robot()
     nz = noise_from_sensors(load_phantom().sensors)
-    n_unique = 100 if args.quick else 500
-    n_batch = 5_000 if args.quick else 50_000
-    n_ref = 5 if args.quick else 20
+    n_unique = 30 if args.quick else 500
+    n_batch = 2_000 if args.quick else 50_000
+    n_ref = 2 if args.quick else 20
     repeats = 3
     W, P, _, dropped = cm.realistic_inputs(rob, n_unique, args.seed)
     print(f"settings: rtol {DEFAULT_RTOL:g}, atol {DEFAULT_ATOL:g}; batch {n_batch} samples "

@@ -18,7 +18,9 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 HERE = Path(__file__).parent
-BENCHES = ["bench_estimate", "bench_stream", "bench_shooting", "bench_startup", "bench_estimate_e2e", "bench_live"]
+#: every benchmark (``make bench``); each takes ``--quick`` (a smoke run) and ``--json PATH``
+BENCHES = ["bench_estimate", "bench_stream", "bench_shooting", "bench_startup", "bench_estimate_e2e", "bench_live",
+           "bench_uncertainty", "bench_simulate", "bench_study"]
 
 
 def run_bench(name: str, quick: bool, tmp: Path, extra=()) -> dict | None:
@@ -35,13 +37,33 @@ def run_bench(name: str, quick: bool, tmp: Path, extra=()) -> dict | None:
     return json.loads(out.read_text())
 
 
+def machine(res: dict) -> dict:
+    """The machine as the first pinned benchmark saw it, or as seen here (simulate and study
+    report it only in brief); the versions without importing them (no thread settings)."""
+    import os
+    import platform
+    from importlib.metadata import version
+
+    some = next((r["machine"] for r in res.values() if r and "numba" in r.get("machine", {})), None)
+    if some is not None:
+        return some
+    cpu = platform.processor() or platform.machine()
+    try:
+        cpu = next(ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
+                   if ln.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    return dict(cpu=cpu, mhz=None, cores=os.cpu_count(), platform=platform.platform(),
+                python=platform.python_version(), numpy=version("numpy"), scipy=version("scipy"),
+                numba=version("numba"), loadavg=list(os.getloadavg()) if hasattr(os, "getloadavg") else None)
+
+
 def _e(x, unit=""):
     return f"{x:.1e}{unit}"
 
 
 def write_md(res: dict, quick: bool, path: Path) -> None:
-    some = next(r for r in res.values() if r)
-    m = some["machine"]
+    m = machine(res)
     L = ["# Benchmark results", "",
          f"Latest run: {datetime.now(UTC).strftime('%Y-%m-%d %H:%M UTC')}"
          f"{' (--quick: small sizes, indicative only)' if quick else ''}, `python benchmarks/run_all.py`.", "",
@@ -105,6 +127,30 @@ def write_md(res: dict, quick: bool, path: Path) -> None:
                  f"| median **{w['median']:.0f} µs**, p99 {w['p99']:.0f} µs; {lv['received']}/{lv['sent']} received, "
                  f"{lv['lost']} lost | ≤ 200 µs, p99 ≤ 2 ms, none lost | {lv['baseline_us'] / 1e3:.1f} ms per sample "
                  f"| {lv['ratio_median']:,.0f}× |")
+    un = res.get("bench_uncertainty")
+    if un:
+        L.append(f"| `estimate_uncertainty` (σ by linearisation), per sample | **{un['uncertainty_us']:.1f} µs** "
+                 f"({un['ratio']:.2f}× the plain estimate's {un['plain_us']:.1f} µs) | ≤ 3× the plain estimate "
+                 f"| {un['baseline_ms']:.1f} ms (central differences of the reference) "
+                 f"| {un['speedup_vs_baseline']:,.0f}× |")
+    sm = res.get("bench_simulate")
+    if sm:
+        st_ = sm["settings"]
+        base = (f"{sm['baseline_ms']:.0f} ms per sample ({sm['baseline_converged']}/{sm['baseline_samples']} "
+                "converged)") if sm.get("baseline_ms") else "–"
+        ratio = f"{sm['ratio']:,.0f}×" if sm.get("ratio") else "–"
+        L.append(f"| twin: the paper's probing set ({sm['runs']} runs, {st_['duration_s']:g} s each at "
+                 f"{st_['sample_rate']:g} Hz, {st_['workers']} process) | **{sm['elapsed_s']:.1f} s** "
+                 f"({sm['ms_per_continuum_sample']:.2f} ms per continuum sample) | ≤ {sm['target_s']:g} s "
+                 f"| {base} | {ratio} |")
+    sy = res.get("bench_study")
+    if sy:
+        runs = {str(k): v for k, v in sy["runs"].items()}  # JSON keys are text
+        r1, r2 = runs["1"], runs["2"]
+        L.append(f"| `palpate study`, {sy['settings']['phantoms']} phantoms, 1 and 2 workers | "
+                 f"{r1['study_elapsed_s']:.0f} s and **{r2['study_elapsed_s']:.0f} s** "
+                 f"({r1['cpu_s_per_phantom']:.1f} core-s per phantom; rows equal: {sy['rows_equal']}) "
+                 f"| speed-up with 2 workers | – | {sy['speedup']:.2f}× |")
     L += [""]
     if e:
         L += ["Accuracy (max over the accuracy samples, against the tight reference): "

@@ -1,0 +1,35 @@
+"""Every benchmark runs (``--quick``, a smoke run) and ``run_all.py`` turns its JSON into a
+row of results.md. This checks that they run, not how fast: nothing here is timed."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parents[2] / "benchmarks"
+sys.path.insert(0, str(BENCH))
+from run_all import BENCHES  # noqa: E402
+
+#: the words of each benchmark's row in results.md
+ROW = {"bench_estimate": "batch forward estimation", "bench_stream": "streaming `Estimator.update`",
+       "bench_shooting": "shooting `solve`, warm start", "bench_startup": "kernel compile (no numba cache)",
+       "bench_estimate_e2e": "`palpate estimate` end to end", "bench_live": "live, 1 kHz over loopback",
+       "bench_uncertainty": "`estimate_uncertainty`", "bench_simulate": "twin: the paper's probing set",
+       "bench_study": "`palpate study`"}
+
+
+def test_every_benchmark_is_in_run_all():
+    scripts = {p.stem for p in BENCH.glob("bench_*.py")}
+    assert scripts == set(BENCHES) == set(ROW)
+
+
+@pytest.mark.parametrize("name", BENCHES)
+def test_quick_run_writes_its_row(name, tmp_path):
+    md = tmp_path / "results.md"
+    out = subprocess.run([sys.executable, str(BENCH / "run_all.py"), "--quick", "--only", name, "-o", str(md)],
+                         capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    text = md.read_text()
+    assert "(--quick: small sizes, indicative only)" in text and "Failed or skipped" not in text
+    assert ROW[name] in text, text
