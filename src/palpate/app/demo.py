@@ -22,6 +22,7 @@ from typing import Any
 
 from ..io.atomic import write_atomic
 from ..io.errors import OutputDirectoryError
+from .cli.argtypes import add_reality_option, int_at_least, positive_float
 
 __all__ = ["NAME", "HELP", "configure", "run", "run_demo", "TARGETS", "PAPER_PRESET"]
 
@@ -84,7 +85,8 @@ def _verdict(h: dict[str, Any]) -> dict[str, bool | None]:
 
 def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: int = 0,
              passes: int = 3, repeats: int = 3, progress: bool = True,
-             workers: int | None = None, reality=None) -> int:
+             workers: int | None = None, sample_rate: float | None = None, figures: bool = True,
+             reality=None) -> int:
     """Run the demo; return the exit code (0 when everything was written).
 
     Parameters
@@ -95,8 +97,12 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
     passes : lateral passes of each scenario (for the 2D maps)
     repeats : runs per scenario and pass
     progress : progress bars on stderr
-    workers : processes for the simulation (None: every core; 1: all in this process).
-        The numbers do not depend on it.
+    workers : processes for the simulation (None: every core;
+        1: all in this process). The numbers do not depend on it.
+    sample_rate : the twin's sampling rate [Hz] (None: the phantom's, 50 Hz); with a
+        lower one, fewer passes and repeats and no figures the demo is a smoke run of a
+        few seconds, not the paper's statistics
+    figures : draw the figures (most of the imaging's time)
     reality : the twin's ``[reality]`` (``"none"``, ``"tmtdyn"``, a TOML file; default the
         phantom's, none): the estimator is given the nominal robot (docs/simulator.md §7)
     """
@@ -115,7 +121,13 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
                                    "to replace a previous demo's files")
     out.mkdir(parents=True, exist_ok=True)
     exp_dir = out / "experiment"
-    exp = simulate_experiment(exp_dir, passes=passes, repeats=repeats, seed=seed,
+    phantom = None
+    if sample_rate is not None:
+        from ..sim.phantom import load_phantom
+
+        phantom = load_phantom()
+        phantom = phantom.model_copy(update={"setup": phantom.setup.model_copy(update={"sample_rate": sample_rate})})
+    exp = simulate_experiment(exp_dir, passes=passes, repeats=repeats, seed=seed, phantom=phantom,
                               progress=progress, force=True, workers=workers, reality=reality)
     t_sim = time.perf_counter() - t0
     manifest = exp_dir / "manifest.json"
@@ -127,12 +139,12 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
     est, warns = estimate_experiment(Experiment(man, manifest, tuple(r.record for r in exp.runs), ()),
                                      s_default.estimation)
     img = image_estimated(list(est), man, manifest, out, s_default, progress=progress,
-                          warnings=list(warns),
+                          warnings=list(warns), figures=figures,
                           links=[("the same estimates imaged with the preset paper "
                                   "(docs/model.md §9)", "paper/index.html")])
     m = img.summary()
     mp = image_estimated(list(est), man, manifest, out / "paper", s_paper, progress=False,
-                         warnings=list(warns),
+                         warnings=list(warns), figures=figures,
                          links=[("the main report (defaults, docs/model.md §9.1)",
                                  "../index.html")]).summary()
     head, head_p = _headline(m), _headline(mp)
@@ -153,7 +165,8 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
         "paper_figures": PAPER_FIG9,
         "continuum_only": m.get("continuum_only"),
         "experiment": {"runs": len(exp.files), "seed": seed, "passes": passes,
-                       "repeats": repeats, "invalid_samples": exp.summary.get("invalid_samples")
+                       "repeats": repeats, "sample_rate_hz": sample_rate, "figures": figures,
+                       "invalid_samples": exp.summary.get("invalid_samples")
                        if isinstance(exp.summary, dict) else None},
         "report": str(out / "index.html"),
         "warnings": list(img.warnings),
@@ -220,11 +233,24 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--out", default="demo-output", metavar="DIR",
                    help="output directory (default %(default)s)")
     p.add_argument("--force", action="store_true", help="replace an existing output directory")
-    from .cli.argtypes import add_reality_option
-
+    p.add_argument("--passes", type=int_at_least(1), default=3, metavar="N",
+                   help="lateral passes of each scenario, for the 2D maps (default %(default)s)")
+    p.add_argument("--repeats", type=int_at_least(1), default=3, metavar="N",
+                   help="runs per scenario and pass (default %(default)s; 1 with --passes 1 is a "
+                   "quick look, not the paper's statistics)")
+    p.add_argument("--seed", type=int_at_least(0), default=0, metavar="S",
+                   help="seed of the twin (default %(default)s)")
+    p.add_argument("--workers", type=int_at_least(1), default=None, metavar="N",
+                   help="processes (default: every core); the numbers do not depend on it")
+    p.add_argument("--sample-rate", type=positive_float, default=None, metavar="HZ",
+                   help="the twin's sampling rate (default: the phantom's, 50 Hz)")
+    p.add_argument("--no-figures", action="store_true", help="tables, summary and reports without figures")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
     add_reality_option(p)
 
 
 def run(args: argparse.Namespace) -> int:
-    rc = run_demo(Path(args.out), force=args.force, reality=args.reality)
+    rc = run_demo(Path(args.out), force=args.force, seed=args.seed, passes=args.passes, repeats=args.repeats,
+                  progress=not args.no_progress, workers=args.workers, sample_rate=args.sample_rate,
+                  figures=not args.no_figures, reality=args.reality)
     return rc if isinstance(rc, int) and not isinstance(rc, bool) else 0
