@@ -12,6 +12,7 @@ LIVE_SECONDS ?= 10
 # the public TMTDyn recordings (docs/validation.md); override: make validate-real TMTDYN=/path
 TMTDYN ?= ../shared/data/tmtdyn
 VALIDATION_OUT ?= validation-output
+CALIBRATION_OUT ?= calibration-output
 TMTDYN_INSTANTS := 8.7 15.15 21.7 26.2 31.1 35.1 39.2 44.6 50.9
 
 .PHONY: install demo live-demo test lint bench clean-cache help validate-real calibrate-real
@@ -22,7 +23,7 @@ help:
 	@echo "make test   - run the whole test suite"
 	@echo "make bench  - run the benchmarks and write benchmarks/results.md"
 	@echo "make validate-real  - validate the shipped tmtdyn-stiff-flop config on the TMTDyn recordings ($(TMTDYN))"
-	@echo "make calibrate-real - re-fit that config from the recordings"
+	@echo "make calibrate-real - re-fit that config from the recordings into $(CALIBRATION_OUT)/ (never the package)"
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -70,13 +71,21 @@ _tmtdyn_check:
 	  echo "make: the TMTDyn recordings are not in $(TMTDYN) (expected Load1.csv and NoLoad.csv);"; \
 	  echo "      pass their folder: make $(MAKECMDGOALS) TMTDYN=/path/to/tmtdyn"; exit 1; }
 
+# NoLoad is a remount of the rig (its tip tracker sensor was mounted differently): its own
+# registration, chosen by name; Load1 is scored against the rig's registration.
 validate-real: $(STAMP) _tmtdyn_check
-	$(BIN)/palpate validate $(TMTDYN)/NoLoad.csv --robot tmtdyn-stiff-flop --at $(TMTDYN_INSTANTS) -o $(VALIDATION_OUT)/NoLoad-instants --force
-	$(BIN)/palpate validate $(TMTDYN)/NoLoad.csv --robot tmtdyn-stiff-flop -o $(VALIDATION_OUT)/NoLoad --force
+	$(BIN)/palpate validate $(TMTDYN)/NoLoad.csv --robot tmtdyn-stiff-flop --registration NoLoad --at $(TMTDYN_INSTANTS) \
+	  --target-position-mm 2.0 -o $(VALIDATION_OUT)/NoLoad-instants --force
+	$(BIN)/palpate validate $(TMTDYN)/NoLoad.csv --robot tmtdyn-stiff-flop --registration NoLoad -o $(VALIDATION_OUT)/NoLoad --force
 	$(BIN)/palpate validate $(TMTDYN)/Load1.csv --robot tmtdyn-stiff-flop -o $(VALIDATION_OUT)/Load1 --force
 
+# writes $(CALIBRATION_OUT)/tmtdyn-stiff-flop.toml (compare with the shipped configs/tmtdyn-stiff-flop.toml)
+# and the held-out split's figures; never into the package
 calibrate-real: $(STAMP) _tmtdyn_check
-	$(BIN)/palpate calibrate $(TMTDYN)/Load1.csv $(TMTDYN)/NoLoad.csv --robot tmtdyn-authors \
-	  --fit-also moment_scale -o src/palpate/configs/tmtdyn-stiff-flop.toml --force \
+	@mkdir -p $(CALIBRATION_OUT)
+	$(BIN)/palpate calibrate $(TMTDYN)/Load1.csv $(TMTDYN)/NoLoad.csv --robot tmtdyn-authors --remount NoLoad \
+	  --fit-also moment_scale base_gain --noise-rest 5.5 --cross-validate \
+	  -o $(CALIBRATION_OUT)/tmtdyn-stiff-flop.toml --force \
 	  --note "Real STIFF-FLOP module of the public TMTDyn recordings (docs/validation.md)." \
 	  --note "Recordings from the TMTDyn repository: This product includes software developed by the S.M.Hadi Sadati."
+	$(BIN)/python scripts/tmtdyn_heldout.py $(TMTDYN) --out $(CALIBRATION_OUT)/heldout.json

@@ -42,4 +42,4 @@ def test_robot_toml_round_trip():
     assert "# fitted: youngs_modulus" in text
     r2 = robot_from_dict(tomllib.loads(text))
     assert r2 == r
-    np.testing.assert_array_equal(r2.tracker.for_run("NoLoad").offset, r.tracker.for_run("NoLoad").offset)
+    np.testing.assert_array_equal(r2.tracker.registration("NoLoad").offset, r.tracker.registration("NoLoad").offset)

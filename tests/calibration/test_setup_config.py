@@ -83,11 +83,55 @@ def test_tracker_registration():
     R = rotation_from_vector([0.1, -0.2, 0.3])
     r = _with(tracker={"rotation": R.tolist(), "offset": [0.01, 0.02, 0.03],
                        "recordings": {"B": {"offset": [1.0, 0.0, 0.0]}}})
-    x, f = tracked_tip(r.tracker.for_run("A"), np.array([[0.0, 0.0, 1.0]]), np.array([[1.0, 0, 0, 0]]))
+    x, f = tracked_tip(r.tracker.registration(), np.array([[0.0, 0.0, 1.0]]), np.array([[1.0, 0, 0, 0]]))
     np.testing.assert_allclose(x[0], R @ [0, 0, 1] + [0.01, 0.02, 0.03])
     np.testing.assert_allclose(f[0], R)
-    xb, _ = tracked_tip(r.tracker.for_run("B"), np.array([[0.0, 0.0, 1.0]]))
+    xb, _ = tracked_tip(r.tracker.registration("B"), np.array([[0.0, 0.0, 1.0]]))
     np.testing.assert_allclose(xb[0], [1.0, 0.0, 1.0])
+
+
+def test_remount_is_chosen_by_name_only():
+    # a recording called B is still scored against the rig's registration unless B is asked for
+    from palpate.calibration.setup import registration_of
+
+    r = _with(tracker={"offset": [0.01, 0.0, 0.0], "recordings": {"B": {"offset": [1.0, 0.0, 0.0]}}})
+    assert registration_of(r).offset == (0.01, 0.0, 0.0)
+    assert registration_of(r, "B").offset == (1.0, 0.0, 0.0)
+    with pytest.raises(KeyError, match=r"no tracker registration \[tracker.recordings.C\]; the config has: B"):
+        registration_of(r, "C")
+
+
+def test_uncalibrated_tracker_refuses():
+    from palpate.calibration.setup import registration_of
+    from palpate.config import UncalibratedTrackerError
+
+    with pytest.raises(UncalibratedTrackerError, match="no \\[tracker\\] table"):
+        registration_of(_with())
+    r = _with(tracker={"calibrated": False, "recordings": {"B": {"offset": [1.0, 0.0, 0.0]}}})
+    with pytest.raises(UncalibratedTrackerError, match="never calibrated"):
+        registration_of(r)
+    assert registration_of(r, "B").offset == (1.0, 0.0, 0.0)  # the remount itself is registered
+
+
+def test_force_gain_and_tip_cap():
+    from palpate.calibration.setup import tip_cap_weight
+
+    K = [[1.1, 0.0, 0.0], [0.0, 0.9, 0.0], [0.2, 0.3, 0.5]]
+    r = _with(mount={"force_gain": K, "tip_mass_beyond": 0.004, "tip_com": [0.0, 0.0, 0.003]})
+    w = base_reading(r, np.array([[1.0, 2.0, 3.0, 0.0, 0.0, 0.0]]))[0]
+    np.testing.assert_allclose(w[:3], np.asarray(K) @ [1.0, 2.0, 3.0])
+    # tip frame tilted 90 deg about x: gravity (0, 0, 9.81) is -y in the tip frame's axes
+    Rx = rotation_from_vector([np.pi / 2, 0, 0])
+    cap = tip_cap_weight(r, Rx[None])[0]
+    np.testing.assert_allclose(cap[:3], [0.0, 0.004 * 9.81, 0.0], atol=1e-12)
+    np.testing.assert_allclose(cap[3:], np.cross([0, 0, 0.003], cap[:3]), atol=1e-15)
+    # the reading has the cap's weight removed, so a free-air reading of it alone is zero
+    raw = cap[None]
+    np.testing.assert_allclose(tip_reading(r, raw, Rx[None]), 0.0, atol=1e-15)
+    with pytest.raises(ValueError, match="needs the tip frame"):
+        tip_reading(r, raw)
+    with pytest.raises(ConfigError, match=r"\[mount.force_gain\].*invertible"):
+        _with(mount={"force_gain": [[1, 0, 0], [0, 1, 0], [0, 0, 0]]})
 
 
 @pytest.mark.parametrize("v", [[0.1, 3.13, 0.2], [0, np.pi, 0], [0.3, -0.2, 0.1], [1e-13, 0, 0], [0.01, -3.1, 0.03]])

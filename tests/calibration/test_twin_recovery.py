@@ -118,7 +118,7 @@ def test_mount_and_tip_sensor_rotation(outcome):
 
 
 def test_tracker_registration(outcome):
-    reg = outcome.robot.tracker.for_run("twin")
+    reg = outcome.robot.tracker.registration()  # the rig's: the file name plays no part
     ang = np.degrees(Rotation.from_matrix(np.asarray(reg.rotation).T @ rotation_from_vector(TRUE_TRK_ROT))
                      .magnitude())
     assert ang < 0.3
@@ -151,6 +151,6 @@ def test_near_singular_direction_is_named():
     rec = replace(rec, base=None, tip=None)
     robot = apply_values(_truth(), ["base_length"], [0.005])
     blocks = blocks_for([rec], shooting_samples=6)
-    res = calibrate(robot, [rec], ["base_length", "tracker_oz@twin"], blocks=blocks, max_evaluations=5)
+    res = calibrate(robot, [rec], ["base_length", "tracker_oz"], blocks=blocks, max_evaluations=5)
     assert len(res.singular) == 1
-    assert "base_length" in res.singular[0] and "tracker_oz@twin" in res.singular[0]
+    assert "base_length" in res.singular[0] and "tracker_oz" in res.singular[0]

@@ -6,7 +6,7 @@ import argparse
 import json
 import time
 
-from .cli.argtypes import int_at_least
+from .cli.argtypes import finite_float, int_at_least
 
 NAME = "calibrate"
 HELP = "fit a rig's set-up (mount, channels, offsets, E, tracker) from recordings; write a robot TOML"
@@ -40,6 +40,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="keep the starting config's channel map and layout angle")
     parser.add_argument("--max-evaluations", type=int_at_least(1), default=60, metavar="N",
                         help="least-squares iterations per stage (default 60)")
+    parser.add_argument("--noise-rest", type=finite_float, metavar="SECONDS",
+                        help="write a [noise] table measured on the rest segment t < SECONDS of the first "
+                             "recording with base F/T (pressures off, nothing touching)")
+    parser.add_argument("--cross-validate", action="store_true",
+                        help="then re-fit leaving one push out at a time (the recording with a tip F/T sensor), "
+                             "report the held-out figures and write their tip-force covariance as the [noise] "
+                             "model-error term (needs --noise-rest or a starting [noise]); slow: one fit per push")
     parser.add_argument("--note", action="append", default=[], metavar="TEXT",
                         help="a line for the written file's header (e.g. the data's acknowledgement)")
     parser.add_argument("--json", action="store_true", help="print the fit summary as JSON")
@@ -114,7 +121,21 @@ def _run(args: argparse.Namespace) -> int:
         "residual RMS: " + "; ".join(f"{k} {v:.4g}" for k, v in fit.rms.items()) + "\n"
         + ("near-singular directions: " + "; ".join(fit.singular) if fit.singular
            else "no near-singular directions"))
-    text = robot_toml(fit.robot, header, fitted)
+    final = fit.robot
+    if args.noise_rest is not None:
+        from ..calibration.coverage import rest_noise
+
+        rec = next((r for r in recs if r.base is not None), None)
+        if rec is None:
+            raise UserError("--noise-rest: no recording has base F/T columns (base_fx … base_mz)")
+        final = final.model_copy(update={"noise": rest_noise(final, rec, args.noise_rest)})
+        header += (f"\n[noise]: white noise measured on {rec.path.name}, t < {args.noise_rest:g} s "
+                   f"({int((rec.t < args.noise_rest).sum())} samples at rest)")
+    cv_summary = None
+    if args.cross_validate:
+        final, cv_summary, cv_text = _cross_validate(final, robot, recs, remounts, extra, args, console)
+        header += "\n" + cv_text
+    text = robot_toml(final, header, fitted)
     robot_from_dict(__import__("tomllib").loads(text), str(out))  # what we write must load
     with atomic_output(out, force=args.force, newline=None) as f:
         f.write(text)
@@ -122,7 +143,8 @@ def _run(args: argparse.Namespace) -> int:
                "remounts": remounts,
                "condition": 1 / max(float(fit.singular_values[-1]), 1e-300),
                "parameters": {n: {"value": v, "stderr": s, "unit": u} for n, (v, s, u) in fitted.items()},
-               "rms": fit.rms, "singular": fit.singular, "notes": res.notes, "success": fit.success}
+               "rms": fit.rms, "singular": fit.singular, "notes": res.notes, "success": fit.success,
+               "cross_validation": cv_summary}
     if args.json:
         print(json.dumps(summary))
     else:
@@ -136,3 +158,48 @@ def _run(args: argparse.Namespace) -> int:
                 console.print(f"  {s}")
         console.print(f"wrote [bold]{out}[/] in {time.time() - t0:.0f} s")
     return 0
+
+
+def _cross_validate(final, start, recs, remounts, extra, args, console):
+    """Leave one push out (calibration/crossval.py); the config with the model-error term,
+    a JSON-able summary and the header lines."""
+    import numpy as np
+
+    from ..calibration.crossval import leave_one_push_out, pooled, push_windows
+    from .cli.errors import UserError
+
+    if final.noise is None:
+        raise UserError("--cross-validate writes the [noise] model-error term: give --noise-rest SECONDS or a "
+                        "starting config with a [noise] table")
+    rec = next((r for r in recs if r.tip is not None and r.base is not None), None)
+    if rec is None:
+        raise UserError("--cross-validate: no recording has both base and tip F/T columns (no pushes to leave out)")
+    windows = push_windows(final, rec, registration=remounts.get(rec.name))
+    with console.status("cross-validating …") as status:
+        def progress(k, n):
+            status.update(f"cross-validating: fold {k + 1} of {n} (push {k + 1} left out)")
+        cv = leave_one_push_out(start, recs, rec.name, remounts=remounts, extra=extra, windows=windows,
+                                progress=progress, search_pairs=not args.no_pair_search,
+                                max_evaluations=args.max_evaluations)
+    lines = []
+    for k, f in enumerate(cv.folds):
+        m = f.metrics
+        lines.append(f"fold {k + 1} (push at {rec.t[f.window[0]]:.1f}-{rec.t[f.window[-1]]:.1f} s held out): "
+                     f"tip force pushed {m['tip_force_error_N']['mean']:.4f} N ({m['tip_force_error_pct']['mean']:.1f} "
+                     f"% of its {m['tip_force_peak_N']:.2f} N peak), tip position pushed "
+                     f"{m['tip_position_error_mm_loaded']['mean']:.2f} mm; fit {f.seconds:.0f} s")
+    force = pooled(cv.folds, "tip_force_error_N")
+    pos = pooled(cv.folds, "tip_position_error_mm_loaded")
+    lines.append(f"leave one push out, pooled over {len(cv.folds)} pushes: tip force pushed {force:.4f} N, "
+                 f"tip position pushed {pos:.2f} mm")
+    sd = np.sqrt(np.diag(cv.model_tip_force_cov))
+    lines.append(f"[noise] model_tip_force_cov: covariance of the held-out tip-force residuals (base frame), "
+                 f"sigma {np.round(sd, 4).tolist()} N")
+    for line in lines:
+        console.print(f"• {line}")
+    noise = final.noise.model_copy(update={"model_tip_force_cov": tuple(map(tuple, cv.model_tip_force_cov.tolist()))})
+    summary = {"pooled_force_pushed_N": force, "pooled_position_pushed_mm": pos,
+               "model_tip_force_cov": cv.model_tip_force_cov.tolist(),
+               "folds": [{"window_s": [float(rec.t[f.window[0]]), float(rec.t[f.window[-1]])],
+                          "metrics": f.metrics, "seconds": f.seconds} for f in cv.folds]}
+    return final.model_copy(update={"noise": noise}), summary, "\n".join(lines)

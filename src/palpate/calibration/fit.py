@@ -59,6 +59,11 @@ class Block:
     use_orientation: bool = False
     use_base: bool = False
     registration: str | None = None  # the rig's tracker registration, or a remount's name
+    use_base_force: bool = True  # shooting: compare the base force too, not only the moments
+    #: forward: compare the tip force only on these samples (bool over ``index``; None = all)
+    tip_force_mask: np.ndarray | None = None
+    #: the samples of the recording this block may draw on (cross-validation), None = all
+    allowed: np.ndarray | None = None
 
     @property
     def name(self) -> str:
@@ -86,7 +91,8 @@ def blocks_for(recordings: Sequence[Recording], *, shooting_samples: int = 40, f
         if rec.base is not None and (rec.tip is not None or has_trk):
             sel = idx[np.linspace(0, len(idx) - 1, min(forward_samples, len(idx))).astype(int)]
             out.append(Block("forward", rec, np.unique(sel), use_tip_force=rec.tip is not None, use_tracker=has_trk,
-                             use_orientation=has_trk and rec.tracker_quat is not None, registration=reg))
+                             use_orientation=has_trk and rec.tracker_quat is not None, registration=reg,
+                             allowed=idx))
         if has_trk:
             ok = idx
             if free is not None and rec.name in free:
@@ -148,7 +154,10 @@ def block_residuals(robot: RobotConfig, block: Block, out: dict, w: Weights) -> 
     reg = registration_of(robot, block.registration) if block.use_tracker else None
     if block.use_tip_force and block.kind == "forward":
         meas = tip_reading(robot, rec.tip[i], reference_frame(robot, block, out))
-        cols.append((out["tip_reading"][:, :3] - meas[:, :3]) / w.force)
+        r_f = (out["tip_reading"][:, :3] - meas[:, :3]) / w.force
+        if block.tip_force_mask is not None:
+            r_f = np.where(block.tip_force_mask[:, None], r_f, 0.0)
+        cols.append(r_f)
     if block.use_tracker:
         x, frame = tracked_tip(reg, rec.tracker_tip[i], rec.tracker_quat[i] if block.use_orientation else None)
         cols.append((model_tracker_point(robot, reg, out["contact"], out["frame"]) - x) / w.position)
@@ -157,7 +166,8 @@ def block_residuals(robot: RobotConfig, block: Block, out: dict, w: Weights) -> 
             cols.append(np.degrees(log_rotation(D)) / w.angle)
     if block.use_base and block.kind == "shooting":
         meas = base_reading(robot, rec.base[i])
-        cols.append((out["base"][:, :3] - meas[:, :3]) / w.force)
+        if block.use_base_force:
+            cols.append((out["base"][:, :3] - meas[:, :3]) / w.force)
         cols.append((out["base"][:, 3:] - meas[:, 3:]) / w.moment)
     r = np.concatenate(cols, axis=1)
     bad = ~out["ok"] | ~np.all(np.isfinite(r), axis=1)
@@ -210,7 +220,8 @@ class FitResult:
 def calibrate(robot: RobotConfig, recordings: Sequence[Recording], names: Sequence[str], *,
               blocks: Sequence[Block] | None = None, weights: Weights | None = None, loss: str = "soft_l1",
               max_evaluations: int = 60, progress: Callable[[int, float], None] | None = None,
-              singular_ratio: float = 1e-4, ftol: float = 1e-3) -> FitResult:
+              singular_ratio: float = 1e-4, ftol: float = 1e-3,
+              fixed: tuple[Sequence[str], np.ndarray] | None = None) -> FitResult:
     """Fit the parameters ``names`` (see :mod:`palpate.calibration.params`) to recordings.
 
     Parameters
@@ -219,6 +230,9 @@ def calibrate(robot: RobotConfig, recordings: Sequence[Recording], names: Sequen
     recordings : the data; blocks : residual blocks (default :func:`blocks_for`)
     names : parameters to fit; loss : ``least_squares`` loss (``soft_l1``, ``huber``, ``linear``)
     progress : called as ``progress(evaluation, cost)`` after each model evaluation
+    fixed : (names, covariance) of parameters fitted before and held at their values here
+        (the tip sensor's model): their uncertainty is propagated into the standard errors,
+        ``cov += G cov_fixed G^T`` with ``G = -(J^T J)^-1 J^T J_fixed`` (a two-step estimator)
 
     Raises
     ------
@@ -294,6 +308,9 @@ def calibrate(robot: RobotConfig, recordings: Sequence[Recording], names: Sequen
     U, sv, Vt = np.linalg.svd(J, full_matrices=False)
     with np.errstate(divide="ignore"):
         cov = (Vt.T / np.where(sv > sv[0] * 1e-12, sv**2, np.inf)) @ Vt * s2
+    if fixed is not None and len(fixed[0]):
+        cov = cov + _propagated(fun, sol, names, x0, scale, robot, fixed, loss, Vt, sv, build_fixed=(
+            lambda xx, fn, fv: apply_values(build(xx), list(fn), fv)), blocks=blocks, weights=weights)
     stderr = np.sqrt(np.clip(np.diag(cov), 0, None)) * scale
     singular = []
     for k, s in enumerate(sv):
@@ -308,6 +325,43 @@ def calibrate(robot: RobotConfig, recordings: Sequence[Recording], names: Sequen
 
     return FitResult(rob, names, x, stderr, float(sol.cost), len(r), summary_rms(rob, blocks, weights, cache=None),
                      singular, sv / sv[0], bool(sol.success), str(sol.message), count[0])
+
+
+def _propagated(fun, sol, names, x0, scale, robot, fixed, loss, Vt, sv, *, build_fixed, blocks, weights):
+    """Covariance (k, k) [scaled units] that the fixed parameters' uncertainty adds to the fit's."""
+    fnames, fcov = list(fixed[0]), np.asarray(fixed[1], dtype=float)
+    x = x0 + sol.x * scale
+    fvals = values_of(robot, fnames)
+    specs = [param(n) for n in fnames]
+    if any(p.kind != "cheap" for p in specs):
+        raise CalibrationError("fixed parameters must change only how a measurement is compared (kind 'cheap')")
+
+    rob0 = build_fixed(x, fnames, fvals)
+    outs = [model_outputs(rob0, b) for b in blocks]  # the fixed parameters are measurement-side only
+
+    def raw(fv):
+        rob = build_fixed(x, fnames, fv)
+        return np.concatenate([block_residuals(rob, b, o, weights).ravel() for b, o in zip(blocks, outs, strict=True)])
+
+    r0 = raw(fvals)
+    Jf = np.empty((len(r0), len(fnames)))
+    for k, p in enumerate(specs):
+        h = 1e-3 * p.scale
+        fv = fvals.copy()
+        fv[k] += h
+        Jf[:, k] = (raw(fv) - r0) / h
+    if loss != "linear":  # the rows of least_squares' Jacobian carry the robust loss's weights
+        z = r0**2
+        if loss == "soft_l1":
+            w = (1 + z) ** -0.5 + 2 * (-0.5 * (1 + z) ** -1.5) * z
+        elif loss == "huber":
+            w = np.where(z <= 1, 1.0, 0.0)
+        else:
+            w = np.ones_like(z)
+        Jf = Jf * np.sqrt(np.clip(w, 1e-15, None))[:, None]
+    inv = (Vt.T / np.where(sv > sv[0] * 1e-12, sv**2, np.inf)) @ Vt  # (J^T J)^-1
+    G = -inv @ (sol.jac.T @ Jf)
+    return G @ fcov @ G.T
 
 
 def _needs(name: str) -> str:
@@ -337,9 +391,12 @@ def summary_rms(robot: RobotConfig, blocks: Sequence[Block], weights: Weights, c
             if b.use_orientation:
                 parts.append(("tracker_angle_deg", 3, weights.angle))
         if b.use_base and b.kind == "shooting":
-            parts += [("base_force_N", 3, weights.force), ("base_moment_Nm", 3, weights.moment)]
+            if b.use_base_force:
+                parts.append(("base_force_N", 3, weights.force))
+            parts.append(("base_moment_Nm", 3, weights.moment))
         for name, k, s in parts:
-            acc.setdefault(f"{b.kind}.{name}", []).append(r[ok, col:col + k] * s)
+            use = ok if name != "tip_force_N" or b.tip_force_mask is None else ok & b.tip_force_mask
+            acc.setdefault(f"{b.kind}.{name}", []).append(r[use, col:col + k] * s)
             col += k
         acc.setdefault(f"{b.kind}.failed", []).append(np.array([[np.count_nonzero(~ok)]], float))
     out = {}

@@ -56,6 +56,7 @@ def _catalogue() -> dict[str, Param]:
         *[Param(f"base_bias_{b}", "N" if b[0] == "f" else "N·m", 0.01 if b[0] == "f" else 3e-4, "input",
                 f"bias.base {b} beyond the model's free-hanging reading") for b in _BIAS],
         *[Param(f"tip_r{a}", "deg", 1.0, "cheap", f"mount.tip_rotation, rotation vector {a}") for a in _AX],
+        Param("tip_cap_mass", "kg", 1e-3, "cheap", "mount.tip_mass_beyond, the cap beyond the tip sensor", 0.0, 1.0),
         *[Param(f"tip_bias_{b}", "N" if b[0] == "f" else "N·m", 0.01 if b[0] == "f" else 3e-4, "cheap",
                 f"bias.tip {b}") for b in _BIAS],
     ]
@@ -161,6 +162,8 @@ def _get(d: dict, robot: RobotConfig, n: str) -> float:
         return 0.0  # beyond the model's free-hanging reading, which the fit adds itself
     if n.startswith("tip_bias_"):
         return float(d["bias"]["tip"][_BIAS.index(n[len("tip_bias_"):])])
+    if n == "tip_cap_mass":
+        return float(d["mount"]["tip_mass_beyond"])
     raise KeyError(n)
 
 
@@ -177,6 +180,7 @@ def apply_values(robot: RobotConfig, names: list[str], values, base_rest: np.nda
     vals = dict(zip(names, (float(v) for v in values), strict=True))
     rot = {"mount_r": None, "tip_r": None}
     bias_delta = np.zeros(6)
+    tvecs: dict = {}
     for n, v in vals.items():
         base, _, rec = n.partition("@")
         if base in _TRACKER:
@@ -190,9 +194,13 @@ def apply_values(robot: RobotConfig, names: list[str], values, base_rest: np.nda
                 reg[field] = list(np.asarray(getattr(cur, field)).tolist()) if cur is not None else (
                     np.eye(3).tolist() if key in "rq" else [0.0, 0.0, 0.0])
             if key in "rq":
-                vec = vector_from_rotation(reg[field])
-                vec[ax] = math.radians(v)
-                reg[field] = rotation_from_vector(vec).tolist()
+                # the whole rotation vector is set before one conversion: near a half turn the
+                # vector of a matrix can come back as another equivalent one, and components
+                # set one by one across conversions would mix the two
+                slot = (rec, field)
+                if slot not in tvecs:
+                    tvecs[slot] = (reg, vector_from_rotation(reg[field]))
+                tvecs[slot][1][ax] = math.radians(v)
             else:
                 vec = list(reg[field])
                 vec[ax] = v
@@ -233,12 +241,16 @@ def apply_values(robot: RobotConfig, names: list[str], values, base_rest: np.nda
             d["mount"]["force_gain"] = k
         elif n.startswith("base_bias_"):
             bias_delta[_BIAS.index(n[len("base_bias_"):])] = v
+        elif n == "tip_cap_mass":
+            d["mount"]["tip_mass_beyond"] = v
         elif n.startswith("tip_bias_"):
             b = list(d["bias"]["tip"])
             b[_BIAS.index(n[len("tip_bias_"):])] = v
             d["bias"]["tip"] = b
         else:
             raise KeyError(n)
+    for (_, field), (reg, vec) in tvecs.items():
+        reg[field] = rotation_from_vector(vec).tolist()
     if rot["mount_r"] is not None:
         d["mount"]["rotation"] = rotation_from_vector(rot["mount_r"]).tolist()
     if rot["tip_r"] is not None:

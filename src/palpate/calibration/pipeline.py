@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -27,7 +27,7 @@ from ..rod import estimate, solve
 from .fit import Block, CalibrationError, FitResult, Weights, _steady, blocks_for, calibrate
 from .params import apply_values, tracker_names
 from .setup import base_reading, pair_pressures, registration_of, tip_reading, tracked_tip, vector_from_rotation
-from .tip_sensor import TipSensorFit, fit_tip_sensor
+from .tip_sensor import FORCE_PARAMS, TipSensorFit, fit_tip_sensor
 
 __all__ = ["CalibrationOutcome", "calibrate_setup", "default_parameters", "free_mask"]
 
@@ -75,12 +75,16 @@ def _initial_registration(robot: RobotConfig, rec: Recording, reg: str | None) -
     rho = s.contact[0] - robot.tip.length * s.tip_frame[0][:, 2]
     x_rest = rec.tracker_tip[rest].mean(0)
     at = "" if reg is None else f"@{reg}"
+    try:
+        R = np.asarray(registration_of(robot, reg).rotation)  # a turn set already (_initial_yaw)
+    except (KeyError, ValueError):
+        R = np.eye(3)
     names = [f"tracker_o{a}{at}" for a in "xyz"]
-    vals = list(rho - x_rest)
+    vals = list(rho - R @ x_rest)
     if rec.tracker_quat is not None:
         Q = quaternion_to_matrix(rec.tracker_quat[rest].mean(0))
         names += [f"tracker_q{a}{at}" for a in "xyz"]
-        vals += list(np.degrees(vector_from_rotation(s.tip_frame[0].T @ Q)))
+        vals += list(np.degrees(vector_from_rotation(s.tip_frame[0].T @ R @ Q)))
     return apply_values(robot, names, vals)
 
 
@@ -134,6 +138,59 @@ def _pairs_and_layout(robot: RobotConfig, blocks: Sequence[Block]):
     return r, costs, (perm, ang, k)
 
 
+def _initial_yaw(robot: RobotConfig, blocks: Sequence[Block]) -> RobotConfig:
+    """Turn each registration about z so that the tracked tip's sideways path matches the
+    model's (a 2-D Procrustes fit), then put the rest point back: a start near the right basin
+    for the tracker yaw, which the model's layout could otherwise mimic (a local minimum)."""
+    done: set = set()
+    for b in blocks:
+        if b.kind != "shooting" or b.registration in done or b.recording.base is None:
+            continue
+        done.add(b.registration)
+        rec = b.recording
+        idx = b.index[np.linspace(0, len(b.index) - 1, min(16, len(b.index))).astype(int)]
+        s = solve(robot, pair_pressures(robot, rec.pressures[idx]), np.zeros((len(idx), 6)))
+        reg = registration_of(robot, b.registration)
+        x, _ = tracked_tip(reg, rec.tracker_tip[idx])
+        ok = s.converged
+        if ok.sum() < 3:
+            continue
+        meas = x[ok, :2] - x[ok, :2].mean(0)
+        pred = s.contact[ok, :2] - s.contact[ok, :2].mean(0)
+        ang, _, _ = _procrustes_2d(meas, pred)  # turn of the tracked path onto the model's
+        at = "" if b.registration is None else f"@{b.registration}"
+        v = np.degrees(vector_from_rotation(reg.rotation))
+        robot = apply_values(robot, [f"tracker_r{a}{at}" for a in "xyz"], [v[0], v[1], v[2] + ang])
+        robot = _initial_registration(robot, rec, b.registration)
+    return robot
+
+
+def _force_on_pushes(robot: RobotConfig, blocks: Sequence[Block], remounts: dict[str, str]) -> list[Block]:
+    """With a base force gain to fit: the forward blocks take every pushed sample (corrected tip
+    force above LOADED_FORCE) besides their spread, and compare the tip force on those only.
+    Free samples carry slow pressure-dependent base-force offsets (pneumatic tubes) that are no
+    gain; a gain fitted on them misses the pushes (docs/validation.md)."""
+    from .validation import LOADED_FORCE
+
+    out = []
+    for bl in blocks:
+        rec = bl.recording
+        if bl.kind != "forward" or not bl.use_tip_force or rec.tracker_quat is None:
+            out.append(bl)
+            continue
+        loaded = ~free_mask(robot, rec, remounts.get(rec.name), LOADED_FORCE)
+        idx = np.union1d(bl.index, np.flatnonzero(loaded & _allowed(bl)))
+        out.append(replace(bl, index=idx, tip_force_mask=loaded[idx]))
+    return out
+
+
+def _allowed(bl: Block) -> np.ndarray:
+    """Samples (N,) bool a block may use: its recording's index as given to :func:`blocks_for`."""
+    m = np.zeros(len(bl.recording), bool)
+    m[bl.allowed if bl.allowed is not None else np.arange(len(bl.recording))] = True
+    return m
+
+
 def free_mask(robot: RobotConfig, rec: Recording, registration: str | None = None,
               free_force: float = 0.05) -> np.ndarray:
     """Samples (N,) bool where the tip is free: the tip sensor's reading, with its cap's weight
@@ -183,9 +240,10 @@ def calibrate_setup(robot: RobotConfig, recordings: Sequence[Recording], *, extr
         fw = [b for b in blocks if b.kind == "forward"]
         if fw:
             rec = fw[0].recording
-            e = estimate(robot, base_reading(robot, rec.base), pair_pressures(robot, rec.pressures))
+            i = fw[0].index
+            e = estimate(robot, base_reading(robot, rec.base[i]), pair_pressures(robot, rec.pressures[i]))
             if not e.ok.all() and robot.module.stiffening == 0:
-                notes.append(f"{rec.name}: the model has no stretch root on {np.count_nonzero(~e.ok)} of {len(rec)} "
+                notes.append(f"{rec.name}: the model has no stretch root on {np.count_nonzero(~e.ok)} of {len(i)} "
                              "samples with module.stiffening = 0; fitting the strain-stiffening law")
                 robot = apply_values(robot, ["stiffening"], [1.0])
                 extra = ["stiffening", *[x for x in extra if x != "stiffening"]]
@@ -196,6 +254,7 @@ def calibrate_setup(robot: RobotConfig, recordings: Sequence[Recording], *, extr
             ranked = ", ".join(f"{list(p)} {c:.3f}" for p, c in sorted(pairs_cost.items(), key=lambda kv: kv[1]))
             notes.append(f"channel map p1..p3 -> pairs {list(best[0])}, turn {best[1]:.1f} deg, moment/position "
                          f"scale {best[2]:.3f}; relative residual of each map: {ranked}")
+    robot = _initial_yaw(robot, blocks)
     a, b = default_parameters(recordings, robot, remounts)
     a = a + [x for x in extra if x not in a and not x.startswith("base_gain_")]  # free air cannot tell a gain
     b = b + [x for x in extra if x not in b]
@@ -205,6 +264,7 @@ def calibrate_setup(robot: RobotConfig, recordings: Sequence[Recording], *, extr
         return None if progress is None else (lambda k, c: progress(stage, k, c))
 
     sh = [bl for bl in blocks if bl.kind == "shooting"]
+    gain = any(x.startswith("base_gain_") for x in extra)
     if sh:
         fa = calibrate(robot, recordings, [n for n in a if not n.startswith("tip_")], blocks=sh, weights=weights,
                        progress=prog("A: free samples, shooting"), max_evaluations=max_evaluations)
@@ -229,10 +289,17 @@ def calibrate_setup(robot: RobotConfig, recordings: Sequence[Recording], *, extr
         free = {r.name: free_mask(robot, r, remounts.get(r.name)) for r in recordings
                 if r.tip is not None and r.tracker_quat is not None}
         blocks = blocks_for(recordings, free=free, **kw)
+        if gain:
+            blocks = _force_on_pushes(robot, blocks, remounts)
+            sh_b = [bl for bl in blocks if bl.kind == "shooting"]
+            blocks = [bl for bl in blocks if bl.kind != "shooting"] + [replace(bl, use_base_force=False)
+                                                                      for bl in sh_b]
+            b += [x for x in ("base_bias_fx", "base_bias_fy", "base_bias_fz") if x not in b]
     elif any(r.tip is not None and r.base is not None for r in recordings):
         b += ["tip_rx", "tip_ry", "tip_rz"]  # no tracker orientation: the rotation from the pushes
+    fixed = (FORCE_PARAMS, tip_fit.cov_force) if tip_fit is not None else None
     fb = calibrate(robot, recordings, b, blocks=blocks, weights=weights, progress=prog("B: all samples"),
-                   max_evaluations=max_evaluations)
+                   max_evaluations=max_evaluations, fixed=fixed)
     stages.append(("B: all samples", fb))
     return CalibrationOutcome(fb.robot, fb, stages, tuple(fb.robot.pressure.pairs), pairs_cost, notes,
                               tip_fit, remounts)

@@ -20,7 +20,7 @@ from ..config import RobotConfig
 from ..io.recording import Recording
 from .setup import registration_of, rotation_from_vector, tracked_tip, vector_from_rotation
 
-__all__ = ["TipSensorFit", "fit_tip_sensor"]
+__all__ = ["TipSensorFit", "fit_tip_sensor", "FORCE_PARAMS"]
 
 
 @dataclass(frozen=True)
@@ -31,7 +31,9 @@ class TipSensorFit:
     rotation (3, 3) sensor → tip frame, rotation_se_deg (3,) of its rotation vector;
     bias (6,) [N, N·m] added to the raw channels; samples : free samples used;
     rms_force_N : residual RMS of |f| after the fit; rms_force_const_N : of a constant alone;
-    angle_deg : angle of ``rotation`` from the identity.
+    angle_deg : angle of ``rotation`` from the identity; cov_force (7, 7): covariance of the
+    force part, in the units of :data:`FORCE_PARAMS` (kg, deg, deg, deg, N, N, N), which a later
+    fit that holds them fixed propagates into its own standard errors.
     """
 
     mass: float
@@ -45,6 +47,11 @@ class TipSensorFit:
     rms_force_N: float
     rms_force_const_N: float
     angle_deg: float
+    cov_force: np.ndarray
+
+
+#: calibration parameter names of the tip model's force part, in the order of ``cov_force``
+FORCE_PARAMS = ["tip_cap_mass", "tip_rx", "tip_ry", "tip_rz", "tip_bias_fx", "tip_bias_fy", "tip_bias_fz"]
 
 
 def _cov(jac: np.ndarray, resid: np.ndarray) -> np.ndarray:
@@ -112,7 +119,9 @@ def fit_tip_sensor(robot: RobotConfig, rec: Recording, free: np.ndarray, *,
         rotation_se_deg=np.degrees(se[1:4]), bias=np.r_[bf, xm[3:]], samples=len(free),
         rms_force_N=float(np.sqrt(np.mean(np.sum(resid**2, axis=1)))),
         rms_force_const_N=float(np.sqrt(np.mean(np.sum((f - f.mean(0)) ** 2, axis=1)))),
-        angle_deg=float(np.degrees(np.linalg.norm(r.x[1:4]))))
+        angle_deg=float(np.degrees(np.linalg.norm(r.x[1:4]))),
+        cov_force=np.diag(np.r_[1e-3, [np.degrees(1.0)] * 3, [1.0] * 3]) @ cov
+        @ np.diag(np.r_[1e-3, [np.degrees(1.0)] * 3, [1.0] * 3]))
     mount = robot.mount.model_copy(update={"tip_rotation": tuple(map(tuple, T.tolist())), "tip_mass_beyond": m,
                                            "tip_com": tuple(float(x) for x in xm[:3])})
     bias = robot.bias.model_copy(update={"tip": tuple(float(x) for x in out.bias)})
