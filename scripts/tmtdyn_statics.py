@@ -32,7 +32,7 @@ def main() -> None:
     unscaled = r.model_copy(update={"mount": r.mount.model_copy(update={"moment_scale": 1.0})})
     x, frame = tracked_tip(r.tracker.registration(), rec.tracker_tip, rec.tracker_quat)
     w = base_reading(unscaled, rec.base - np.asarray(r.bias.base))  # raw changes, base frame
-    tip = tip_reading(r, rec.tip)[:, :3]
+    tip = tip_reading(r, rec.tip, frame)[:, :3]
     f_nano = np.einsum("nij,nj->ni", frame, tip)
     loaded = np.flatnonzero(np.linalg.norm(tip, axis=1) > 0.1)
     pushes = np.split(loaded, np.flatnonzero(np.diff(loaded) > 5) + 1)

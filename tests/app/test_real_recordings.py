@@ -34,18 +34,52 @@ def test_load1_forward_with_shipped_config(capsys):
     m = _validate(capsys, str(DATA / "Load1.csv"), "--robot", "tmtdyn-stiff-flop", "--every", "4")
     assert m["mode"] == "forward" and m["samples"] == 278 and m["failed"] == 0
     for key in ("tip_position_error_mm", "tip_force_error_N", "tip_force_error_N_all", "tip_force_error_pct",
-                "tip_orientation_error_deg"):
+                "tip_orientation_error_deg", "tip_position_error_mm_loaded", "tip_force_error_along_N_loaded",
+                "tip_force_error_across_N_loaded", "tip_force_error_base_frame_N_loaded",
+                "tip_orientation_error_deg_loaded"):
         assert set(m[key]) == {"mean", "median", "p95", "max"}
     # the shipped config's figures on the whole run (docs/validation.md): position 2.0 mm
     assert m["tip_position_error_mm"]["mean"] < 3.0
 
 
 def test_noload_shooting_at_the_tmtdyn_instants(capsys):
-    m = _validate(capsys, str(DATA / "NoLoad.csv"), "--robot", "tmtdyn-stiff-flop",
+    m = _validate(capsys, str(DATA / "NoLoad.csv"), "--robot", "tmtdyn-stiff-flop", "--registration", "NoLoad",
                   "--at", "8.7", "15.15", "21.7", "26.2", "31.1", "35.1", "39.2", "44.6", "50.9")
     assert m["mode"] == "shooting" and m["samples"] == 9
     assert m["tip_force_error_N"] is None  # NoLoad has no tip sensor
     assert m["tip_position_error_mm"]["mean"] < 2.0  # TMTDyn's best model: 2.57 mm
+
+
+def test_a_renamed_recording_of_the_rig_validates_the_same(tmp_path, capsys):
+    # the rig's registration does not depend on the file name: a held-out recording of the
+    # Load1 rig under another name validates with the shipped config as it is
+    copy = tmp_path / "rig-2020-03-heldout.csv"
+    copy.write_bytes((DATA / "Load1.csv").read_bytes())
+    a = _validate(capsys, str(DATA / "Load1.csv"), "--robot", "tmtdyn-stiff-flop", "--every", "8")
+    b = _validate(capsys, str(copy), "--robot", "tmtdyn-stiff-flop", "--every", "8")
+    a.pop("recording"), b.pop("recording")
+    assert a == b
+    assert a["tip_position_error_mm"]["mean"] < 3.0
+
+
+def test_an_unregistered_tracker_refuses(capsys):
+    rc = main(["validate", str(DATA / "Load1.csv"), "--robot", "tmtdyn-authors", "--every", "20"])
+    err = capsys.readouterr().err
+    assert rc == 1
+    assert "Load1.csv has tracker columns" in err and "never calibrated" in err and "[tracker]" in err
+
+
+def test_an_unknown_remount_is_named(capsys):
+    rc = main(["validate", str(DATA / "NoLoad.csv"), "--robot", "tmtdyn-stiff-flop", "--registration", "Load2"])
+    err = capsys.readouterr().err
+    assert rc == 1 and "[tracker.recordings.Load2]" in err and "NoLoad" in err
+
+
+def test_an_instant_outside_the_recording_is_an_error(capsys):
+    rc = main(["validate", str(DATA / "NoLoad.csv"), "--robot", "tmtdyn-stiff-flop", "--registration", "NoLoad",
+               "--at", "8.7", "100"])
+    err = capsys.readouterr().err
+    assert rc == 1 and "--at 100: outside the recording's time range 0 … 54.65 s" in err
 
 
 def test_parameter_the_data_cannot_see_is_named():

@@ -24,7 +24,7 @@ import numpy as np
 from ..config import RobotConfig
 from ..io.recording import Recording, quaternion_to_matrix
 from ..rod import estimate, solve
-from .fit import Block, CalibrationError, FitResult, Weights, _steady, blocks_for, calibrate
+from .fit import Block, CalibrationError, FitResult, Weights, _steady, blocks_for, calibrate, model_outputs
 from .params import apply_values, tracker_names
 from .setup import base_reading, pair_pressures, registration_of, tip_reading, tracked_tip, vector_from_rotation
 from .tip_sensor import FORCE_PARAMS, TipSensorFit, fit_tip_sensor
@@ -32,6 +32,10 @@ from .tip_sensor import FORCE_PARAMS, TipSensorFit, fit_tip_sensor
 __all__ = ["CalibrationOutcome", "calibrate_setup", "default_parameters", "free_mask"]
 
 _PERMS = [tuple(p) for p in itertools.permutations((1, 2, 3))]
+
+#: a cap lighter than this [kg] beyond the tip sensor (1 mN of weight) tells free air nothing
+#: of the sensor's rotation: it is then fitted on the pushes
+MIN_CAP_MASS = 1e-4
 
 
 @dataclass
@@ -165,6 +169,28 @@ def _initial_yaw(robot: RobotConfig, blocks: Sequence[Block]) -> RobotConfig:
     return robot
 
 
+def _kabsch_tip(robot: RobotConfig, blocks: Sequence[Block]) -> RobotConfig:
+    """A start for the tip sensor's rotation from the pushes (best turn of measured onto predicted)."""
+    fw = [b for b in blocks if b.kind == "forward" and b.use_tip_force]
+    if not fw:
+        return robot
+    b = fw[0]
+    out = model_outputs(robot, b)
+    eye = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+    plain = robot.model_copy(update={"mount": robot.mount.model_copy(update={"tip_rotation": eye})})
+    meas = tip_reading(plain, b.recording.tip[b.index])[:, :3]
+    pred = out["tip_reading"][:, :3]
+    ok = out["ok"] & (np.linalg.norm(meas, axis=1) > 0.1)
+    if ok.sum() < 3:
+        return robot
+    H = meas[ok].T @ pred[ok]
+    U, _, Vt = np.linalg.svd(H)
+    d = np.sign(np.linalg.det(U @ Vt))
+    R = U @ np.diag([1, 1, d]) @ Vt  # meas -> pred
+    v = np.degrees(vector_from_rotation(R))
+    return apply_values(robot, ["tip_rx", "tip_ry", "tip_rz"], list(v))
+
+
 def _force_on_pushes(robot: RobotConfig, blocks: Sequence[Block], remounts: dict[str, str]) -> list[Block]:
     """With a base force gain to fit: the forward blocks take every pushed sample (corrected tip
     force above LOADED_FORCE) besides their spread, and compare the tip force on those only.
@@ -280,7 +306,19 @@ def calibrate_setup(robot: RobotConfig, recordings: Sequence[Recording], *, extr
         idx = np.arange(len(rec)) if index is None or rec.name not in index else np.asarray(index[rec.name])
         raw_free = idx[np.linalg.norm(rec.tip[idx, :3], axis=1) < 0.05]
         raw_free = raw_free[_steady(rec, raw_free)]
-        robot, tip_fit = fit_tip_sensor(robot, rec, raw_free, registration=reg)
+        fitted, tip_fit = fit_tip_sensor(robot, rec, raw_free, registration=reg)
+        if not (tip_fit.mass > 3 * tip_fit.mass_se and tip_fit.mass > MIN_CAP_MASS):
+            # nothing beyond the sensor that free air shows: its rotation only from the pushes
+            notes.append(f"tip sensor: no weight beyond it shows in {tip_fit.samples} free-air samples of "
+                         f"{rec.name} ({tip_fit.mass * 1e3:.3f} ± {tip_fit.mass_se * 1e3:.3f} g); its rotation is "
+                         "fitted on the pushes instead")
+            tip_fit = None
+            robot = _kabsch_tip(robot, blocks)
+            b += ["tip_rx", "tip_ry", "tip_rz"]
+            with_tip = []
+        else:
+            robot = fitted
+    if with_tip and tip_fit is not None:
         notes.append(f"tip sensor from {tip_fit.samples} free-air samples of {rec.name}: cap beyond it "
                      f"{tip_fit.mass * 1e3:.2f} ± {tip_fit.mass_se * 1e3:.2f} g at "
                      f"{np.round(tip_fit.com * 1e3, 1).tolist()} mm, mount {tip_fit.angle_deg:.1f}° from the tip "
@@ -295,8 +333,9 @@ def calibrate_setup(robot: RobotConfig, recordings: Sequence[Recording], *, extr
             blocks = [bl for bl in blocks if bl.kind != "shooting"] + [replace(bl, use_base_force=False)
                                                                       for bl in sh_b]
             b += [x for x in ("base_bias_fx", "base_bias_fy", "base_bias_fz") if x not in b]
-    elif any(r.tip is not None and r.base is not None for r in recordings):
-        b += ["tip_rx", "tip_ry", "tip_rz"]  # no tracker orientation: the rotation from the pushes
+    elif "tip_rx" not in b and any(r.tip is not None and r.base is not None for r in recordings):
+        robot = _kabsch_tip(robot, blocks)  # no tracker orientation: the rotation from the pushes
+        b += ["tip_rx", "tip_ry", "tip_rz"]
     fixed = (FORCE_PARAMS, tip_fit.cov_force) if tip_fit is not None else None
     fb = calibrate(robot, recordings, b, blocks=blocks, weights=weights, progress=prog("B: all samples"),
                    max_evaluations=max_evaluations, fixed=fixed)

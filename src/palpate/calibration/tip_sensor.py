@@ -115,7 +115,8 @@ def fit_tip_sensor(robot: RobotConfig, rec: Recording, free: np.ndarray, *,
     cov_m = _cov(Am, Am @ xm - bm)
     resid = (r.fun * 0.01).reshape(-1, 3)
     out = TipSensorFit(
-        mass=m, mass_se=float(se[0]) * 1e-3, com=xm[:3], com_se=np.sqrt(np.diag(cov_m))[:3], rotation=T,
+        mass=m, mass_se=float(se[0]) * 1e-3, com=xm[:3], com_se=np.sqrt(np.clip(np.diag(cov_m), 0, None))[:3],
+        rotation=T,
         rotation_se_deg=np.degrees(se[1:4]), bias=np.r_[bf, xm[3:]], samples=len(free),
         rms_force_N=float(np.sqrt(np.mean(np.sum(resid**2, axis=1)))),
         rms_force_const_N=float(np.sqrt(np.mean(np.sum((f - f.mean(0)) ** 2, axis=1)))),
