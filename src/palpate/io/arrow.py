@@ -208,6 +208,26 @@ def _arrow_column(name: str, values):
     return pa.array([v if isinstance(v, str) else str(v) for v in values], type=pa.string())
 
 
+def _check_lengths(names, arrays) -> None:
+    lengths = {len(a) for a in arrays}
+    if len(lengths) > 1:
+        sizes = ", ".join(f"{n}: {len(a)}" for n, a in zip(names, arrays))
+        raise ValueError(f"columns have different lengths ({sizes})")
+
+
+def _write_csv_compiled(f, header: bytes, arrays) -> bool:
+    """Header and rows through the compiled formatter (:mod:`palpate.io.csvfast`, the same
+    bytes), or False with nothing written when it does not handle the columns."""
+    from .csvfast import plan_rows, write_plan
+
+    plan = plan_rows(arrays)
+    if plan is None:
+        return False
+    f.write(header)
+    write_plan(f, plan)
+    return True
+
+
 def write_arrow_table(f, columns: Mapping[str, object], *, parquet: bool) -> None:
     """Write named columns (numpy arrays, pyarrow arrays or sequences of str) to the binary
     file ``f`` as CSV (header row, shortest round-trip floats) or Parquet."""
@@ -216,11 +236,14 @@ def write_arrow_table(f, columns: Mapping[str, object], *, parquet: bool) -> Non
     import pyarrow.csv as pcsv
 
     names = list(columns)
+    if not parquet:
+        _check_lengths(names, [columns[n] for n in names])
+        header = io.StringIO()
+        csv.writer(header, lineterminator="\n").writerow(names)
+        if _write_csv_compiled(f, header.getvalue().encode("utf-8"), [columns[n] for n in names]):
+            return
     arrays = [_arrow_column(n, columns[n]) for n in names]
-    lengths = {len(a) for a in arrays}
-    if len(lengths) > 1:
-        sizes = ", ".join(f"{n}: {len(a)}" for n, a in zip(names, arrays))
-        raise ValueError(f"columns have different lengths ({sizes})")
+    _check_lengths(names, arrays)
     table = pa.table(dict(zip(names, arrays)))
     if parquet:
         import pyarrow.parquet as pq

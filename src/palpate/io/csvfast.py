@@ -1,0 +1,169 @@
+"""CSV rows of numeric and label columns formatted in compiled code, byte for byte pyarrow's.
+
+:func:`write_csv_rows` writes float64 columns (:mod:`palpate.io.floatfmt`: shortest
+round-trip digits in pyarrow's layout), integer and bool columns (decimal) and string
+columns with few distinct values (a status name, a copied label: written from their
+dictionary, one Python string per distinct value), block by block, with no Python object
+per row. It returns False, writing nothing, for what it does not do the same as pyarrow
+(many distinct strings, strings that need quotes, nulls): the caller then uses pyarrow.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .floatfmt import MAX_FLOAT_CHARS, format_float, kernel
+
+__all__ = ["write_csv_rows", "plan_rows", "write_plan", "BLOCK_ROWS"]
+
+#: rows formatted per block (the buffer is about BLOCK_ROWS * row width bytes)
+BLOCK_ROWS = 65_536
+#: most distinct values of a string column written from its dictionary
+MAX_LABELS = 4096
+_FLOAT, _INT, _LABEL = 0, 1, 2
+_STRUCTURAL = (",", '"', "\r", "\n")
+
+
+@kernel
+def _format_int(v, buf, pos):
+    if v == 0:
+        buf[pos] = 48
+        return pos + 1
+    if v < 0:
+        buf[pos] = 45
+        pos += 1
+    tmp = np.empty(20, dtype=np.uint8)
+    n = 0
+    u = np.uint64(-v) if v < 0 else np.uint64(v)
+    ten = np.uint64(10)
+    while u > np.uint64(0):
+        tmp[n] = np.uint8(48 + np.int64(u % ten))
+        u = u // ten
+        n += 1
+    for k in range(n):
+        buf[pos + k] = tmp[n - 1 - k]
+    return pos + n
+
+
+@kernel
+def _format_rows(kinds, slots, F, I, D, lab_bytes, lab_off, buf):
+    """Rows of a block: column c is F[slots[c]] (float), I[slots[c]] (int) or the label
+    D[slots[c]][row] of lab_bytes[lab_off[k]:lab_off[k+1]]; returns the bytes written."""
+    n = F.shape[1]
+    ncol = kinds.shape[0]
+    pos = 0
+    for r in range(n):
+        for c in range(ncol):
+            if c > 0:
+                buf[pos] = 44  # ,
+                pos += 1
+            kind = kinds[c]
+            if kind == 0:
+                pos = format_float(F[slots[c], r], buf, pos)
+            elif kind == 1:
+                pos = _format_int(I[slots[c], r], buf, pos)
+            else:
+                k = D[slots[c], r]
+                for b in range(lab_off[k], lab_off[k + 1]):
+                    buf[pos] = lab_bytes[b]
+                    pos += 1
+        buf[pos] = 10  # \n
+        pos += 1
+    return pos
+
+
+def _labels(col):
+    """(codes int64 (N,), labels list[str]) of a string column, or None."""
+    import pyarrow as pa
+    import pyarrow.compute as pc
+
+    if isinstance(col, list | tuple):
+        if not all(isinstance(v, str) for v in col):
+            return None
+        col = pa.array(col, type=pa.string())
+    if not isinstance(col, pa.Array | pa.ChunkedArray):
+        return None
+    if not (pa.types.is_string(col.type) or pa.types.is_large_string(col.type)) or col.null_count:
+        return None
+    enc = pc.dictionary_encode(col)
+    if isinstance(enc, pa.ChunkedArray):
+        enc = enc.combine_chunks() if enc.num_chunks != 1 else enc.chunk(0)
+    labels = enc.dictionary.to_pylist()
+    if len(labels) > MAX_LABELS or any(ch in s for s in labels for ch in _STRUCTURAL):
+        return None
+    return np.asarray(enc.indices.to_numpy(zero_copy_only=False), dtype=np.int64), labels
+
+
+def plan_rows(columns: list):
+    """What :func:`write_plan` needs to write the rows of ``columns``, or None when this
+    writer does not handle them (or there are no rows)."""
+    kinds, slots, floats, ints, codes = [], [], [], [], []
+    lab_bytes = bytearray()
+    lab_off = [0]
+    width = 0
+    for col in columns:
+        if isinstance(col, np.ndarray) and col.ndim == 1 and col.dtype.kind in "fiub":
+            if col.dtype.kind == "f":
+                kinds.append(_FLOAT)
+                slots.append(len(floats))
+                floats.append(col)
+                width += MAX_FLOAT_CHARS
+            else:  # as pyarrow is given them (palpate.io.arrow): int64
+                kinds.append(_INT)
+                slots.append(len(ints))
+                ints.append(col.astype(np.int64, copy=False))
+                width += 20
+            continue
+        lab = _labels(col)
+        if lab is None:
+            return None
+        c, labels = lab
+        enc = [s.encode("utf-8") for s in labels]
+        kinds.append(_LABEL)
+        slots.append(len(codes))
+        codes.append(c + (len(lab_off) - 1))
+        for b in enc:
+            lab_bytes += b
+            lab_off.append(len(lab_bytes))
+        width += max((len(b) for b in enc), default=0)
+    n = len(columns[0]) if columns else 0
+    if n == 0 or any(len(c) != n for c in columns):
+        return None
+    return n, width, kinds, slots, floats, ints, codes, lab_bytes, lab_off
+
+
+def write_plan(f, plan) -> None:
+    """The rows of a :func:`plan_rows` plan to the binary file ``f``, block by block."""
+    n, width, kinds, slots, floats, ints, codes, lab_bytes, lab_off = plan
+    kinds_a = np.array(kinds, dtype=np.int64)
+    slots_a = np.array(slots, dtype=np.int64)
+    lab_b = np.frombuffer(bytes(lab_bytes) or b"\0", dtype=np.uint8)
+    lab_o = np.array(lab_off, dtype=np.int64)
+    rows = min(n, BLOCK_ROWS)
+    buf = np.empty(rows * (width + len(kinds)), dtype=np.uint8)
+    for lo in range(0, n, BLOCK_ROWS):
+        hi = min(n, lo + BLOCK_ROWS)
+        F = _block(floats, lo, hi, np.float64)
+        Ii = _block(ints, lo, hi, np.int64)
+        D = _block(codes, lo, hi, np.int64)
+        nb = _format_rows(kinds_a, slots_a, F, Ii, D, lab_b, lab_o, buf)
+        f.write(memoryview(buf)[:nb])
+
+
+def write_csv_rows(f, columns: list) -> bool:
+    """Write the rows (no header) of equal-length ``columns`` to the binary file ``f``, as
+    pyarrow's CSV writer would; False (nothing written) for columns it does not handle."""
+    plan = plan_rows(columns)
+    if plan is None:
+        return False
+    write_plan(f, plan)
+    return True
+
+
+def _block(cols, lo, hi, dtype):
+    if not cols:
+        return np.empty((0, hi - lo), dtype=dtype)
+    out = np.empty((len(cols), hi - lo), dtype=dtype)
+    for k, c in enumerate(cols):
+        out[k] = c[lo:hi]
+    return out
