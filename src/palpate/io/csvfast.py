@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .floatfmt import MAX_FLOAT_CHARS, format_float, kernel
+from .floatfmt import MAX_FLOAT_CHARS, _n_digits, _put_digits, format_float, kernel
 
 __all__ = ["write_csv_rows", "plan_rows", "write_plan", "BLOCK_ROWS"]
 
@@ -26,29 +26,18 @@ _STRUCTURAL = (",", '"', "\r", "\n")
 
 @kernel
 def _format_int(v, buf, pos):
-    if v == 0:
-        buf[pos] = 48
-        return pos + 1
     if v < 0:
         buf[pos] = 45
         pos += 1
-    tmp = np.empty(20, dtype=np.uint8)
-    n = 0
-    u = np.uint64(-v) if v < 0 else np.uint64(v)
-    ten = np.uint64(10)
-    while u > np.uint64(0):
-        tmp[n] = np.uint8(48 + np.int64(u % ten))
-        u = u // ten
-        n += 1
-    for k in range(n):
-        buf[pos + k] = tmp[n - 1 - k]
-    return pos + n
+    u = np.uint64(-(v + 1)) + np.uint64(1) if v < 0 else np.uint64(v)
+    return _put_digits(u, _n_digits(u), buf, pos, -1)
 
 
 @kernel
-def _format_rows(kinds, slots, F, I, D, lab_bytes, lab_off, buf):
+def _format_rows(kinds, slots, F, FB, I, D, lab_bytes, lab_off, buf):
     """Rows of a block: column c is F[slots[c]] (float), I[slots[c]] (int) or the label
-    D[slots[c]][row] of lab_bytes[lab_off[k]:lab_off[k+1]]; returns the bytes written."""
+    D[slots[c]][row] of lab_bytes[lab_off[k]:lab_off[k+1]]; FB is F's bits (uint64 view).
+    Returns the bytes written."""
     n = F.shape[1]
     ncol = kinds.shape[0]
     pos = 0
@@ -59,7 +48,7 @@ def _format_rows(kinds, slots, F, I, D, lab_bytes, lab_off, buf):
                 pos += 1
             kind = kinds[c]
             if kind == 0:
-                pos = format_float(F[slots[c], r], buf, pos)
+                pos = format_float(F[slots[c], r], FB[slots[c], r], buf, pos)
             elif kind == 1:
                 pos = _format_int(I[slots[c], r], buf, pos)
             else:
@@ -146,7 +135,7 @@ def write_plan(f, plan) -> None:
         F = _block(floats, lo, hi, np.float64)
         Ii = _block(ints, lo, hi, np.int64)
         D = _block(codes, lo, hi, np.int64)
-        nb = _format_rows(kinds_a, slots_a, F, Ii, D, lab_b, lab_o, buf)
+        nb = _format_rows(kinds_a, slots_a, F, F.view(np.uint64), Ii, D, lab_b, lab_o, buf)
         f.write(memoryview(buf)[:nb])
 
 

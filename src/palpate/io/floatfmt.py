@@ -191,24 +191,40 @@ def _d2d(mant, expo):
 
 
 @kernel
-def _put_text(buf, pos, text):
-    for k in range(len(text)):
-        buf[pos + k] = ord(text[k])
-    return pos + len(text)
+def _n_digits(v):
+    n = 1
+    p = np.uint64(10)
+    while n < 20 and v >= p:
+        n += 1
+        if n == 20:
+            break
+        p = p * np.uint64(10)
+    return n
 
 
 @kernel
-def format_float(x, buf, pos):
-    """Write the text of ``x`` into the uint8 array ``buf`` at ``pos`` (room for
-    MAX_FLOAT_CHARS); returns the position after it."""
-    if np.isnan(x):
+def _put_digits(v, n, buf, pos, dot):
+    """The n decimal digits of v at ``pos``, a '.' after the digit of index ``dot`` (-1: none)."""
+    ten = np.uint64(10)
+    for k in range(n - 1, -1, -1):
+        buf[pos + k + (1 if 0 <= dot < k else 0)] = np.uint8(48 + np.int64(v % ten))
+        v = v // ten
+    if 0 <= dot < n - 1:
+        buf[pos + dot + 1] = 46  # .
+        return pos + n + 1
+    return pos + n
+
+
+@kernel
+def format_float(x, bits, buf, pos):
+    """Write the text of ``x`` (its IEEE bits ``bits``, uint64) into the uint8 array ``buf``
+    at ``pos`` (room for MAX_FLOAT_CHARS); returns the position after it."""
+    if x != x:
         buf[pos] = 110  # n
         buf[pos + 1] = 97  # a
         buf[pos + 2] = 110
         return pos + 3
-    bits = np.array([x]).view(np.uint64)[0]
-    neg = (bits >> np.uint64(63)) != np.uint64(0)
-    if neg:
+    if (bits >> np.uint64(63)) != np.uint64(0):
         buf[pos] = 45  # -
         pos += 1
     if np.isinf(x):
@@ -222,45 +238,25 @@ def format_float(x, buf, pos):
         buf[pos] = 48
         return pos + 1
     digits, e10 = _d2d(mant, expo)
-    # the digits, most significant first
-    tmp = np.empty(20, dtype=np.uint8)
-    n = 0
-    ten = np.uint64(10)
-    while digits > np.uint64(0):
-        tmp[n] = np.uint8(48 + np.int64(digits % ten))
-        digits = digits // ten
-        n += 1
+    n = _n_digits(digits)
     sci = e10 + n - 1  # decimal exponent of the first digit
-    if -6 <= sci < 10:
-        if sci >= 0:
-            for k in range(sci + 1):
-                buf[pos] = tmp[n - 1 - k] if k < n else 48
-                pos += 1
-            if n > sci + 1:
-                buf[pos] = 46  # .
-                pos += 1
-                for k in range(sci + 1, n):
-                    buf[pos] = tmp[n - 1 - k]
-                    pos += 1
-        else:
+    if 0 <= sci < 10:
+        if n > sci:
+            return _put_digits(digits, n, buf, pos, sci)
+        pos = _put_digits(digits, n, buf, pos, -1)
+        for _ in range(sci + 1 - n):
             buf[pos] = 48
-            buf[pos + 1] = 46
-            pos += 2
-            for _ in range(-sci - 1):
-                buf[pos] = 48
-                pos += 1
-            for k in range(n):
-                buf[pos] = tmp[n - 1 - k]
-                pos += 1
-        return pos
-    buf[pos] = tmp[n - 1]
-    pos += 1
-    if n > 1:
-        buf[pos] = 46
-        pos += 1
-        for k in range(1, n):
-            buf[pos] = tmp[n - 1 - k]
             pos += 1
+        return pos
+    if -6 <= sci < 0:
+        buf[pos] = 48
+        buf[pos + 1] = 46
+        pos += 2
+        for _ in range(-sci - 1):
+            buf[pos] = 48
+            pos += 1
+        return _put_digits(digits, n, buf, pos, -1)
+    pos = _put_digits(digits, n, buf, pos, 0)
     buf[pos] = 101  # e
     buf[pos + 1] = 43 if sci > 0 else 45  # + or -
     pos += 2
@@ -276,10 +272,10 @@ def format_float(x, buf, pos):
 
 
 @kernel
-def _format_column(x, buf, ends):
+def _format_column(x, bits, buf, ends):
     pos = 0
     for i in range(x.shape[0]):
-        pos = format_float(x[i], buf, pos)
+        pos = format_float(x[i], bits[i], buf, pos)
         ends[i] = pos
 
 
@@ -288,7 +284,7 @@ def format_floats(x) -> list[str]:
     x = np.ascontiguousarray(x, dtype=np.float64).reshape(-1)
     buf = np.empty(max(1, x.size) * MAX_FLOAT_CHARS, dtype=np.uint8)
     ends = np.empty(x.size, dtype=np.int64)
-    _format_column(x, buf, ends)
+    _format_column(x, x.view(np.uint64), buf, ends)
     out = []
     start = 0
     for e in ends.tolist():
