@@ -18,9 +18,10 @@ from hypothesis import strategies as st
 from palpate.io import arrow
 from palpate.io.arrow import labels_column, write_arrow_table
 from palpate.io.csvfast import BLOCK_ROWS, plan_rows
-from palpate.io.floatfmt import format_floats
+from palpate.io.floatfmt import MAX_FLOAT_CHARS, format_floats
 
-SPECIAL = [0.0, -0.0, 1.0, -1.0, 1e-7, 1e-6, 9.999999999999999e-7, 1e10, 9999999999.0, 1e22, 1e23,
+SPECIAL = [-2.3215762496638583e-06, -1.2345678901234567e-308,
+           0.0, -0.0, 1.0, -1.0, 1e-7, 1e-6, 9.999999999999999e-7, 1e10, 9999999999.0, 1e22, 1e23,
            5e-324, 2.2250738585072014e-308, 1.7976931348623157e308, np.nan, np.inf, -np.inf, 0.1, 0.3,
            2.0**53, 2.0**63, 2.0**64, 123456789012345680.0, 0.30000000000000004, 1234567.0]
 
@@ -46,6 +47,9 @@ def test_float_texts_are_pyarrows():
     x = _values(3, 100_000)
     mine = format_floats(x)
     assert mine == _pyarrow_text(x)
+    assert max(map(len, mine)) <= MAX_FLOAT_CHARS
+    for v in SPECIAL:  # one at a time: a text longer than its room would run off the buffer
+        assert format_floats(np.array([v])) == _pyarrow_text(np.array([v]))
     finite = np.isfinite(x)
     back = np.array([float(s) for s in mine])
     assert np.array_equal(back[finite], x[finite])  # round trip, bit for bit (also -0)

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from palpate.rod import _jit
+from palpate.io import _jit
 
 CALLEE = """
 from palpate.rod._jit import kernel

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .floatfmt import MAX_FLOAT_CHARS, _n_digits, _put_digits, format_float, kernel
+from ._jit import kernel
+from .floatfmt import MAX_FLOAT_CHARS, _n_digits, _put_digits, format_float
 
 __all__ = ["write_csv_rows", "plan_rows", "write_plan", "BLOCK_ROWS"]
 

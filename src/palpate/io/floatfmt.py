@@ -12,16 +12,13 @@ faster and without one Python object per value (benchmarks/bench_csv_format.py).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
-#: numba with its own on-disk cache: every kernel here calls only kernels of this file,
-#: which numba's own stamp covers (the package's keyed cache is in rod, above this layer)
-kernel = njit(cache=True, error_model="numpy", nogil=True)
+from ._jit import kernel
 
 __all__ = ["format_float", "format_floats", "MAX_FLOAT_CHARS"]
 
-#: the longest text of one double: "-1.2345678901234567e-308"
-MAX_FLOAT_CHARS = 24
+#: the longest text of one double: "-0.0000012345678901234567" (17 digits at exponent -6)
+MAX_FLOAT_CHARS = 25
 
 _POW5_INV_BITCOUNT = 125
 _POW5_BITCOUNT = 125
