@@ -15,7 +15,6 @@ from __future__ import annotations
 import sys
 import time
 from pathlib import Path
-from types import SimpleNamespace
 
 sys.path.insert(0, str(Path(__file__).parent))
 import numpy as np  # noqa: E402
@@ -27,9 +26,7 @@ from palpate.rod.forward import WORK_SIZE, forward_sample  # noqa: E402
 from palpate.rod.integrators import integrate_adaptive  # noqa: E402
 from palpate.rod.params import breakpoints, pack_params  # noqa: E402
 
-#: the kernels and constants of the model, its stretch law and its parameter layout in one namespace
-M = SimpleNamespace(**{**vars(params), **vars(stretch), **vars(model)})
-LAM_WORK = getattr(M, "LAM_WORK", 1)
+LAM_WORK = getattr(stretch, "LAM_WORK", 1)
 
 
 @njit(cache=False)
@@ -43,7 +40,7 @@ def _time_rhs(P, ch, pk, Y, LW, G, reps, dy):
             for k in range(LW.shape[1]):
                 lam[k] = LW[i, k]
             lam[0] = G[i]
-            M.rhs(P, ch[i], pk[i], Y[i], lam, dy)
+            model.rhs(P, ch[i], pk[i], Y[i], lam, dy)
             acc += dy[0]
     return acc
 
@@ -54,7 +51,7 @@ def _time_prepare(P, PK, N0, reps):
     acc = 0.0
     for _ in range(reps):
         for i in range(PK.shape[0]):
-            M.prepare_stretch(P, PK[i], N0[i], lw)
+            stretch.prepare_stretch(P, PK[i], N0[i], lw)
             acc += lw[1]
     return acc
 
@@ -65,7 +62,7 @@ def _time_bracket(P, ch, N3, S, G, LW, reps):
     for _ in range(reps):
         for i in range(N3.shape[0]):
             b = 1 if ch[i] else 4
-            acc += M._newton_in_bracket(M.stretch_law(P, ch[i]), N3[i], S[i], G[i], LW[i, b + 1],
+            acc += stretch._newton_in_bracket(stretch.stretch_law(P, ch[i]), N3[i], S[i], G[i], LW[i, b + 1],
                                            LW[i, b + 2])[0]
     return acc
 
@@ -75,7 +72,7 @@ def _time_stretch(P, ch, N3, S, G, reps):
     acc = 0.0
     for _ in range(reps):
         for i in range(N3.shape[0]):
-            acc += M.solve_stretch(P, ch[i], N3[i], S[i], G[i])
+            acc += stretch.solve_stretch(P, ch[i], N3[i], S[i], G[i])
     return acc
 
 
@@ -84,15 +81,15 @@ def _time_scan(P, ch, N3, S, G, reps):
     acc = 0.0
     for _ in range(reps):
         for i in range(N3.shape[0]):
-            acc += M._scan_stretch(P, ch[i], N3[i], S[i], G[i])
+            acc += stretch._scan_stretch(P, ch[i], N3[i], S[i], G[i])
     return acc
 
 
 @njit(cache=False)
 def _newton_only(P, chambered, N3, S, x):
     for _ in range(12):
-        F, dF, am, scale = M.stretch_residual(P, x, chambered, N3, S)
-        if abs(F) <= M.LAMBDA_RTOL * scale:
+        F, dF, am, scale = stretch.stretch_residual(P, x, chambered, N3, S)
+        if abs(F) <= stretch.LAMBDA_RTOL * scale:
             return x
         x = x - F / dF
     return x
@@ -113,40 +110,40 @@ def _count_newton(P, ch, N3, S, G, out):
         x = G[i]
         k = 0
         while k < 13:
-            F, dF, am, scale = M.stretch_residual(P, x, ch[i], N3[i], S[i])
-            if abs(F) <= M.LAMBDA_RTOL * scale:
+            F, dF, am, scale = stretch.stretch_residual(P, x, ch[i], N3[i], S[i])
+            if abs(F) <= stretch.LAMBDA_RTOL * scale:
                 break
             x = x - F / dF
             k += 1
         out[i] = k
 
 
-if hasattr(M, "_monotone_sign"):
+if hasattr(stretch, "_monotone_sign"):
     @njit(cache=False)
     def _cert_one(P, ch, N3, S, a, b):
-        if M._area_positive_on(P, ch, a, b):
-            c0, c1, c2, c3, c4 = M._stretch_poly(P, ch, N3, S)
-            return M._monotone_sign(c1, c2, c3, c4, a, b) != 0
+        if stretch._area_positive_on(P, ch, a, b):
+            c0, c1, c2, c3, c4 = stretch._stretch_poly(P, ch, N3, S)
+            return stretch._monotone_sign(c1, c2, c3, c4, a, b) != 0
         return False
 else:
     @njit(cache=False)
     def _cert_one(P, ch, N3, S, a, b):
-        if M._area_positive_on(P, ch, a, b):
-            c = M._stretch_poly(P, ch, N3, S)
-            return M._monotone_on(c, a, b)
+        if stretch._area_positive_on(P, ch, a, b):
+            c = stretch._stretch_poly(P, ch, N3, S)
+            return stretch._monotone_on(c, a, b)
         return False
 
 
 @njit(cache=False)
 def _time_certify(P, ch, N3, S, X, reps):
-    """The per-call certification of solve_stretch's fast path (model.py internals)."""
+    """The per-call certification of solve_stretch's fast path (rod/stretch.py internals)."""
     acc = 0.0
     for _ in range(reps):
         for i in range(N3.shape[0]):
             x = X[i]
             d = abs(x - 1.0) * (1.0 + 1e-9) + 1e-12
-            a = max(P[M.LAM_LO], 1.0 - d)
-            b = min(P[M.LAM_HI], 1.0 + d)
+            a = max(P[params.LAM_LO], 1.0 - d)
+            b = min(P[params.LAM_HI], 1.0 + d)
             if _cert_one(P, ch[i], N3[i], S[i], a, b):
                 acc += 1.0
     return acc
@@ -157,7 +154,7 @@ def _time_residual(P, ch, N3, S, X, reps):
     acc = 0.0
     for _ in range(reps):
         for i in range(N3.shape[0]):
-            F, dF, am, scale = M.stretch_residual(P, X[i], ch[i], N3[i], S[i])
+            F, dF, am, scale = stretch.stretch_residual(P, X[i], ch[i], N3[i], S[i])
             acc += F
     return acc
 
@@ -228,12 +225,12 @@ def main(argv=None):
     n_states = min(len(W), 60 if args.quick else 200)
     for i in range(n_states):
         pk = np.empty(3)
-        M.pressure_terms(P, Pr[i], pk)
+        model.pressure_terms(P, Pr[i], pk)
         y0 = np.empty(18)
-        M.base_state(P, W[i], y0)
+        model.base_state(P, W[i], y0)
         lw = np.ones(LAM_WORK)
         if LAM_WORK > 1:
-            M.prepare_stretch(P, pk, y0[12:15].copy(), lw)
+            stretch.prepare_stretch(P, pk, y0[12:15].copy(), lw)
         N0.append(y0[12:15].copy())
         for s_end in np.linspace(0.0005, l_m - 0.0005, 12):
             y = y0.copy()
@@ -248,7 +245,7 @@ def main(argv=None):
             dy = np.empty(18)
             lam_io = lw.copy()
             lam_io[0] = 1.0
-            M.rhs(P, c, pk, y, lam_io, dy)
+            model.rhs(P, c, pk, y, lam_io, dy)
             Ys.append(y)
             CH.append(c)
             PK.append(pk)
@@ -288,7 +285,7 @@ def main(argv=None):
         its = np.empty(nst, dtype=np.int64)
         _count_newton(P, CHA, N3, S, G, its)
         rows.append((label, t_rhs_b, t_br, t_rhs_u, t_str, its.mean()))
-    try:  # model.py internals; they change
+    try:  # rod/stretch.py internals; they change
         t_cert = bench(lambda *a: _time_certify(P, CHA, N3, S, LAM, a[-1]), reps=r, n=nst)
     except Exception:  # noqa: BLE001
         t_cert = float("nan")

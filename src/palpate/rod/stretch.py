@@ -37,6 +37,13 @@ PI = math.pi
 LAMBDA_SCAN_STEP = 0.02
 #: |residual| tolerance of the stretch equation, relative (docs/model.md §4)
 LAMBDA_RTOL = 1e-12
+#: a Newton step of the bracketed stretch solve below this (relative) ends it: its error
+#: |F''/(2F')| step^2 is then below KAPPA_MAX * 1e-14 (docs/numerics.md)
+LAMBDA_NEWTON_DONE = 1e-7
+#: the bound on |F''/(2F')| [1/1] on a certified bracket that LAMBDA_NEWTON_DONE assumes
+#: (tests/rod/test_rod_stretch_newton.py checks it on the shipped robot configs)
+KAPPA_MAX = 10.0
+
 
 @kernel
 def stretch_law(P, chambered):
@@ -210,20 +217,15 @@ def _area_positive_on(P, chambered, a, b):
 
 
 @kernel
-def solve_stretch(P, chambered, N3, S, lam_guess):
-    """Axial stretch lam: the root nearest 1 of the docs/model.md §4 equation.
-
-    Fast path: Newton from ``lam_guess``; the root x is accepted when it is certified
-    to be the only root within |lam - 1| <= |x - 1| (G = lam^k F strictly monotone
-    there, a_m > 0 there). Otherwise the literal rule: walk out from lam = 1 in both
-    directions with step LAMBDA_SCAN_STEP inside (LAM_LO, LAM_HI) while a_m > 0,
-    take the first sign change met and refine it by safeguarded Newton.
-    Returns -1.0 when there is no root (the section has failed).
-    """
+def _newton_root(P, chambered, N3, S, lam_guess):
+    """Plain Newton on the stretch equation from ``lam_guess`` inside (LAM_LO, LAM_HI):
+    (root, a_m there), or (-1, .) when it leaves the range or does not converge in 12
+    steps. Which root it finds is not certified here."""
     lo = P[LAM_LO]
     hi = P[LAM_HI]
     x = min(max(lam_guess, lo + 1e-9), hi - 1e-9)
     law = stretch_law(P, chambered)
+    am = 0.0
     for _ in range(12):
         F, dF, am, scale = _law_residual(law, x, N3, S)
         if abs(F) <= LAMBDA_RTOL * scale:
@@ -237,6 +239,23 @@ def solve_stretch(P, chambered, N3, S, lam_guess):
             break
     else:
         x = -1.0
+    return x, am
+
+
+@kernel
+def solve_stretch(P, chambered, N3, S, lam_guess):
+    """Axial stretch lam: the root nearest 1 of the docs/model.md §4 equation.
+
+    Fast path: Newton from ``lam_guess``; the root x is accepted when it is certified
+    to be the only root within |lam - 1| <= |x - 1| (G = lam^k F strictly monotone
+    there, a_m > 0 there). Otherwise the literal rule: walk out from lam = 1 in both
+    directions with step LAMBDA_SCAN_STEP inside (LAM_LO, LAM_HI) while a_m > 0,
+    take the first sign change met and refine it by safeguarded Newton.
+    Returns -1.0 when there is no root (the section has failed).
+    """
+    lo = P[LAM_LO]
+    hi = P[LAM_HI]
+    x, am = _newton_root(P, chambered, N3, S, lam_guess)
     if x > 0.0 and am > 0.0 and P[STIFF] == 0.0:  # the certificate is for the default law only
         d = abs(x - 1.0) * (1.0 + 1e-9) + 1e-12
         a = max(lo, 1.0 - d)
@@ -318,7 +337,12 @@ LAM_LAST = 7
 @inner_kernel
 def _newton_in_bracket(law, N3, S, x, lo, hi):
     """Root of the stretch equation in [lo, hi], where it is known to be the unique one,
-    and dF/dlam at the last point evaluated."""
+    and dF/dlam at the last point evaluated.
+
+    Done when the residual is within LAMBDA_RTOL, or when a Newton step inside the bracket
+    is below LAMBDA_NEWTON_DONE (relative): Newton's error after that step is
+    |F''/(2F')| step^2 <= KAPPA_MAX * 1e-14, below what the residual test guarantees, so
+    the check evaluation is skipped (docs/numerics.md)."""
     if not (lo < x < hi):
         x = 0.5 * (lo + hi)
     dF = 0.0
@@ -330,8 +354,15 @@ def _newton_in_bracket(law, N3, S, x, lo, hi):
             lo = x
         else:
             hi = x
-        xn = x - F / dF if dF != 0.0 else 0.5 * (lo + hi)
-        if not (lo < xn < hi):
+        if dF != 0.0:
+            step = F / dF
+            xn = x - step
+            if lo < xn < hi:
+                if abs(step) <= LAMBDA_NEWTON_DONE * x:
+                    return xn, dF
+            else:
+                xn = 0.5 * (lo + hi)
+        else:
             xn = 0.5 * (lo + hi)
         if hi - lo <= 4e-16 * x:
             return xn, dF
@@ -345,7 +376,7 @@ def prepare_stretch(P, pk, n0, lam_work):
 
     Along the module |n(s)| <= |n(0)| + (weight of the module), so the local axial
     force N3 stays in [-nmax, nmax]. With lam_a, lam_b the roots at the two ends
-    (found by :func:`solve_stretch`), if G = lam^k F is strictly increasing on
+    (found by Newton from 1), if G = lam^k F is strictly increasing on
     |lam - 1| <= max |lam_ab - 1| for both ends (G' is affine in N3, so for all N3
     between) and a_m > 0 there, then for every N3 in range the root nearest 1 is
     the unique root in [lam_a, lam_b]: :func:`rhs` then only needs a bracketed Newton.
@@ -365,21 +396,34 @@ def prepare_stretch(P, pk, n0, lam_work):
         if (chambered and P[HAS_CH] < 0.5) or P[STIFF] != 0.0:
             continue
         S = pk[0] if chambered else 0.0
-        la = solve_stretch(P, chambered, -nmax, S, 1.0)
-        lb = solve_stretch(P, chambered, nmax, S, 1.0)
-        if la <= 0.0 or lb <= 0.0 or not la < lb:
-            continue
-        d = max(abs(la - 1.0), abs(lb - 1.0)) * (1.0 + 1e-9) + 1e-12
-        a = max(P[LAM_LO], 1.0 - d)
-        b = min(P[LAM_HI], 1.0 + d)
-        if not _area_positive_on(P, chambered, a, b):
-            continue
-        _, c1, c2, c3, c4 = _stretch_poly(P, chambered, -nmax, S)
-        if _monotone_sign(c1, c2, c3, c4, a, b) != 1:
-            continue
-        _, c1, c2, c3, c4 = _stretch_poly(P, chambered, nmax, S)
-        if _monotone_sign(c1, c2, c3, c4, a, b) != 1:
-            continue
+        # plain Newton for the two ends: the bracket's own certificate below makes each the
+        # root nearest 1 (the full search of solve_stretch only where that fails)
+        la, _ = _newton_root(P, chambered, -nmax, S, 1.0)
+        lb, _ = _newton_root(P, chambered, nmax, S, 1.0)
+        if not _certify_bracket(P, chambered, nmax, S, la, lb):
+            la = solve_stretch(P, chambered, -nmax, S, 1.0)
+            lb = solve_stretch(P, chambered, nmax, S, 1.0)
+            if not _certify_bracket(P, chambered, nmax, S, la, lb):
+                continue
         lam_work[base] = nmax
         lam_work[base + 1] = la
         lam_work[base + 2] = lb
+
+
+@kernel
+def _certify_bracket(P, chambered, nmax, S, la, lb):
+    """True if G = lam^k F is strictly increasing for N3 = -nmax and nmax, and a_m > 0, on
+    |lam - 1| <= max |lam_ab - 1|: then la, lb are the roots nearest 1 at the two ends and
+    bracket the unique one of every N3 between (see :func:`prepare_stretch`)."""
+    if la <= 0.0 or lb <= 0.0 or not la < lb:
+        return False
+    d = max(abs(la - 1.0), abs(lb - 1.0)) * (1.0 + 1e-9) + 1e-12
+    a = max(P[LAM_LO], 1.0 - d)
+    b = min(P[LAM_HI], 1.0 + d)
+    if not _area_positive_on(P, chambered, a, b):
+        return False
+    _, c1, c2, c3, c4 = _stretch_poly(P, chambered, -nmax, S)
+    if _monotone_sign(c1, c2, c3, c4, a, b) != 1:
+        return False
+    _, c1, c2, c3, c4 = _stretch_poly(P, chambered, nmax, S)
+    return _monotone_sign(c1, c2, c3, c4, a, b) == 1
