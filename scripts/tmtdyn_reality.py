@@ -46,6 +46,12 @@ def main() -> None:
     print("B (F_meas = B F_est), singular values", np.round(np.linalg.svd(B)[1], 3))
     print("base_force_gain = inv(B) =", np.round(G, 3).tolist())
     print(f"error after B: {np.linalg.norm(f_est[ok] @ B.T - f_meas[ok], axis=1).mean():.3f} N")
+    X = f_est[ok]
+    res_std = (f_meas[ok] - X @ B.T).std(0, ddof=3)
+    se = np.sqrt(np.outer(res_std**2, np.diag(np.linalg.inv(X.T @ X))))
+    print("standard errors of B (rows: measured axis, columns: estimated axis):", np.round(se, 3).tolist())
+    print("spread of the estimated force per axis [N]:", np.round(X.std(0), 3).tolist(),
+          "mean:", np.round(X.mean(0), 3).tolist())
     halves = []
     for name, sel in (("t < 31 s", rec.t < 31), ("t >= 31 s", rec.t >= 31)):
         Gh = np.linalg.inv(_map(f_est[ok & sel], f_meas[ok & sel]))
