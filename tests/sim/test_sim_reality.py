@@ -302,3 +302,22 @@ def test_simulate_cli_refuses_an_unknown_reality(tmp_path, capsys):
     assert rc != 0
     assert "unknown preset 'tmtdin'" in capsys.readouterr().err
     assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
+
+
+def test_study_phantoms_carry_the_reality_and_draw_their_own(phantom, robot):
+    """`palpate study --reality`: the drawn phantoms keep the table (it is part of the
+    study's hashed settings) and each draws its rig from its own twin seed."""
+    from palpate.app.study import base_phantom
+    from palpate.study import load_study_config
+    from palpate.study.draw import build_phantom, draw_phantom
+    from palpate.study.run import twin_seed
+
+    base = base_phantom(phantom, "tmtdyn")
+    assert base.to_dict()["reality"]["name"] == "tmtdyn"
+    assert base_phantom(phantom, None) is phantom
+    cfg = load_study_config("study")
+    ph = build_phantom(base, draw_phantom(cfg, 0, 0, base.tissue.youngs_modulus))
+    assert ph.reality == base.reality
+    a = draw_reality(ph.reality, twin_seed(0, 0))
+    b = draw_reality(ph.reality, twin_seed(0, 1))
+    assert a.youngs_modulus_scale != b.youngs_modulus_scale

@@ -103,6 +103,16 @@ class _Bar:
         self.bar.close()
 
 
+def base_phantom(phantom, reality):
+    """The study's base phantom with ``--reality`` (None: the phantom's own table). Each
+    drawn phantom keeps it and draws its own reality from its twin seed."""
+    if reality is None:
+        return phantom
+    from ..sim.reality import load_reality
+
+    return phantom.model_copy(update={"reality": load_reality(reality)})
+
+
 def run_in_dir(args: argparse.Namespace, *, client=None, delay_s: float = 0.0,
                figures: bool = True) -> dict[str, Any]:
     """Run (or resume) a study into ``args.out``; returns the study.json content.
@@ -118,11 +128,7 @@ def run_in_dir(args: argparse.Namespace, *, client=None, delay_s: float = 0.0,
 
     t0 = time.perf_counter()
     cfg = load_config(args)
-    base = load_phantom(cfg.phantom)
-    if getattr(args, "reality", None) is not None:  # every phantom's own draw of it
-        from ..sim.reality import load_reality
-
-        base = base.model_copy(update={"reality": load_reality(args.reality)})
+    base = base_phantom(load_phantom(cfg.phantom), getattr(args, "reality", None))
     robot = load_robot(cfg.robot)
     try:
         check_area(cfg, base)
