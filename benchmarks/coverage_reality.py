@@ -7,8 +7,8 @@ seeds. On TEST_DIR's continuum runs, the samples in contact (valid, true indenta
 the fraction whose true contact point and tip force lie within 1σ and 2σ of the estimate,
 per component, (a) with the manifest's robot (the nominal config and the twin's datasheet
 ``[noise]``) and (b) with ``model_position_cov`` / ``model_tip_force_cov`` added to its
-``[noise]``: the covariance of the estimate's error on DEV_DIR's contact samples (fitted
-there, never on TEST_DIR). Prints a Markdown table (docs/simulator.md §7.4).
+``[noise]``: the second moment (bias included) of the estimate's error on DEV_DIR's
+contact samples (fitted there, never on TEST_DIR). Prints a Markdown table (docs/simulator.md §7.4).
 """
 
 from __future__ import annotations
@@ -51,7 +51,7 @@ def model_error(dev: Path, every: int):
         g = e.status == 0
         errs.append(np.concatenate([e.contact, e.tip_wrench[:, :3]], 1)[g] - T[g])
     E = np.concatenate(errs)
-    C = np.cov(E.T)
+    C = E.T @ E / E.shape[0]  # second moment: a user does not know the bias either
     return C[:3, :3], C[3:, 3:], int(E.shape[0])
 
 

@@ -3,6 +3,7 @@ alone moves the base (or pressure) reading the way its physics says."""
 
 import hashlib
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -14,6 +15,7 @@ from palpate.sim import run_experiment
 from palpate.sim.reality import (
     REALITY_NONE,
     RealityConfig,
+    RealityDraw,
     RunReality,
     base_sensor_reality,
     builtin_reality_names,
@@ -28,10 +30,10 @@ from palpate.sim.reality import (
 G = 9.81
 
 
-def _run(cfg: RealityConfig, **kw) -> RunReality:
+def _run(cfg: RealityConfig, **kw) -> tuple[RealityDraw, RunReality]:
     d = draw_reality(cfg, 0)
     r = draw_run_reality(cfg, d, 0, (1, 1, 0, 0))
-    return d, RunReality(**{**r.__dict__, **kw}) if kw else r
+    return d, replace(r, **kw)
 
 
 def _wrench(n=5, seed=0):
@@ -170,7 +172,7 @@ def test_force_gain_multiplies_the_change_since_the_tare():
     Gm = np.array([[1.1, 0.0, 0.0], [0.2, 0.8, 0.0], [0.0, 0.3, 1.25]])
     d, r = _run(RealityConfig(), base_force_gain=Gm)
     rest = np.array([0.0, 0.0, 0.45, 0.0, 0.0, 0.0])
-    d = d.__class__(**{**d.__dict__, "rest": rest})
+    d = replace(d, rest=rest)
     W = _wrench()
     out = base_sensor_reality(W, np.zeros((5, 3)), np.arange(5.0), d, r, None)
     np.testing.assert_allclose(out[:, :3] - rest[:3], (W[:, :3] - rest[:3]) @ Gm.T, atol=1e-14)
@@ -213,7 +215,7 @@ def test_mount_tilt_turns_the_reading():
     th = math.radians(2.0)
     d, r = _run(RealityConfig())
     c, s = math.cos(th), math.sin(th)
-    d = d.__class__(**{**d.__dict__, "mount_rotation": np.array([[1, 0, 0], [0, c, -s], [0, s, c]])})
+    d = replace(d, mount_rotation=np.array([[1, 0, 0], [0, c, -s], [0, s, c]]))
     W = np.array([[0.0, 0.0, 0.5, 0.0, 0.0, 0.01]])
     out = base_sensor_reality(W, np.zeros((1, 3)), [0.0], d, r, None)
     np.testing.assert_allclose(out[0], [0, 0.5 * s, 0.5 * c, 0, 0.01 * s, 0.01 * c], atol=1e-15)
@@ -221,7 +223,7 @@ def test_mount_tilt_turns_the_reading():
 
 def test_pressure_gain_offset_and_lag():
     d, r = _run(RealityConfig(), pressure_offset=np.array([100.0, -200.0, 0.0]), sync_lag=0.02)
-    d = d.__class__(**{**d.__dict__, "pressure_gain": np.array([1.01, 1.0, 0.98])})
+    d = replace(d, pressure_gain=np.array([1.01, 1.0, 0.98]))
     t = np.arange(0.0, 1.0, 0.02)
     P = np.stack([1e4 * t, 2e4 * t, 5e3 + 0 * t], 1)
     out = pressure_reality(P, t, d, r, None)

@@ -21,7 +21,7 @@ file bit for bit as it was.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -209,7 +209,7 @@ def draw_reality(cfg: RealityConfig, seed: int, robot: RobotConfig | None = None
     from ..rod import solve
 
     r = solve(true_robot(robot, d), np.zeros(3), tip_wrench=np.zeros(6))
-    return RealityDraw(**{**d.__dict__, "rest": np.asarray(r.base_wrench[0], dtype=float)})
+    return replace(d, rest=np.asarray(r.base_wrench[0], dtype=float))
 
 
 def draw_run_reality(cfg: RealityConfig, draw: RealityDraw, seed: int,
@@ -301,8 +301,7 @@ def apply_run_reality(robot: RobotConfig, draw: RealityDraw, seed: int, key: tup
     """
     run = draw_run_reality(draw.config, draw, seed, key)
     if not noise:
-        run = RunReality(run.base_force_gain, run.base_moment_gain, np.zeros(6), np.zeros(6),
-                         run.pressure_offset, run.sync_lag)
+        run = replace(run, base_bias=np.zeros(6), base_drift=np.zeros(6))
     rng = run_noise_rng(seed, key) if noise else None
     base_in = base_sensor_reality(base, pressures, t, draw, run, rng)
     pres_in = pressure_reality(pressures, t, draw, run, rng)
