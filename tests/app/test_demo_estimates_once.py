@@ -23,7 +23,7 @@ def test_demo_estimates_once_and_images_twice(tmp_path, monkeypatch):
     monkeypatch.setattr(stage, "estimate_runs", counting_estimate_runs)
     monkeypatch.setattr(io_runs, "read_run", counting_read_run)
     out = tmp_path / "demo"
-    assert run_demo(out, passes=1, repeats=1, progress=False, workers=1) == 0
+    assert run_demo(out, passes=1, repeats=1, progress=False, workers=1, sample_rate=10, figures=False) == 0
     manifest = json.loads((out / "experiment" / "manifest.json").read_text())
     names = [r["file"] for r in manifest["runs"]]
     assert calls == [names]          # one estimation stage call, every run once
