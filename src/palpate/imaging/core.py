@@ -69,6 +69,12 @@ class ImagingCore:
     warnings: tuple[str, ...]
     excluded: dict[str, int]
 
+    def __post_init__(self) -> None:
+        # built: the channels and maps (and their arrays) are read-only from here on
+        for p in (*self.runs, *self.pairs):
+            p.channels.freeze()
+        self.maps.values.freeze()
+
 
 def process_runs(runs: Sequence[EstimatedRun], settings: ImagingSettings | None = None, *,
                  surface_height: float = 0.089,

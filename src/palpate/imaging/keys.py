@@ -54,15 +54,42 @@ def _check(name: object) -> None:
 
 
 class Channels(dict):
-    """name -> array, with every name checked (see the module docstring)."""
+    """name -> array, with every name checked (see the module docstring).
+
+    :meth:`freeze` makes it read-only (the imaging result freezes its channels and maps
+    once built): storing or removing a name then raises :class:`TypeError`.
+    """
+
+    _frozen = False
 
     def __init__(self, data: Mapping[str, np.ndarray] | Iterable = (), **kw) -> None:
         super().__init__()
         self.update(data, **kw)
 
+    def freeze(self) -> Channels:
+        """Make this mapping read-only, and its arrays too; returns it."""
+        for v in dict.values(self):
+            if isinstance(v, np.ndarray):
+                v.flags.writeable = False
+        self._frozen = True
+        return self
+
+    def _writable(self) -> None:
+        if self._frozen:
+            raise TypeError("these channels belong to a built imaging result and are read-only")
+
     def __setitem__(self, name, value) -> None:
+        self._writable()
         _check(name)
         super().__setitem__(name, value)
+
+    def __delitem__(self, name) -> None:
+        self._writable()
+        super().__delitem__(name)
+
+    def clear(self) -> None:
+        self._writable()
+        super().clear()
 
     def __getitem__(self, name):
         _check(name)
@@ -77,14 +104,17 @@ class Channels(dict):
         return super().get(name, default)
 
     def pop(self, name, *default):
+        self._writable()
         _check(name)
         return super().pop(name, *default)
 
     def setdefault(self, name, default=None):
+        self._writable()
         _check(name)
         return super().setdefault(name, default)
 
     def update(self, data=(), **kw) -> None:
+        self._writable()
         items = data.items() if isinstance(data, Mapping) else data
         for k, v in items:
             self[k] = v
