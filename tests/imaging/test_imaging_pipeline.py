@@ -307,3 +307,24 @@ def test_cli_preset_paper_gives_the_model_md_section_9_definitions():
     d = app_image._settings(ap.parse_args(["m.json", "-o", "out"]))
     assert (d.preset, d.contact_point, d.surface_exponent, d.pressure_offsets) == (
         "default", "sphere", 1.5, True)
+
+
+def test_answer_leads_with_the_continuum_probe_and_the_runs_table_shows_the_lane(imaged):
+    """Issue 16 item 7: the answer box led with the rigid probe (the headline detection), and
+    the per-run table's "x pass" showed the frame offset where the lane is meant."""
+    import dataclasses
+
+    from palpate.plot.report_html import _runs_html, render_report
+
+    res, _, _ = imaged
+    page = render_report(res)
+    answer = page[page.index("<h2>Answer</h2>"):page.index("<h2>Warnings")]
+    first = answer[answer.index("<p class='answer"):answer.index("</p>")]
+    assert "continuum probe" in first and "rigid" not in first
+    assert answer.index("the rigid probe (the comparison)") > answer.index("</p>")
+    # a run that follows the line x_t = -4 mm from a frame 19.7 mm off
+    p0 = res.core.runs[0]
+    moved = dataclasses.replace(p0, run=dataclasses.replace(p0.run, pass_x=-0.0197, line_x=-0.004))
+    table = _runs_html(dataclasses.replace(res, core=dataclasses.replace(res.core, runs=[moved])))
+    assert "<th>lane x_t</th>" in table
+    assert "-4 mm" in table and "-19.7" not in table

@@ -18,6 +18,8 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from ..imaging import ImagingCore, TableRow
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -302,8 +304,18 @@ def _nodule_html(res: ImagingResult) -> str:
     return _kv(rows)
 
 
+def _lane(p) -> float:
+    """The phantom line x_t a run follows [m]: the manifest's ``line_x``, else the median x_t
+    of its profile (the same rule as the pass grouping); not ``pass_x``, the frame offset."""
+    if p.run.line_x is not None:
+        return float(p.run.line_x)
+    xs = np.asarray(p.channels.get("x", []), dtype=float)
+    xs = xs[np.isfinite(xs)]
+    return float(np.median(xs)) if xs.size else float(p.run.pass_x)
+
+
 def _runs_html(res: ImagingResult) -> str:
-    head = ["file", "scenario", "repeat", "probe", "x pass", "used", "contact window",
+    head = ["file", "scenario", "repeat", "probe", "lane x_t", "used", "contact window",
             "tare", "excluded (sim / est / NaN)", "y_t range"]
     body = []
     for p in res.core.runs:
@@ -311,7 +323,7 @@ def _runs_html(res: ImagingResult) -> str:
         yr = (f"{fmt(p.y_range[0], 'm')} – {fmt(p.y_range[1], 'm')}"
               if math.isfinite(p.y_range[0]) else "–")
         body.append([p.run.name, p.run.scenario, str(p.run.repeat), p.run.probe,
-                     fmt(p.run.pass_x, "m"), "yes" if p.used else "no", p.window.note,
+                     fmt(_lane(p), "m"), "yes" if p.used else "no", p.window.note,
                      p.run.tare_note or "–",
                      f"{e.get('sim_status', 0)} / {e.get('est_status', 0)} / "
                      f"{e.get('non_finite', 0)}", yr])
@@ -333,7 +345,35 @@ def _answer_html(res: ImagingResult) -> str:
     m = core.metrics
     n = core.nodule
     rows = []
-    if n.detected:
+    b, r = m.probes.get("B"), m.probes.get("R")
+
+    def found(d) -> str:
+        return ((f"found at {_mm2(d.centre_m)}" + (f", {fmt(d.error_mm, 'mm')} from the true centre"
+                                                   if d.error_mm is not None else "")
+                 + f", confidence {d.confidence:.2f}") if d.detected else "not found")
+
+    # the project's point is the continuum probe: its own finding leads, the rigid probe
+    # (the paper's reference) is the comparison
+    if b is not None:
+        if b.detected:
+            head = (f"<p class='answer ok'><b>Nodule found by the continuum probe</b> (base sensor, "
+                    f"scenarios I–III, the paper's method) at (x_t, y_t) = {_mm2(b.centre_m)}"
+                    + (f", {fmt(b.error_mm, 'mm')} from the true centre" if b.error_mm is not None else "")
+                    + f"; confidence {b.confidence:.2f}.</p>")
+        else:
+            head = ("<p class='answer'><b>The continuum probe found no nodule</b>: "
+                    f"{html.escape(b.reason)}</p>")
+        if r is not None:
+            rows.append(("the rigid probe (the comparison)", f"{found(r)} — {r.reason}"))
+        if n.detected:
+            sig = (f"; centre σ (x, y) = ({1e3 * n.centre_sigma[0]:.1f}, {1e3 * n.centre_sigma[1]:.1f}) mm "
+                   f"from a {n.centre_sigma_method}" if n.centre_sigma else "")
+            rows.append(("the maps of every probe together", f"nodule at {_mm2(n.centre)} by "
+                         f"{_PROBE_WORDS.get(m.nodule.probe, m.nodule.probe)}, maps {n.map_name}; "
+                         f"confidence {n.confidence:.2f}{sig}"))
+        else:
+            rows.append(("the maps of every probe together", f"no nodule: {n.reason}"))
+    elif n.detected:
         sig = (f"; centre σ (x, y) = ({1e3 * n.centre_sigma[0]:.1f}, "
                f"{1e3 * n.centre_sigma[1]:.1f}) mm from a {html.escape(n.centre_sigma_method)}"
                if n.centre_sigma else "")
@@ -345,20 +385,7 @@ def _answer_html(res: ImagingResult) -> str:
         head = ("<p class='answer'><b>No nodule found</b> by any probe: "
                 f"{html.escape(n.reason)}</p>")
     if core.true_nodule is not None:
-        rows.append(("true nodule (manifest)", _mm2(core.true_nodule)
-                     + (f"; error of the detected centre {fmt(m.nodule_error_mm, 'mm')}"
-                        if m.nodule_error_mm is not None else "")))
-    b = m.probes.get("B")
-    if b is not None:
-        txt = (f"found at {_mm2(b.centre_m)}" + (f", {fmt(b.error_mm, 'mm')} from the true centre"
-                                                  if b.error_mm is not None else "")
-               + f", confidence {b.confidence:.2f}" if b.detected else "not found")
-        rows.append(("the continuum probe alone (scenarios I–III, base sensor)",
-                     f"{txt} — {b.reason}"))
-    r = m.probes.get("R")
-    if r is not None and m.nodule.probe != "R":
-        rows.append(("the rigid probe", ("found at " + _mm2(r.centre_m)) if r.detected
-                     else "not found"))
+        rows.append(("true nodule (manifest)", _mm2(core.true_nodule)))
     pc = m.paper_comparison
     if pc is not None:
         def pct(v):
