@@ -328,3 +328,19 @@ def test_answer_leads_with_the_continuum_probe_and_the_runs_table_shows_the_lane
     table = _runs_html(dataclasses.replace(res, core=dataclasses.replace(res.core, runs=[moved])))
     assert "<th>lane x_t</th>" in table
     assert "-4 mm" in table and "-19.7" not in table
+
+
+def test_fig9_draws_one_ribbon_per_lane_with_a_legend(imaged):
+    """Issue 16 item 7: Fig. 9's continuum surfaces were blank over the nodule (tip-following
+    bins there hold fewer than map_min_runs runs), its red dot had no legend."""
+    from palpate.plot.figures import _lane_maps, fig_surface_3d
+
+    res, _, _ = imaged
+    core = res.core
+    lane = _lane_maps(core)
+    assert lane.values["kz_B"].shape[0] == len(core.passes)
+    assert np.isfinite(lane.values["kz_B"]).sum() >= np.isfinite(core.maps.values["kz_B"]).sum()
+    fig = fig_surface_3d(core)
+    texts = [t.get_text() for leg in fig.legends for t in leg.get_texts()]
+    assert any(t.startswith("true nodule centre") for t in texts), texts
+    assert all(ax.get_xlabel() == "x_t [mm]" for ax in fig.axes if hasattr(ax, "get_zlabel"))
