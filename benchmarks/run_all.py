@@ -18,6 +18,8 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 HERE = Path(__file__).parent
+#: results.md from this line on is kept as it is
+HISTORY = "<!-- history: hand-written, kept as it is by run_all.py -->"
 #: every benchmark (``make bench``); each takes ``--quick`` (a smoke run) and ``--json PATH``
 BENCHES = ["bench_estimate", "bench_stream", "bench_shooting", "bench_startup", "bench_estimate_e2e", "bench_live",
            "bench_uncertainty", "bench_simulate", "bench_study"]
@@ -172,6 +174,10 @@ def write_md(res: dict, quick: bool, path: Path) -> None:
     missing = [k for k, v in res.items() if not v]
     if missing:
         L += [f"Failed or skipped: {', '.join(missing)}.", ""]
+    # the hand-written history at the end of the file survives a rerun
+    old = path.read_text(encoding="utf-8") if path.exists() else ""
+    if HISTORY in old:
+        L += [old[old.index(HISTORY):].rstrip("\n"), ""]
     path.write_text("\n".join(L))
     print(f"\nwrote {path}")
 

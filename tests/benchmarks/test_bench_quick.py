@@ -33,3 +33,14 @@ def test_quick_run_writes_its_row(name, tmp_path):
     text = md.read_text()
     assert "(--quick: small sizes, indicative only)" in text and "Failed or skipped" not in text
     assert ROW[name] in text, text
+
+
+def test_run_all_keeps_the_hand_written_history(tmp_path):
+    from run_all import HISTORY, write_md
+
+    md = tmp_path / "results.md"
+    md.write_text(f"# old figures\n\n{HISTORY}\n\n## History\n\nmeasured by hand\n")
+    write_md({"bench_estimate": None}, True, md)
+    text = md.read_text()
+    assert "old figures" not in text and "Failed or skipped: bench_estimate." in text
+    assert text.endswith(f"{HISTORY}\n\n## History\n\nmeasured by hand\n")
