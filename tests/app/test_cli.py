@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import palpate.estimation.batch
 import palpate.rod
 from palpate.app.cli.main import main
 from palpate.io import REQUIRED_COLUMNS, read_estimate, read_shape, write_run
@@ -71,6 +72,8 @@ def fake_rod(monkeypatch):
     monkeypatch.setattr(palpate.rod, "solve", solve, raising=False)
     monkeypatch.setattr(palpate.rod, "Status", FakeStatus, raising=False)
     monkeypatch.setattr(palpate.rod, "tip_sensor_reading", tip_sensor_reading, raising=False)
+    # a stand-in has no compiled kernel to load before the run file is read
+    monkeypatch.setattr(palpate.estimation.batch, "load_kernel", lambda robot: None)
     return calls
 
 
@@ -335,13 +338,13 @@ def test_demo_passes_its_options(tmp_path, capsys, monkeypatch):
 
     got = {}
 
-    def run_demo(out_dir, force=False):
-        got.update(out_dir=out_dir, force=force)
+    def run_demo(out_dir, force=False, reality=None):
+        got.update(out_dir=out_dir, force=force, reality=reality)
         return 0
 
     monkeypatch.setattr(palpate.app.demo, "run_demo", run_demo)
     rc, _, _ = run_cli(capsys, "demo", "-o", tmp_path / "d", "--force")
-    assert rc == 0 and got == {"out_dir": tmp_path / "d", "force": True}
+    assert rc == 0 and got == {"out_dir": tmp_path / "d", "force": True, "reality": None}
     assert isinstance(got["out_dir"], Path)
 
 

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["is_parquet", "ArrowColumns", "fast_csv", "read_csv_strings", "read_parquet", "to_float",
+__all__ = ["is_parquet", "ArrowColumns", "fast_csv", "read_parquet", "to_float",
            "labels_column", "write_arrow_table"]
 
 _STRUCTURAL = r'[,"\r\n]'
@@ -146,30 +146,6 @@ def is_parquet(path: str | Path) -> bool:
     return Path(path).suffix.lower() in (".parquet", ".pq")
 
 
-def read_csv_strings(path: Path):
-    """The CSV file as a ``pyarrow.Table`` of string columns, or None if pyarrow cannot
-    parse it exactly as the csv-module reader would (then use that reader)."""
-    import pyarrow as pa
-    import pyarrow.csv as pcsv
-
-    try:
-        with open(path, "rb") as f:
-            head = f.readline()
-        text = head.decode("utf-8-sig")
-        names = next(csv.reader([text]), None)
-        if not names or len(set(n.strip() for n in names)) != len(names):
-            return None
-        table = pcsv.read_csv(
-            path,
-            read_options=pcsv.ReadOptions(column_names=names, skip_rows=1),
-            parse_options=pcsv.ParseOptions(newlines_in_values=False),
-            convert_options=pcsv.ConvertOptions(column_types=dict.fromkeys(names, pa.string()),
-                                                strings_can_be_null=False, quoted_strings_can_be_null=False))
-    except (pa.ArrowInvalid, pa.ArrowNotImplementedError, UnicodeDecodeError, OSError, StopIteration):
-        return None
-    return table.rename_columns([n.strip() for n in names])
-
-
 def read_parquet(path: Path):
     """A Parquet file as a ``pyarrow.Table``; raises ``OSError``/``ArrowInvalid`` if unreadable."""
     import pyarrow.parquet as pq
@@ -224,6 +200,26 @@ def _arrow_column(name: str, values):
     return pa.array([v if isinstance(v, str) else str(v) for v in values], type=pa.string())
 
 
+def _check_lengths(names, arrays) -> None:
+    lengths = {len(a) for a in arrays}
+    if len(lengths) > 1:
+        sizes = ", ".join(f"{n}: {len(a)}" for n, a in zip(names, arrays))
+        raise ValueError(f"columns have different lengths ({sizes})")
+
+
+def _write_csv_compiled(f, header: bytes, arrays) -> bool:
+    """Header and rows through the compiled formatter (:mod:`palpate.io.csvfast`, the same
+    bytes), or False with nothing written when it does not handle the columns."""
+    from .csvfast import plan_rows, write_plan
+
+    plan = plan_rows(arrays)
+    if plan is None:
+        return False
+    f.write(header)
+    write_plan(f, plan)
+    return True
+
+
 def write_arrow_table(f, columns: Mapping[str, object], *, parquet: bool) -> None:
     """Write named columns (numpy arrays, pyarrow arrays or sequences of str) to the binary
     file ``f`` as CSV (header row, shortest round-trip floats) or Parquet."""
@@ -232,11 +228,14 @@ def write_arrow_table(f, columns: Mapping[str, object], *, parquet: bool) -> Non
     import pyarrow.csv as pcsv
 
     names = list(columns)
+    if not parquet:
+        _check_lengths(names, [columns[n] for n in names])
+        header = io.StringIO()
+        csv.writer(header, lineterminator="\n").writerow(names)
+        if _write_csv_compiled(f, header.getvalue().encode("utf-8"), [columns[n] for n in names]):
+            return
     arrays = [_arrow_column(n, columns[n]) for n in names]
-    lengths = {len(a) for a in arrays}
-    if len(lengths) > 1:
-        sizes = ", ".join(f"{n}: {len(a)}" for n, a in zip(names, arrays))
-        raise ValueError(f"columns have different lengths ({sizes})")
+    _check_lengths(names, arrays)
     table = pa.table(dict(zip(names, arrays)))
     if parquet:
         import pyarrow.parquet as pq
