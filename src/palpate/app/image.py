@@ -159,6 +159,7 @@ def _image(runs: list[EstimatedRun], man: Manifest, warns: list[str], mpath: Pat
     from ..plot.report_html import render_report
 
     report = out / "index.html"
+    _require_usable(mpath, runs, warns)
     h = s.surface_height or man.surface_height
     nod = man.nodule
     true_nod = (nod.x_t, nod.y_t) if nod else None
