@@ -18,11 +18,24 @@ def _new(w: float, h: float) -> Figure:
     return fig
 
 
+def _shade_pushed(ax, res) -> None:
+    """Grey bands where the tip is pushed (``res.loaded``)."""
+    m = np.asarray(res.loaded, dtype=bool)
+    if not m.any():
+        return
+    d = np.diff(np.r_[0, m.astype(int), 0])
+    for a, b in zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1) - 1, strict=True):
+        ax.axvspan(res.t[a], res.t[b], color="0.85", zorder=0, lw=0)
+
+
 def fig_time_series(res, title: str = "") -> Figure:
-    """Tracker point (x, y, z) and tip-sensor force (x, y, z, |f|), estimate vs measurement."""
+    """Tracker point (x, y, z) [mm] and tip-sensor force (x, y, z, |f|) [N], estimate vs
+    measurement, over t [s]; pushed samples shaded."""
     rows = int(res.position_est is not None) + int(res.force_est is not None)
     fig = _new(10, 3.2 * max(rows, 1))
     axs = fig.subplots(max(rows, 1), 1, squeeze=False)[:, 0]
+    for ax in axs:
+        _shade_pushed(ax, res)
     k = 0
     if res.position_est is not None:
         ax = axs[k]
@@ -39,7 +52,7 @@ def fig_time_series(res, title: str = "") -> Figure:
             ax.plot(res.t, res.force_est[:, j], color=f"C{j}", lw=1, ls="--", label=f"f{c} estimate")
         ax.plot(res.t, np.linalg.norm(res.force_meas, axis=1), color="k", lw=1.2, label="|f| tip sensor")
         ax.plot(res.t, np.linalg.norm(res.force_est, axis=1), color="k", lw=1, ls="--", label="|f| estimate")
-        ax.set_ylabel("tip force, sensor frame [N]")
+        ax.set_ylabel("tip force, tip frame, cap weight removed [N]")
         ax.legend(ncol=4, fontsize=7, loc="upper right")
     axs[-1].set_xlabel("t [s]")
     fig.suptitle(title or f"estimate ({res.mode}) vs measurement")
@@ -47,23 +60,29 @@ def fig_time_series(res, title: str = "") -> Figure:
 
 
 def fig_error_histogram(res) -> Figure:
-    """Histograms of tip position error [mm], tip force error [N] and orientation error [deg]."""
+    """Histograms of tip position error [mm], tip force error [N] and orientation error [deg]:
+    the whole run, with the pushed samples in their own colour."""
     panels = []
     ok = res.status == 0
     if res.position_est is not None:
-        panels.append(("tip position error [mm]",
-                       np.linalg.norm(res.position_est - res.position_meas, axis=1)[ok] * 1e3))
+        panels.append(("tip position error [mm]", np.linalg.norm(res.position_est - res.position_meas, axis=1) * 1e3))
     if res.force_est is not None:
-        panels.append(("tip force error [N]", np.linalg.norm(res.force_est - res.force_meas, axis=1)[ok]))
+        panels.append(("tip force error [N]", np.linalg.norm(res.force_est - res.force_meas, axis=1)))
     if res.angle_err is not None:
-        panels.append(("tip orientation error [deg]", res.angle_err[ok]))
+        panels.append(("tip orientation error [deg]", res.angle_err))
     fig = _new(4 * max(len(panels), 1), 3.2)
     axs = fig.subplots(1, max(len(panels), 1), squeeze=False)[0]
+    pushed = np.asarray(res.loaded, dtype=bool)
     for ax, (label, e) in zip(axs, panels, strict=False):
-        e = e[np.isfinite(e)]
-        if len(e):
-            ax.hist(e, bins=40, color="tab:blue", alpha=0.8)
-            ax.axvline(np.mean(e), color="k", ls="--", label=f"mean {np.mean(e):.3g}")
+        whole = e[ok & np.isfinite(e)]
+        push = e[ok & pushed & np.isfinite(e)]
+        if len(whole):
+            bins = np.linspace(0, np.percentile(whole, 99.5) * 1.05 + 1e-12, 40)
+            ax.hist(whole, bins=bins, color="tab:blue", alpha=0.7, label="whole run")
+            ax.axvline(np.mean(whole), color="tab:blue", ls="--", label=f"mean {np.mean(whole):.3g}")
+            if len(push):
+                ax.hist(push, bins=bins, color="tab:orange", alpha=0.8, label="pushed")
+                ax.axvline(np.mean(push), color="tab:orange", ls="--", label=f"pushed mean {np.mean(push):.3g}")
             ax.legend(fontsize=8)
         ax.set_xlabel(label)
         ax.set_ylabel("samples")

@@ -101,7 +101,8 @@ def _verdict_word(r: SummaryRow) -> str:
 
 def _header(m: dict) -> str:
     mode = {"forward": "forward estimator (base F/T + pressures)",
-            "shooting": "shooting (pressures, measured tip load)"}.get(m["mode"], m["mode"])
+            "shooting": "shooting (pressures, " + ("measured tip load)" if "loaded_samples" in m else "no tip load)")
+            }.get(m["mode"], m["mode"])
     s = f"{m['samples']} samples ({m['failed']} without a model solution), {mode}"
     if "loaded_samples" in m:
         s += f"; {m['loaded_samples']} pushed (tip sensor > 0.1 N after its cap's weight)"
