@@ -69,6 +69,29 @@ def calibration(args):
                              offset=tuple(args.sensor_offset))
 
 
+def read_played_run(path, pressure_unit: str):
+    """A run file to stream (``live --replay``, ``sim-sensor``): bad rows are kept, marked
+    ``bad_input``, but a time that is not a number or goes backwards is refused, naming
+    the row (a stream is paced by its times, and a live loop never sees time run back).
+
+    Raises
+    ------
+    RunFileError
+        Missing file, missing column, or a bad ``t`` cell.
+    """
+    from ..io.columns import TIME_COLUMN
+    from ..io.errors import RunFileError
+    from ..io.runs import read_run
+
+    run_data = read_run(path, skip_bad_rows=True, pressure_unit=pressure_unit)
+    bad_t = [pr for pr in run_data.problems if pr.column == TIME_COLUMN]
+    if bad_t:
+        more = f" ({len(bad_t) - 1} more such row{'s' if len(bad_t) > 2 else ''})" if len(bad_t) > 1 else ""
+        raise RunFileError(f"{bad_t[0].describe(path)}{more}; a streamed run needs strictly increasing times",
+                           path, bad_t)
+    return run_data
+
+
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.description = (
         "Estimate contact point and tip load live, sample by sample, from an ATI Net F/T "
@@ -81,6 +104,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
                      help="Net F/T sensor address (RDT port, default 49152)")
     src.add_argument("--pressure-udp", type=endpoint(None), metavar="HOST:PORT",
                      help="bind here for pressure lines (bound before the sensor is started)")
+    src.add_argument("--pressure-from", metavar="HOST[:PORT]", default=None,
+                     help="take pressure lines only from this sender; lines from any other are "
+                          "counted, flagged foreign_pressure and never used (default: the "
+                          "sensor's host)")
     src.add_argument("--replay", metavar="RUN", help="replay a run file through the live pipeline")
     src.add_argument("--speed", type=non_negative_float, default=1.0, metavar="X",
                      help="replay speed: 1 = the run's own pace, 0 = as fast as possible "
@@ -151,8 +178,8 @@ class _Status:
         ss = self.ss
         text = (f"rows {rows:,}  rate {rate:,.0f}/s  latency median {med} µs p99 {p99} µs  "
                 f"lost {ss.lost}  dup {ss.duplicates}  late {ss.reordered}  "
-                f"malformed {ss.malformed_packets}/{ss.malformed_lines}  stale {ss.stale_pressure}  "
-                f"failed {self.st.failed}")
+                f"malformed {ss.malformed_packets}/{ss.malformed_lines}  foreign {ss.foreign_lines}  "
+                f"stale {ss.stale_pressure}  failed {self.st.failed}")
         if self.view is not None:
             text += f"  view {self.view.shown} shown / {self.view.dropped} dropped"
         return text
@@ -203,6 +230,10 @@ def set_realtime(on: bool = True) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..io.table import check_input_file
+
+    if args.replay is not None:
+        check_input_file(args.replay, "run file")  # a typo is reported before the kernel loads
     from ..config import load_robot
     from ..io.errors import OutputExistsError
     from ..live.pipeline import CsvSink, LivePipeline
@@ -236,15 +267,14 @@ def run(args: argparse.Namespace) -> int:
         if not view.wait_ready():
             print_warning("the viewer process has not started within 30 s; going on without waiting")
     if args.replay is not None:
-        from ..io.runs import read_run
-
-        run_data = read_run(args.replay, skip_bad_rows=True, pressure_unit=unit)
+        run_data = read_played_run(args.replay, unit)
         source = ReplaySource.from_run(run_data, speed=args.speed)
         where = f"replay of {args.replay} at speed {args.speed:g}"
     else:
         host, port = args.pressure_udp
         try:
-            pl = PressureListener(host, port, unit=unit)
+            pl = PressureListener(host, port, unit=unit,
+                                  allowed_from=args.pressure_from or args.netft[0])
         except OSError as err:
             raise UserError(str(err)) from None
         source = NetFTSource(*args.netft, pressure=pl, calibration=calibration(args),
@@ -306,14 +336,21 @@ def run(args: argparse.Namespace) -> int:
                   f"max {lat['max']:,.0f} µs", file=sys.stderr)
         print(f"packets: {ss.received:,} received, {ss.lost} lost, {ss.duplicates} duplicated, "
               f"{ss.reordered} late, {ss.malformed_packets} malformed; pressure lines {ss.pressure_lines:,}"
-              f" ({ss.malformed_lines} malformed), {ss.stale_pressure} stale", file=sys.stderr)
+              f" ({ss.malformed_lines} malformed, {ss.foreign_lines} from a foreign sender ignored), "
+              f"{ss.stale_pressure} stale", file=sys.stderr)
+        if ss.foreign_lines:
+            print_warning(f"{ss.foreign_lines:,} pressure lines came from a sender other than "
+                          f"{pl.allowed[0]} and were ignored; if that sender is your pump "
+                          "controller, name it with --pressure-from HOST")
         if view is not None:
             print(f"view: {view.shown} frames shown, {view.dropped} dropped"
                   + (f", recorded to {args.save}" if args.save else "")
                   + (f"; {view.note}" if view.note else ""), file=sys.stderr)
-        print(f"wrote {out}", file=sys.stderr)
+        if sink.written:
+            print(f"wrote {out}", file=sys.stderr)
     if st.rows == 0 and st.stop_reason.startswith("no packet"):
-        raise UserError(f"{st.stop_reason} from {where} (is the sensor streaming?)")
+        raise UserError(f"{st.stop_reason} from {where} (is the sensor streaming?); "
+                        f"no sample received, so {out} was not written")
     if st.stop_reason.startswith("interrupted"):
         return EXIT_INTERRUPTED
     return EXIT_OK

@@ -342,4 +342,3 @@ def calibrate_setup(robot: RobotConfig, recordings: Sequence[Recording], *, extr
     stages.append(("B: all samples", fb))
     return CalibrationOutcome(fb.robot, fb, stages, tuple(fb.robot.pressure.pairs), pairs_cost, notes,
                               tip_fit, remounts)
-

@@ -11,7 +11,7 @@ table reader and writer), :mod:`~palpate.io.atomic` (the one atomic writer). Imp
 this package does not import the numba kernel.
 """
 
-from .errors import OutputDirectoryError, OutputExistsError, RowProblem, RunFileError
+from .errors import OutputDirectoryError, OutputExistsError, OutputWriteError, RowProblem, RunFileError
 from .estimates import (
     ESTIMATE_COLUMNS,
     TIP_FRAME_COLUMNS,
@@ -21,13 +21,16 @@ from .estimates import (
     write_estimate,
     write_shape,
 )
+from .experiment import Experiment, read_experiment
 from .manifest import Manifest, ManifestError, ManifestRun, read_manifest
-from .plausibility import PressureUnitWarning, check_pressure_units
+from .plausibility import PlausibilityWarning, PressureUnitWarning, check_pressure_units
 from .runs import (
     OPTIONAL_COLUMNS,
     REQUIRED_COLUMNS,
     RunData,
+    RunInfo,
     read_run,
+    run_from_columns,
     write_run,
 )
 from .table import read_table, write_table
@@ -35,9 +38,14 @@ from .table import read_table, write_table
 __all__ = [
     "RunFileError",
     "OutputExistsError",
+    "OutputWriteError",
     "RowProblem",
     "RunData",
+    "RunInfo",
     "read_run",
+    "run_from_columns",
+    "read_experiment",
+    "Experiment",
     "write_run",
     "REQUIRED_COLUMNS",
     "OPTIONAL_COLUMNS",
@@ -55,6 +63,7 @@ __all__ = [
     "ManifestRun",
     "ManifestError",
     "read_manifest",
+    "PlausibilityWarning",
     "PressureUnitWarning",
     "check_pressure_units",
 ]
