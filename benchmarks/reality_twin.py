@@ -46,11 +46,20 @@ EFFECTS = {
 }
 
 
-def run_errors(robot, runs) -> dict:
-    """Per scenario: (position errors [m], force errors [N], |true force| [N]) on contact samples."""
+def run_errors(robot, runs, oracle=None) -> dict:
+    """Per scenario: (position errors [m], force errors [N], |true force| [N]) on contact samples.
+
+    ``oracle`` = (reality config, seed): estimate instead with the true robot from readings
+    the drawn sensor effects are undone from (:func:`palpate.sim.reality.invert_reality`):
+    the floor a perfect calibration would reach.
+    """
     from palpate.rod import estimate
+    from palpate.sim.reality import draw_reality, draw_run_reality, invert_reality, true_robot
 
     out: dict = {}
+    if oracle is not None:
+        draw = draw_reality(oracle[0], oracle[1], robot)
+        est_robot = true_robot(robot, draw)
     for r in runs:
         if r.spec.probe != "continuum":
             continue
@@ -60,7 +69,11 @@ def run_errors(robot, runs) -> dict:
             continue
         W = np.stack([c[f"base_{k}"] for k in ("fx", "fy", "fz", "mx", "my", "mz")], 1)[ok]
         P = np.stack([c[f"p{j}"] for j in (1, 2, 3)], 1)[ok]
-        e = estimate(robot, W, P)
+        if oracle is None:
+            e = estimate(robot, W, P)
+        else:
+            run = draw_run_reality(oracle[0], draw, oracle[1], r.spec.seed_key)
+            e = estimate(est_robot, *invert_reality(W, P, c["t"][ok], draw, run))
         good = e.status == 0
         cp = np.stack([c[f"true_p{k}"] for k in "xyz"], 1)[ok][good]
         F = np.stack([c[f"true_f{k}"] for k in "xyz"], 1)[ok][good]
@@ -96,6 +109,8 @@ def main(argv=None) -> int:
     ap.add_argument("--no-image", action="store_true", help="errors only (no scenario IV, no imaging)")
     ap.add_argument("--keep", default=None, metavar="DIR")
     ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--oracle", action="store_true",
+                    help="also: the estimate with the true robot and the sensor effects undone")
     a = ap.parse_args(argv)
     from palpate.app.simulate import simulate_experiment
     from palpate.config import robot_from_dict
@@ -122,15 +137,20 @@ def main(argv=None) -> int:
                                   workers=a.workers)
         t_sim = time.perf_counter() - t0
         robot = robot_from_dict(exp.manifest["robot"], "manifest [robot]")
-        rows = summarise(run_errors(robot, exp.runs))
+        tables = [("nominal config", summarise(run_errors(robot, exp.runs)))]
+        if a.oracle:
+            tables.append(("oracle calibration", summarise(run_errors(robot, exp.runs, (real, a.seed)))))
+        rows = tables[0][1]
         print(f"simulated {exp.summary['samples']} samples in {t_sim:.0f} s "
               f"({exp.summary['invalid_samples']} invalid)\n")
-        print("| scenario | contact samples | tip position, mean [mm] | p95 [mm] | tip force, mean "
-              "error [N] | mean force [N] | error / force |")
-        print("|---|---|---|---|---|---|---|")
-        for s, r in rows.items():
-            print(f"| {s} | {r['samples']} | {r['position_mm']:.2f} | {r['position_p95_mm']:.2f} | "
-                  f"{r['force_N']:.3f} | {r['mean_force_N']:.3f} | {r['force_pct']:.1f} % |")
+        print("| estimate | scenario | contact samples | tip position, mean [mm] | p95 [mm] | tip force, "
+              "mean error [N] | mean force [N] | error / force |")
+        print("|---|---|---|---|---|---|---|---|")
+        for label, tab in tables:
+            for s, r in tab.items():
+                print(f"| {label} | {s} | {r['samples']} | {r['position_mm']:.2f} | "
+                      f"{r['position_p95_mm']:.2f} | {r['force_N']:.3f} | {r['mean_force_N']:.3f} | "
+                      f"{r['force_pct']:.1f} % |")
         al = rows["all"]
         for k, (lo, hi) in TARGET.items():
             print(f"target {k} {lo}-{hi}: {al[k]:.2f} ({'in' if lo <= al[k] <= hi else 'OUT'})")

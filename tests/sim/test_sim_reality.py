@@ -323,3 +323,20 @@ def test_study_phantoms_carry_the_reality_and_draw_their_own(phantom, robot):
     a = draw_reality(ph.reality, twin_seed(0, 0))
     b = draw_reality(ph.reality, twin_seed(0, 1))
     assert a.youngs_modulus_scale != b.youngs_modulus_scale
+
+
+def test_oracle_inverse_round_trip():
+    """invert_reality undoes every deterministic effect exactly (noise and lag aside)."""
+    from palpate.sim.reality import invert_reality
+
+    cfg = load_reality("tmtdyn").model_copy(update={"sync_lag_max": 0.0})
+    d = replace(draw_reality(cfg, 4), rest=np.array([0.01, -0.02, 0.47, 1e-4, -2e-4, 0.0]))
+    r = replace(draw_run_reality(cfg, d, 4, (1, 2, 0, 0)), base_bias=np.arange(6) * 1e-3,
+                base_drift=np.ones(6) * 1e-4, pressure_offset=np.array([300.0, -200.0, 50.0]))
+    W = _wrench(7)
+    t = np.arange(7) * 0.02
+    P = np.random.default_rng(3).uniform(-1e4, 7e4, size=(7, 3))
+    back_w, back_p = invert_reality(base_sensor_reality(W, P, t, d, r, None),
+                                    pressure_reality(P, t, d, r, None), t, d, r)
+    np.testing.assert_allclose(back_p, P, rtol=1e-12, atol=1e-8)
+    np.testing.assert_allclose(back_w, W, atol=1e-13)

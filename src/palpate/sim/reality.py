@@ -33,7 +33,7 @@ from ..config import ConfigError, RobotConfig, StrictModel, builtin_config_path,
 __all__ = ["RealityConfig", "RealityDraw", "RunReality", "load_reality", "reality_from_dict",
            "builtin_reality_names", "draw_reality", "draw_run_reality", "true_robot",
            "distal_mass_load", "base_sensor_reality", "run_noise_rng", "apply_run_reality",
-           "pressure_reality", "REALITY_NONE"]
+           "pressure_reality", "invert_reality", "REALITY_NONE"]
 
 Vec3 = tuple[float, float, float]
 Vec6 = tuple[float, float, float, float, float, float]
@@ -263,6 +263,34 @@ def base_sensor_reality(wrench: np.ndarray, pressures: np.ndarray, t: np.ndarray
     if rng is not None and std.any():
         out += rng.standard_normal(out.shape) * std
     return out
+
+
+def invert_reality(reading: np.ndarray, pressure_reading: np.ndarray, t: np.ndarray,
+                   draw: RealityDraw, run: RunReality) -> tuple[np.ndarray, np.ndarray]:
+    """What an oracle calibration recovers: the inverse of :func:`base_sensor_reality`
+    and :func:`pressure_reality` without their noise and sync lag (it cannot undo those).
+
+    Parameters
+    ----------
+    reading : (N, 6) base reading, sensor frame; pressure_reading : (N, 3) [Pa]
+    t : (N,) [s]; draw, run : the phantom's and the run's reality
+
+    Returns
+    -------
+    base wrench (N, 6), base frame, and pressures (N, 3) [Pa], as the true sensors saw them
+    """
+    p = (np.asarray(pressure_reading, dtype=float) - run.pressure_offset) / draw.pressure_gain
+    tt = np.asarray(t, dtype=float) - float(t[0])
+    out = np.asarray(reading, dtype=float) - run.base_bias - tt[:, None] * run.base_drift
+    Rt = draw.mount_rotation.T
+    rest = np.concatenate([Rt @ draw.rest[:3], Rt @ draw.rest[3:]])
+    S = np.empty_like(out)
+    S[:, :3] = rest[:3] + np.linalg.solve(run.base_force_gain, (out[:, :3] - rest[:3]).T).T
+    S[:, 3:] = rest[3:] + (out[:, 3:] - rest[3:]) / run.base_moment_gain
+    R = draw.mount_rotation
+    W = np.concatenate([S[:, :3] @ R.T, S[:, 3:] @ R.T], axis=1)
+    W[:, 2] -= p @ draw.line_force
+    return W, p
 
 
 def pressure_reality(pressures: np.ndarray, t: np.ndarray, draw: RealityDraw, run: RunReality,
