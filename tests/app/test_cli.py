@@ -338,14 +338,21 @@ def test_demo_passes_its_options(tmp_path, capsys, monkeypatch):
 
     got = {}
 
-    def run_demo(out_dir, force=False, reality=None):
-        got.update(out_dir=out_dir, force=force, reality=reality)
+    def run_demo(out_dir, force=False, **kw):
+        got.update(out_dir=out_dir, force=force, **kw)
         return 0
 
     monkeypatch.setattr(palpate.app.demo, "run_demo", run_demo)
     rc, _, _ = run_cli(capsys, "demo", "-o", tmp_path / "d", "--force")
-    assert rc == 0 and got == {"out_dir": tmp_path / "d", "force": True, "reality": None}
+    assert rc == 0 and got == {"out_dir": tmp_path / "d", "force": True, "reality": None, "seed": 0, "passes": 3,
+                               "repeats": 3, "progress": True, "workers": None, "sample_rate": None,
+                               "figures": True}
     assert isinstance(got["out_dir"], Path)
+    rc, _, _ = run_cli(capsys, "demo", "-o", tmp_path / "e", "--passes", "1", "--repeats", "2", "--seed", "4",
+                       "--sample-rate", "10", "--no-figures", "--no-progress", "--workers", "1")
+    assert rc == 0 and {k: got[k] for k in ("passes", "repeats", "seed", "sample_rate", "figures", "progress",
+                                             "workers")} == {"passes": 1, "repeats": 2, "seed": 4, "sample_rate": 10.0,
+                                                             "figures": False, "progress": False, "workers": 1}
 
 
 # --------------------------------------------------------------------------- subprocess
