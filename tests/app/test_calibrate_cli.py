@@ -43,3 +43,38 @@ def test_robot_toml_round_trip():
     r2 = robot_from_dict(tomllib.loads(text))
     assert r2 == r
     np.testing.assert_array_equal(r2.tracker.registration("NoLoad").offset, r.tracker.registration("NoLoad").offset)
+
+
+def test_calibrate_warns_when_it_starts_from_the_paper_appendage(tmp_path, capsys):
+    p = tmp_path / "press.csv"
+    p.write_text("t,p1,p2,p3\n0,0,0,0\n0.05,1,2,3\n")
+    rc = main(["calibrate", str(p), "-o", str(tmp_path / "out.toml")])
+    err = capsys.readouterr().err
+    assert rc == 1  # no usable columns, but the start was named first
+    assert "no --robot given" in err and "50 mm" in err
+
+
+def test_remount_must_name_a_recording(tmp_path, capsys):
+    p = tmp_path / "press.csv"
+    p.write_text("t,p1,p2,p3\n0,0,0,0\n0.05,1,2,3\n")
+    rc = main(["calibrate", str(p), "--robot", "tmtdyn-authors", "--remount", "NoLoad", "-o", str(tmp_path / "o.toml")])
+    err = capsys.readouterr().err
+    assert rc == 1 and "--remount NoLoad: no recording with the file stem 'NoLoad' (given: press)" in err
+
+
+def test_make_calibrate_real_writes_under_an_output_folder():
+    # issue 16, case 1: the target must never write into the package or a tracked config
+    from pathlib import Path
+
+    make = (Path(__file__).resolve().parents[2] / "Makefile").read_text()
+    block = make[make.index("calibrate-real: "):]
+    block = block.split("\n\n")[0]
+    assert "-o $(CALIBRATION_OUT)/" in block and "src/palpate" not in block and "configs/" not in block
+
+
+def test_uncalibrated_tracker_round_trips():
+    r = robot_from_dict({"module": {"length": 0.05, "outer_radius": 0.0125, "youngs_modulus": 1e5},
+                         "environment": {"gravity": [0, 0, 9.81]},
+                         "tracker": {"calibrated": False, "recordings": {"B": {"offset": [0.01, 0, 0]}}}})
+    r2 = robot_from_dict(tomllib.loads(robot_toml(r)))
+    assert r2.tracker.calibrated is False and r2.tracker.registration("B").offset == (0.01, 0.0, 0.0)

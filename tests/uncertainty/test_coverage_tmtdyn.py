@@ -43,3 +43,19 @@ def test_coverage_pipeline_on_a_decimated_subset():
             v = c[key][q]
             assert v.shape == (3,) and np.all(np.isfinite(v)) and np.all((v >= 0) & (v <= 1))
         assert np.all(c[key]["cover2"] >= c[key]["cover1"])
+
+
+def test_model_error_term_adds_to_the_tip_force_covariance():
+    from palpate.rod.uncertainty import estimate_uncertainty
+
+    robot = load_robot("tmtdyn-stiff-flop")
+    rec = read_recording(DATA / "Load1.csv")
+    from palpate.calibration.setup import base_reading, pair_pressures
+
+    i = np.arange(0, len(rec), 200)
+    w, p = base_reading(robot, rec.base[i]), pair_pressures(robot, rec.pressures[i])
+    a = estimate_uncertainty(robot, w, p)
+    b = estimate_uncertainty(robot, w, p, include_model=False)
+    np.testing.assert_allclose(a.cov - b.cov, np.broadcast_to(robot.noise.model_covariance(), a.cov.shape),
+                               atol=1e-15)
+    np.testing.assert_array_equal(a.cov_white, b.cov_white)  # the white part never has it
