@@ -36,12 +36,15 @@ def fig_time_series(res, title: str = "") -> Figure:
     axs = fig.subplots(max(rows, 1), 1, squeeze=False)[:, 0]
     for ax in axs:
         _shade_pushed(ax, res)
+    # estimates at a few instants only (--at): show them as points
+    sparse = res.position_est is not None and np.isfinite(res.position_est[:, 0]).mean() < 0.5
     k = 0
     if res.position_est is not None:
         ax = axs[k]
         for j, c in enumerate("xyz"):
             ax.plot(res.t, res.position_meas[:, j] * 1e3, color=f"C{j}", lw=1.2, label=f"{c} tracker")
-            ax.plot(res.t, res.position_est[:, j] * 1e3, color=f"C{j}", lw=1, ls="--", label=f"{c} estimate")
+            ax.plot(res.t, res.position_est[:, j] * 1e3, color=f"C{j}", lw=1, ls="--", label=f"{c} estimate",
+                    marker="o" if sparse else None, ms=4)
         ax.set_ylabel("tip tracker point [mm]")
         ax.legend(ncol=6, fontsize=7, loc="upper right")
         k += 1

@@ -111,10 +111,15 @@ def _header(m: dict) -> str:
     return s
 
 
+def _scope(m: dict) -> str:
+    """What the first column covers: the whole run, or the --at instants."""
+    return f"at the {m['samples']} instants" if m.get("at") else "whole run"
+
+
 def summary_text(m: dict, targets: Targets = Targets()) -> str:
     """The terminal summary: header line, then one aligned row per figure."""
     rows = summary_rows(m, targets)
-    lines = [f"{m.get('recording', '')}: {_header(m)}", f"{'':34s} {'whole run':24s} {'pushed':24s} target"]
+    lines = [f"{m.get('recording', '')}: {_header(m)}", f"{'':34s} {_scope(m):24s} {'pushed':24s} target"]
     for r in rows:
         lines.append(f"{r.what:34s} {_cell(r.whole, r.whole_p95, r.unit):24s} "
                      f"{_cell(r.pushed, r.pushed_p95, r.unit):24s} {_target(r)} {_verdict_word(r)}".rstrip()
@@ -133,7 +138,8 @@ def _answer(m: dict, rows: list[SummaryRow]) -> str:
             continue
         ok_all &= v
         val = r.pushed if r.target_on == "pushed" else r.whole
-        where = "while pushed" if r.target_on == "pushed" else "over the whole run"
+        where = "while pushed" if r.target_on == "pushed" else ("at the instants" if m.get("at")
+                                                                  else "over the whole run")
         extra = "" if r.target_on != "both" or r.pushed is None else f" ({fmt(r.pushed, r.unit)} while pushed)"
         parts.append(f"{html.escape(r.what)}: <b>{fmt(val, r.unit)}</b> mean {where}{extra} — target "
                      f"{html.escape(_target(r))}: <span class='{'ok' if v else 'bad'}'>{'met' if v else 'not met'}"
@@ -143,15 +149,15 @@ def _answer(m: dict, rows: list[SummaryRow]) -> str:
     return f"<p class='answer{' ok' if ok_all else ''}'>" + "<br>".join(parts) + "</p>"
 
 
-_DETAIL_KEYS = (("tip_position_error_mm", "tip position, whole run", "mm"),
+_DETAIL_KEYS = (("tip_position_error_mm", "tip position, all scored samples", "mm"),
                 ("tip_position_error_mm_loaded", "tip position, pushed", "mm"),
-                ("tip_force_error_N_all", "tip force, whole run (tip frame)", "N"),
+                ("tip_force_error_N_all", "tip force, all scored samples (tip frame)", "N"),
                 ("tip_force_error_N", "tip force, pushed (tip frame)", "N"),
                 ("tip_force_error_base_frame_N_loaded", "tip force, pushed (base frame)", "N"),
                 ("tip_force_error_along_N_loaded", "tip force along the push", "N"),
                 ("tip_force_error_across_N_loaded", "tip force across the push", "N"),
                 ("tip_force_error_pct", "tip force, pushed, of the peak", "%"),
-                ("tip_orientation_error_deg", "tip frame orientation, whole run", "deg"),
+                ("tip_orientation_error_deg", "tip frame orientation, all scored samples", "deg"),
                 ("tip_orientation_error_deg_loaded", "tip frame orientation, pushed", "deg"))
 
 
@@ -167,7 +173,7 @@ def render_validation_html(m: dict, figures: list[tuple[str, str, str]], *, targ
     body = [f"<h1>Validation of {rec}</h1>",
             f"<p>{html.escape(_header(m))}; robot config <code>{html.escape(robot)}</code>.</p>",
             "<h2>Answer</h2>", _answer(m, rows), "<h2>Figures against targets</h2>",
-            "<table><tr><th class='l'>error (mean)</th><th>whole run</th><th>pushed</th><th>target</th>"
+            f"<table><tr><th class='l'>error (mean)</th><th>{_scope(m)}</th><th>pushed</th><th>target</th>"
             "<th class='l'>verdict</th><th class='l'>note</th></tr>"]
     for r in rows:
         v = r.verdict()
@@ -176,9 +182,13 @@ def render_validation_html(m: dict, figures: list[tuple[str, str, str]], *, targ
                     f"<td>{_cell(r.whole, r.whole_p95, r.unit)}</td>"
                     f"<td>{_cell(r.pushed, r.pushed_p95, r.unit)}</td><td>{html.escape(_target(r))}</td>"
                     f"<td class='l {cls}'>{_verdict_word(r)}</td><td class='l'>{html.escape(r.note)}</td></tr>")
-    body.append("</table><p>Pushed: samples whose tip-sensor force, with the weight of the sensor's own cap "
-                "removed, exceeds 0.1 N. Along / across: the error's component along the measured force "
-                "and its remainder. Percentages are of the peak force within the scored samples.</p>")
+    body.append("</table>")
+    if "loaded_samples" in m:
+        body.append("<p>Pushed: samples whose tip-sensor force, with the weight of the sensor's own cap "
+                    "removed, exceeds 0.1 N. Along / across: the error's component along the measured force "
+                    "and its remainder. Percentages are of the peak force within the scored samples.</p>")
+    else:
+        body.append("<p>The recording has no tip F/T sensor: nothing is pushed and no force is scored.</p>")
     for name, title, cap in figures:
         body.append(f"<figure><img alt='{html.escape(title)}' src='{html.escape(name)}'>"
                     f"<figcaption>{html.escape(title)}: {html.escape(cap)}</figcaption></figure>")
