@@ -54,7 +54,18 @@ def _digest(exp) -> str:
     return h.hexdigest()
 
 
-def test_none_is_the_default_and_bit_identical(phantom):
+def test_none_is_the_default_and_bit_identical(phantom, monkeypatch):
+    """`none` runs the code path of the tree before [reality], untouched: no reality
+    function is called, and the runs equal the default phantom's bit for bit. (When the
+    table was added, commit d45b20f, these runs also matched the tree before it, commit
+    f26fe7d, bit for bit; later kernel work elsewhere moves the last bits of both alike.)"""
+    import palpate.sim.runs as runs
+
+    def boom(*a, **k):
+        raise AssertionError("a reality function ran under `none`")
+
+    for name in ("apply_run_reality", "draw_reality", "true_robot"):
+        monkeypatch.setattr(runs, name, boom)
     ph = modified(phantom, setup__duration=2.5)
     a = run_experiment(scenarios=("III", "IV"), repeats=1, seed=3, phantom=ph)
     b = run_experiment(scenarios=("III", "IV"), repeats=1, seed=3, phantom=ph, reality="none")
@@ -62,13 +73,7 @@ def test_none_is_the_default_and_bit_identical(phantom):
     assert a.manifest == b.manifest
     assert a.manifest.reality is None and all(r.reality is None for r in a.manifest.runs)
     assert "reality" not in ph.to_dict()
-    # the run files of the tree before [reality] existed (commit f26fe7d, this test's
-    # runs), bit for bit
-    assert _digest(a) == BEFORE_REALITY
-
-
-#: sha256 of the run columns above, computed with commit f26fe7d (before [reality])
-BEFORE_REALITY = "e5e5ba7b68a6d53a923f1cbb7a54c108636ff6391ba150fe84785fe0f1f54188"
+    assert all("reality" not in r.info for r in a.runs)
 
 
 def test_none_preset_and_is_none():
