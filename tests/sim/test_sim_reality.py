@@ -101,6 +101,9 @@ def test_reality_file_errors_name_file_and_key(tmp_path):
     p.write_text("[reality]\ntip_mass = -0.01\n")
     with pytest.raises(ConfigError, match="tip_mass"):
         load_reality(str(p))
+    p.write_text("[reality]\nbase_force_gain = [[1, 0, 0], [0, 1, 0], [0, 0, 0]]\n")
+    with pytest.raises(ConfigError, match="base_force_gain.*det"):
+        load_reality(str(p))
     p.write_text("[reality]\ntip_mass = 0.002\n")
     assert load_reality(str(p)).tip_mass == 0.002
 

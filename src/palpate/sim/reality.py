@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import Field, ValidationError
+from pydantic import Field, ValidationError, model_validator
 
 from ..config import ConfigError, RobotConfig, StrictModel, builtin_config_path, format_validation, read_config_toml
 
@@ -79,6 +79,14 @@ class RealityConfig(StrictModel):
     mount_tilt_std: float = Field(0.0, ge=0, description="[deg] about x and y, per phantom")
     mount_yaw_std: float = Field(0.0, ge=0, description="[deg] about z, per phantom")
     sync_lag_max: float = Field(0.0, ge=0, description="[s] pressures lag U(-max, max), per run")
+
+    @model_validator(mode="after")
+    def _check(self) -> RealityConfig:
+        det = float(np.linalg.det(np.asarray(self.base_force_gain, dtype=float)))
+        if not det > 0.1:
+            raise ValueError(f"base_force_gain: a sensor's gain matrix must be well invertible with a "
+                             f"positive determinant (got det = {det:.3g}; the identity is 1)")
+        return self
 
     @property
     def is_none(self) -> bool:
