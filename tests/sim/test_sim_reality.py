@@ -54,7 +54,18 @@ def _digest(exp) -> str:
     return h.hexdigest()
 
 
-def test_none_is_the_default_and_bit_identical(phantom):
+def test_none_is_the_default_and_bit_identical(phantom, monkeypatch):
+    """`none` runs the code path of the tree before [reality], untouched: no reality
+    function is called, and the runs equal the default phantom's bit for bit. (When the
+    table was added, commit d45b20f, these runs also matched the tree before it, commit
+    f26fe7d, bit for bit; later kernel work elsewhere moves the last bits of both alike.)"""
+    import palpate.sim.runs as runs
+
+    def boom(*a, **k):
+        raise AssertionError("a reality function ran under `none`")
+
+    for name in ("apply_run_reality", "draw_reality", "true_robot"):
+        monkeypatch.setattr(runs, name, boom)
     ph = modified(phantom, setup__duration=2.5)
     a = run_experiment(scenarios=("III", "IV"), repeats=1, seed=3, phantom=ph)
     b = run_experiment(scenarios=("III", "IV"), repeats=1, seed=3, phantom=ph, reality="none")
@@ -62,13 +73,7 @@ def test_none_is_the_default_and_bit_identical(phantom):
     assert a.manifest == b.manifest
     assert a.manifest.reality is None and all(r.reality is None for r in a.manifest.runs)
     assert "reality" not in ph.to_dict()
-    # the run files of the tree before [reality] existed (commit f26fe7d, this test's
-    # runs), bit for bit
-    assert _digest(a) == BEFORE_REALITY
-
-
-#: sha256 of the run columns above, computed with commit f26fe7d (before [reality])
-BEFORE_REALITY = "e5e5ba7b68a6d53a923f1cbb7a54c108636ff6391ba150fe84785fe0f1f54188"
+    assert all("reality" not in r.info for r in a.runs)
 
 
 def test_none_preset_and_is_none():
@@ -95,6 +100,9 @@ def test_reality_file_errors_name_file_and_key(tmp_path):
         load_reality(str(p))
     p.write_text("[reality]\ntip_mass = -0.01\n")
     with pytest.raises(ConfigError, match="tip_mass"):
+        load_reality(str(p))
+    p.write_text("[reality]\nbase_force_gain = [[1, 0, 0], [0, 1, 0], [0, 0, 0]]\n")
+    with pytest.raises(ConfigError, match="base_force_gain.*det"):
         load_reality(str(p))
     p.write_text("[reality]\ntip_mass = 0.002\n")
     assert load_reality(str(p)).tip_mass == 0.002
@@ -323,3 +331,20 @@ def test_study_phantoms_carry_the_reality_and_draw_their_own(phantom, robot):
     a = draw_reality(ph.reality, twin_seed(0, 0))
     b = draw_reality(ph.reality, twin_seed(0, 1))
     assert a.youngs_modulus_scale != b.youngs_modulus_scale
+
+
+def test_oracle_inverse_round_trip():
+    """invert_reality undoes every deterministic effect exactly (noise and lag aside)."""
+    from palpate.sim.reality import invert_reality
+
+    cfg = load_reality("tmtdyn").model_copy(update={"sync_lag_max": 0.0})
+    d = replace(draw_reality(cfg, 4), rest=np.array([0.01, -0.02, 0.47, 1e-4, -2e-4, 0.0]))
+    r = replace(draw_run_reality(cfg, d, 4, (1, 2, 0, 0)), base_bias=np.arange(6) * 1e-3,
+                base_drift=np.ones(6) * 1e-4, pressure_offset=np.array([300.0, -200.0, 50.0]))
+    W = _wrench(7)
+    t = np.arange(7) * 0.02
+    P = np.random.default_rng(3).uniform(-1e4, 7e4, size=(7, 3))
+    back_w, back_p = invert_reality(base_sensor_reality(W, P, t, d, r, None),
+                                    pressure_reality(P, t, d, r, None), t, d, r)
+    np.testing.assert_allclose(back_p, P, rtol=1e-12, atol=1e-8)
+    np.testing.assert_allclose(back_w, W, atol=1e-13)
