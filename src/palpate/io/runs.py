@@ -128,6 +128,8 @@ class RunData:
     bad : (N,) bool
         Rows that could not be used: a bad cell (with ``skip_bad_rows=True``), or
         ``sim_status != 0``. Their numeric values are NaN except ``t`` where it was read.
+        Built without it, ``bad`` is ``sim_status != 0`` (and ``lines`` 2, 3, …);
+        :func:`dataclasses.replace` keeps the ``bad`` it is given.
     problems
         What was wrong with each bad row (:class:`RowProblem`; one per bad cell).
     pressure_unit
