@@ -93,9 +93,12 @@ def test_solve_with_an_absurd_tip_force_fails_with_a_status_and_no_numpy_warning
 # ---------------------------------------------------------------- one source of truth
 
 def test_kernel_status_constants_are_the_status_enum():
-    for member in Status:
-        assert getattr(state, f"ST_{member.name}") == int(member)
-        assert isinstance(getattr(state, f"ST_{member.name}"), int)
+    # the kernels' codes (the ones they return) are the enum's, as plain ints
+    names = [n for n in state.__all__ if n.startswith("ST_")]
+    assert "ST_OK" in names and "ST_NO_STRETCH_ROOT" in names
+    for name in names:
+        value = getattr(state, name)
+        assert isinstance(value, int) and value == int(Status[name[3:]])
 
 
 def test_every_compiled_function_goes_through_the_one_jit_decorator():
