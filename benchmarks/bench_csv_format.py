@@ -68,8 +68,8 @@ def main(argv=None):
     p = cm.base_parser(__doc__.splitlines()[0])
     args = p.parse_args(argv)
     info = cm.start(args, "bench_csv_format: CSV float formatting")
-    n = 50_000 if args.quick else 500_000
-    repeats = 3 if args.quick else 5
+    n = 10_000 if args.quick else 500_000
+    repeats = 2 if args.quick else 5
     cols = _table(n, args.seed)
     nvals = n * 10
     _ours(_table(10, 0))  # load the compiled code

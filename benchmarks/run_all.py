@@ -22,7 +22,7 @@ HERE = Path(__file__).parent
 HISTORY = "<!-- history: hand-written, kept as it is by run_all.py -->"
 #: every benchmark (``make bench``); each takes ``--quick`` (a smoke run) and ``--json PATH``
 BENCHES = ["bench_estimate", "bench_stream", "bench_shooting", "bench_startup", "bench_estimate_e2e", "bench_live",
-           "bench_uncertainty", "bench_simulate", "bench_study"]
+           "bench_uncertainty", "bench_simulate", "bench_study", "bench_csv_format"]
 
 
 def run_bench(name: str, quick: bool, tmp: Path, extra=()) -> dict | None:
@@ -135,6 +135,13 @@ def write_md(res: dict, quick: bool, path: Path) -> None:
                  f"({un['ratio']:.2f}× the plain estimate's {un['plain_us']:.1f} µs) | ≤ 3× the plain estimate "
                  f"| {un['baseline_ms']:.1f} ms (central differences of the reference) "
                  f"| {un['speedup_vs_baseline']:,.0f}× |")
+    cf = res.get("bench_csv_format")
+    if cf:
+        nv = cf["rows"] * 10
+        L.append(f"| CSV float formatting ({cf['rows']:,} rows × 10 floats, one thread) | "
+                 f"**{cf['palpate_s'] / nv * 1e9:.0f} ns a value** (bytes identical to pyarrow's: "
+                 f"{cf['identical']}) | – | pyarrow {cf['pyarrow_s'] / nv * 1e9:.0f} ns, Python "
+                 f"{cf['python_s'] / nv * 1e9:.0f} ns a value | {cf['ratio']:.1f}× pyarrow |")
     sm = res.get("bench_simulate")
     if sm:
         st_ = sm["settings"]
