@@ -225,6 +225,9 @@ def free_mask(robot: RobotConfig, rec: Recording, registration: str | None = Non
         return np.ones(len(rec), bool)
     frame = None
     if robot.mount.tip_mass_beyond > 0:
+        if rec.tracker_quat is None:
+            raise CalibrationError(f"{rec.path}: removing the tip sensor's cap weight (mount.tip_mass_beyond) needs "
+                                   "the tracker orientation (em_tip_qw … em_tip_qz) to tell free from pushed")
         _, frame = tracked_tip(registration_of(robot, registration), rec.tracker_tip, rec.tracker_quat)
     return np.linalg.norm(tip_reading(robot, rec.tip, frame)[:, :3], axis=1) < free_force
 
