@@ -78,3 +78,15 @@ def test_uncalibrated_tracker_round_trips():
                          "tracker": {"calibrated": False, "recordings": {"B": {"offset": [0.01, 0, 0]}}}})
     r2 = robot_from_dict(tomllib.loads(robot_toml(r)))
     assert r2.tracker.calibrated is False and r2.tracker.registration("B").offset == (0.01, 0.0, 0.0)
+
+
+def test_calibrate_and_validate_help_describe_them(capsys):
+    # issue 16 case 12: no description; calibrate --robot did not say its default
+    for cmd, words in (("calibrate", ["Fit a real rig's set-up", "default 'stiff-flop'", "50 mm", "--remount"]),
+                       ("validate", ["compare it with every", "--registration", "[mm]", "[N]", "never calibrated"])):
+        rc = main([cmd, "--help"])
+        out = " ".join(capsys.readouterr().out.split())
+        assert rc == 0
+        for w in words:
+            assert w in out, (cmd, w)
+        assert "``" not in out
