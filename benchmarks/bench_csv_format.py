@@ -89,9 +89,43 @@ def main(argv=None):
     print(f"Python str() per value (the plain way, other float layout): {t_py / nvals * 1e9:.0f} ns a value")
     print(f"ratio pyarrow / palpate: {res['pyarrow'] / res['palpate']:.1f}x; Python / palpate: "
           f"{t_py / res['palpate']:.1f}x")
+    # the file writer as palpate calls it (write_arrow_table), on the cores this process may
+    # use: pyarrow in blocks on threads (the old path) against the compiled blocks on threads
+    from palpate.io import arrow
+
+    def writer(compiled: bool):
+        def run(c):
+            f = io.BytesIO()
+            if compiled:
+                arrow.write_arrow_table(f, c, parquet=False)
+            else:
+                keep = arrow._write_csv_compiled
+                arrow._write_csv_compiled = lambda *a: False
+                try:
+                    arrow.write_arrow_table(f, c, parquet=False)
+                finally:
+                    arrow._write_csv_compiled = keep
+            return f.getvalue()
+        return run
+
+    wall = {}
+    for _ in range(2):
+        for name, comp in (("pyarrow", False), ("palpate", True)):
+            best = np.inf
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                out = writer(comp)(cols)
+                best = min(best, time.perf_counter() - t0)
+            wall[name] = min(wall.get(name, np.inf), best)
+            wall[name + "_bytes"] = out
+    cores = len(__import__("os").sched_getaffinity(0))
+    print(f"write_arrow_table on {cores} core(s), wall time: pyarrow blocks {wall['pyarrow']:.3f} s, compiled "
+          f"blocks {wall['palpate']:.3f} s ({wall['pyarrow'] / wall['palpate']:.1f}x); identical: "
+          f"{wall['pyarrow_bytes'] == wall['palpate_bytes']}")
     cm.write_json(args, dict(bench="csv_format", machine=info, quick=args.quick, rows=n,
                              pyarrow_s=res["pyarrow"], palpate_s=res["palpate"], python_s=t_py,
-                             identical=same, ratio=res["pyarrow"] / res["palpate"]))
+                             identical=same, ratio=res["pyarrow"] / res["palpate"],
+                             writer_wall=dict(pyarrow=wall["pyarrow"], palpate=wall["palpate"], cores=cores)))
 
 
 if __name__ == "__main__":

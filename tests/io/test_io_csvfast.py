@@ -15,7 +15,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from palpate.io import arrow
+from palpate.io import arrow, csvfast
 from palpate.io.arrow import labels_column, write_arrow_table
 from palpate.io.csvfast import BLOCK_ROWS, plan_rows
 from palpate.io.floatfmt import MAX_FLOAT_CHARS, format_floats
@@ -65,7 +65,9 @@ def test_float_text_round_trips(v):
 
 def _both(columns: dict, monkeypatch) -> tuple[bytes, bytes]:
     fast = io.BytesIO()
-    write_arrow_table(fast, columns, parquet=False)
+    with monkeypatch.context() as m:
+        m.setattr(csvfast, "MIN_ROWS", 1)  # the compiled writer also for the small tables here
+        write_arrow_table(fast, columns, parquet=False)
     with monkeypatch.context() as m:
         m.setattr(arrow, "_write_csv_compiled", lambda *a: False)
         slow = io.BytesIO()
@@ -104,3 +106,13 @@ def test_empty_table_is_the_header(monkeypatch):
     cols = {"t": np.empty(0), "status": np.empty(0, dtype=np.int64)}
     fast, slow = _both(cols, monkeypatch)
     assert fast == slow == b"t,status\n"
+
+
+def test_small_tables_are_left_to_pyarrow(monkeypatch):
+    """Below MIN_ROWS the compiled writer is not used (no compile wait for a small file)."""
+    called = []
+    monkeypatch.setattr(csvfast, "write_plan", lambda *a: called.append(1))
+    write_arrow_table(io.BytesIO(), {"x": np.zeros(csvfast.MIN_ROWS - 1)}, parquet=False)
+    assert not called
+    write_arrow_table(io.BytesIO(), {"x": np.zeros(csvfast.MIN_ROWS)}, parquet=False)
+    assert called

@@ -28,7 +28,7 @@ from numba.core.caching import FunctionCache, IndexDataCacheFile
 
 from .._version import __version__
 
-__all__ = ["kernel", "cached_njit", "source_key", "dependencies", "KeyedCache"]
+__all__ = ["kernel", "nogil_kernel", "cached_njit", "source_key", "dependencies", "KeyedCache"]
 
 
 def _module_file(top_dir: str, top: str, name: str) -> str | None:
@@ -128,3 +128,6 @@ def cached_njit(**options):
 
 
 kernel = cached_njit(error_model="numpy")
+
+#: the same without the GIL, for an entry point that threads call side by side
+nogil_kernel = cached_njit(error_model="numpy", nogil=True)

@@ -234,8 +234,10 @@ def _check_lengths(names, arrays) -> None:
 def _write_csv_compiled(f, header: bytes, arrays) -> bool:
     """Header and rows through the compiled formatter (:mod:`palpate.io.csvfast`, the same
     bytes), or False with nothing written when it does not handle the columns."""
-    from .csvfast import plan_rows, write_plan
+    from .csvfast import MIN_ROWS, plan_rows, write_plan
 
+    if not arrays or len(arrays[0]) < MIN_ROWS:
+        return False
     plan = plan_rows(arrays)
     if plan is None:
         return False

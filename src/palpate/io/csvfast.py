@@ -12,13 +12,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._jit import kernel
+from ._jit import kernel, nogil_kernel
 from .floatfmt import MAX_FLOAT_CHARS, _n_digits, _put_digits, format_float
 
-__all__ = ["write_csv_rows", "plan_rows", "write_plan", "BLOCK_ROWS"]
+__all__ = ["write_csv_rows", "plan_rows", "write_plan", "BLOCK_ROWS", "MIN_ROWS"]
 
 #: rows formatted per block (the buffer is about BLOCK_ROWS * row width bytes)
 BLOCK_ROWS = 65_536
+#: fewer rows than this are left to pyarrow (palpate.io.arrow): there the compiled writer
+#: saves milliseconds, and compiling it (first run, empty cache) would cost seconds
+MIN_ROWS = 50_000
 #: most distinct values of a string column written from its dictionary
 MAX_LABELS = 4096
 _FLOAT, _INT, _LABEL = 0, 1, 2
@@ -34,7 +37,7 @@ def _format_int(v, buf, pos):
     return _put_digits(u, _n_digits(u), buf, pos, -1)
 
 
-@kernel
+@nogil_kernel
 def _format_rows(kinds, slots, F, FB, I, D, lab_bytes, lab_off, buf):
     """Rows of a block: column c is F[slots[c]] (float), I[slots[c]] (int) or the label
     D[slots[c]][row] of lab_bytes[lab_off[k]:lab_off[k+1]]; FB is F's bits (uint64 view).
@@ -75,9 +78,9 @@ def _labels(col):
         return None
     if not (pa.types.is_string(col.type) or pa.types.is_large_string(col.type)) or col.null_count:
         return None
+    if isinstance(col, pa.ChunkedArray):
+        col = col.combine_chunks()
     enc = pc.dictionary_encode(col)
-    if isinstance(enc, pa.ChunkedArray):
-        enc = enc.combine_chunks() if enc.num_chunks != 1 else enc.chunk(0)
     labels = enc.dictionary.to_pylist()
     if len(labels) > MAX_LABELS or any(ch in s for s in labels for ch in _STRUCTURAL):
         return None
@@ -123,21 +126,43 @@ def plan_rows(columns: list):
 
 
 def write_plan(f, plan) -> None:
-    """The rows of a :func:`plan_rows` plan to the binary file ``f``, block by block."""
+    """The rows of a :func:`plan_rows` plan to the binary file ``f``: blocks of BLOCK_ROWS
+    formatted on all cores (the kernel runs without the GIL), written in order."""
+    import os
+
     n, width, kinds, slots, floats, ints, codes, lab_bytes, lab_off = plan
     kinds_a = np.array(kinds, dtype=np.int64)
     slots_a = np.array(slots, dtype=np.int64)
     lab_b = np.frombuffer(bytes(lab_bytes) or b"\0", dtype=np.uint8)
     lab_o = np.array(lab_off, dtype=np.int64)
-    rows = min(n, BLOCK_ROWS)
-    buf = np.empty(rows * (width + len(kinds)), dtype=np.uint8)
-    for lo in range(0, n, BLOCK_ROWS):
+    row_bytes = width + len(kinds)
+
+    def block(lo: int) -> memoryview:
         hi = min(n, lo + BLOCK_ROWS)
         F = _block(floats, lo, hi, np.float64)
-        Ii = _block(ints, lo, hi, np.int64)
-        D = _block(codes, lo, hi, np.int64)
-        nb = _format_rows(kinds_a, slots_a, F, F.view(np.uint64), Ii, D, lab_b, lab_o, buf)
-        f.write(memoryview(buf)[:nb])
+        buf = np.empty((hi - lo) * row_bytes, dtype=np.uint8)
+        nb = _format_rows(kinds_a, slots_a, F, F.view(np.uint64), _block(ints, lo, hi, np.int64),
+                          _block(codes, lo, hi, np.int64), lab_b, lab_o, buf)
+        return memoryview(buf)[:nb]
+
+    starts = range(0, n, BLOCK_ROWS)
+    threads = min(os.cpu_count() or 1, len(starts))
+    if threads < 2:
+        for lo in starts:
+            f.write(block(lo))
+        return
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(threads) as pool:
+        # at most 2 blocks a thread wait in memory
+        it = iter(starts)
+        pending = [pool.submit(block, lo) for _, lo in zip(range(2 * threads), it)]
+        while pending:
+            buf = pending.pop(0).result()
+            nxt = next(it, None)
+            if nxt is not None:
+                pending.append(pool.submit(block, nxt))
+            f.write(buf)
 
 
 def write_csv_rows(f, columns: list) -> bool:

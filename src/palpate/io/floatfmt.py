@@ -12,6 +12,9 @@ faster and without one Python object per value (benchmarks/bench_csv_format.py).
 from __future__ import annotations
 
 import numpy as np
+from llvmlite import ir
+from numba.core import types
+from numba.extending import intrinsic
 
 from ._jit import kernel
 
@@ -43,37 +46,23 @@ def _tables():
 
 
 POW5_INV_SPLIT, POW5_SPLIT = _tables()
-_M32 = np.uint64(0xFFFFFFFF)
 
 
-@kernel
-def _umul128(a, b):
-    """(hi, lo) of the 128-bit product of two uint64."""
-    a_lo = a & _M32
-    a_hi = a >> np.uint64(32)
-    b_lo = b & _M32
-    b_hi = b >> np.uint64(32)
-    p0 = a_lo * b_lo
-    p1 = a_lo * b_hi
-    p2 = a_hi * b_lo
-    p3 = a_hi * b_hi
-    mid = (p0 >> np.uint64(32)) + (p1 & _M32) + (p2 & _M32)
-    lo = (p0 & _M32) | ((mid & _M32) << np.uint64(32))
-    hi = p3 + (p1 >> np.uint64(32)) + (p2 >> np.uint64(32)) + (mid >> np.uint64(32))
-    return hi, lo
+@intrinsic
+def _mul_shift64(typingctx, m, mul_lo, mul_hi, j):
+    """((m * mul) >> j) for the 128-bit ``mul = mul_hi 2^64 + mul_lo`` and 64 <= j < 128
+    (Ryu's mulShift64), in LLVM's 128-bit integers: the CPU's 64x64 -> 128 multiply."""
+    sig = types.uint64(types.uint64, types.uint64, types.uint64, types.int64)
 
+    def codegen(context, builder, signature, args):
+        i128 = ir.IntType(128)
+        m_, lo_, hi_, j_ = (builder.zext(a, i128) for a in args)
+        b0 = builder.mul(m_, lo_)
+        b2 = builder.mul(m_, hi_)
+        s = builder.add(builder.lshr(b0, ir.Constant(i128, 64)), b2)
+        return builder.trunc(builder.lshr(s, builder.sub(j_, ir.Constant(i128, 64))), ir.IntType(64))
 
-@kernel
-def _mul_shift64(m, mul_lo, mul_hi, j):
-    """((m * mul) >> j) for the 128-bit mul, j >= 64 (Ryu's mulShift64)."""
-    b0_hi, _ = _umul128(m, mul_lo)
-    b2_hi, b2_lo = _umul128(m, mul_hi)
-    lo = b2_lo + b0_hi
-    hi = b2_hi + np.uint64(1 if lo < b2_lo else 0)
-    s = np.uint64(j - 64)
-    if s == np.uint64(0):
-        return lo
-    return (hi << (np.uint64(64) - s)) | (lo >> s)
+    return sig, codegen
 
 
 @kernel
