@@ -27,6 +27,8 @@ help:
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[test]'
+	@# compile the kernels now, not on the first run (docs/numerics.md, "Compilation")
+	$(BIN)/python -c "from palpate.rod.precompile import precompile; precompile()"
 	@touch $(STAMP)
 
 install: $(STAMP)
