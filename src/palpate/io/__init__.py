@@ -21,13 +21,16 @@ from .estimates import (
     write_estimate,
     write_shape,
 )
+from .experiment import Experiment, read_experiment
 from .manifest import Manifest, ManifestError, ManifestRun, read_manifest
 from .plausibility import PlausibilityWarning, PressureUnitWarning, check_pressure_units
 from .runs import (
     OPTIONAL_COLUMNS,
     REQUIRED_COLUMNS,
     RunData,
+    RunInfo,
     read_run,
+    run_from_columns,
     write_run,
 )
 from .table import read_table, write_table
@@ -38,7 +41,11 @@ __all__ = [
     "OutputWriteError",
     "RowProblem",
     "RunData",
+    "RunInfo",
     "read_run",
+    "run_from_columns",
+    "read_experiment",
+    "Experiment",
     "write_run",
     "REQUIRED_COLUMNS",
     "OPTIONAL_COLUMNS",

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from enum import IntFlag
 
-__all__ = ["Flag", "describe_flags"]
+__all__ = ["Flag"]
 
 
 class Flag(IntFlag):
@@ -33,15 +33,3 @@ class Flag(IntFlag):
     MALFORMED_PRESSURE = 128
     #: pressure line(s) from a sender other than the configured one were ignored
     FOREIGN_PRESSURE = 256
-
-
-def describe_flags(value: int) -> str:
-    """``"lost_before|late"`` for a flags value, ``"ok"`` for 0."""
-    v = int(value)
-    if v == 0:
-        return "ok"
-    names = [f.name.lower() for f in Flag if v & f]
-    rest = v & ~sum(Flag)
-    if rest:
-        names.append(f"unknown({rest})")
-    return "|".join(names)
