@@ -20,6 +20,7 @@ from ..io.estimates import write_estimate, write_shape
 from ..io.plausibility import warn_base_wrench, warn_pressure_units
 from ..io.runs import RunData, read_run
 from ..io.table import check_input_file
+from . import stream
 
 __all__ = ["EstimateSummary", "RunEstimate", "estimate_run", "estimate_file", "status_name",
            "DEFAULT_CHUNK"]
@@ -275,6 +276,15 @@ def estimate_file(run_path: str | Path, out_path: str | Path | None,
         if shape_points < 2:
             raise ValueError(f"shape_points must be at least 2, got {shape_points}")
     robot = _resolve_robot(robot)
+    if (out_path is not None and shape_path is None and not keep_columns and not uncertainty
+            and smoothing == "none" and covariance_path is None and estimator is None
+            and Path(run_path).suffix.lower() == ".csv" and Path(run_path).stat().st_size >= stream.STREAM_MIN_BYTES):
+        # larger than memory may be: block by block, the same bytes (docs/numerics.md)
+        streamed = stream.estimate_file_blocks(run_path, out_path, robot, rtol=rtol, atol=atol,
+                                               pressure_unit=pressure_unit, tip_frame=tip_frame, force=force,
+                                               chunk_size=chunk_size, progress=progress)
+        if streamed is not None:
+            return streamed
     preload = 0.0
     if warm_up is None:
         warm_up = estimator is None

@@ -222,9 +222,11 @@ def _write_csv_compiled(f, header: bytes, arrays) -> bool:
     return True
 
 
-def write_arrow_table(f, columns: Mapping[str, object], *, parquet: bool) -> None:
+def write_arrow_table(f, columns: Mapping[str, object], *, parquet: bool, header: bool = True) -> None:
     """Write named columns (numpy arrays, pyarrow arrays or sequences of str) to the binary
-    file ``f`` as CSV (header row, shortest round-trip floats) or Parquet."""
+    file ``f`` as CSV (header row unless ``header`` is false, shortest round-trip floats)
+    or Parquet. CSV rows written block by block with ``header=False`` after one header are
+    the bytes of one call."""
     import pyarrow as pa
     import pyarrow.compute as pc
     import pyarrow.csv as pcsv
@@ -232,9 +234,10 @@ def write_arrow_table(f, columns: Mapping[str, object], *, parquet: bool) -> Non
     names = list(columns)
     if not parquet:
         _check_lengths(names, [columns[n] for n in names])
-        header = io.StringIO()
-        csv.writer(header, lineterminator="\n").writerow(names)
-        if _write_csv_compiled(f, header.getvalue().encode("utf-8"), [columns[n] for n in names]):
+        head = io.StringIO()
+        if header:
+            csv.writer(head, lineterminator="\n").writerow(names)
+        if _write_csv_compiled(f, head.getvalue().encode("utf-8"), [columns[n] for n in names]):
             return
     arrays = [_arrow_column(n, columns[n]) for n in names]
     _check_lengths(names, arrays)
@@ -244,9 +247,10 @@ def write_arrow_table(f, columns: Mapping[str, object], *, parquet: bool) -> Non
 
         pq.write_table(table, f)
         return
-    header = io.StringIO()
-    csv.writer(header, lineterminator="\n").writerow(names)
-    f.write(header.getvalue().encode("utf-8"))
+    if header:
+        head = io.StringIO()
+        csv.writer(head, lineterminator="\n").writerow(names)
+        f.write(head.getvalue().encode("utf-8"))
     if table.num_rows == 0:
         return
     needs_quotes = any(pa.types.is_string(a.type) and pc.any(pc.match_substring_regex(a, _STRUCTURAL)).as_py()

@@ -32,6 +32,7 @@ __all__ = [
     "TIP_FRAME_COLUMNS",
     "EstimateTable",
     "write_estimate",
+    "estimate_columns",
     "read_estimate",
     "write_shape",
     "read_shape",
@@ -105,6 +106,16 @@ def write_estimate(path: str | Path, t, contact, tip_wrench, status, *,
     OutputExistsError
         ``path`` exists and ``force`` is false. Nothing is written.
     """
+    cols = estimate_columns(t, contact, tip_wrench, status, status_names=status_names, tip_frame=tip_frame,
+                            extra=extra)
+    return write_table(path, cols, force=force)
+
+
+
+def estimate_columns(t, contact, tip_wrench, status, *, status_names=None, tip_frame=None,
+                     extra: Mapping[str, object] | None = None) -> dict[str, object]:
+    """The output columns of :func:`write_estimate` (same arguments), name -> (N,) column,
+    in file order: what a block writer writes block by block."""
     t = np.asarray(t, dtype=float).reshape(-1)
     n = t.shape[0]
     c = np.asarray(contact, dtype=float).reshape(n, 3)
@@ -126,7 +137,7 @@ def write_estimate(path: str | Path, t, contact, tip_wrench, status, *,
         while out_name in cols:
             out_name = f"input_{out_name}"
         cols[out_name] = col if isinstance(col, (list, tuple)) else np.asarray(col).reshape(n)
-    return write_table(path, cols, force=force)
+    return cols
 
 
 def read_estimate(path: str | Path) -> EstimateTable:

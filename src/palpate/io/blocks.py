@@ -1,0 +1,111 @@
+"""Files larger than memory: numeric CSV columns read block by block, CSV output written block by block.
+
+:func:`numeric_blocks` reads a plain CSV file (one header line, numbers in every cell,
+no quotes) with pyarrow's streaming reader: memory is a few blocks whatever the file's
+length. It raises :class:`NotPlain` at the first thing the exact readers of
+:mod:`palpate.io.table` would treat specially (an empty or non-numeric cell, a ragged
+row, a blank line, a byte-order mark, other columns); the caller then uses the
+whole-file reader, which names the line. :class:`CsvBlockWriter` writes one header and
+then rows block after block, atomically: the same bytes as one :func:`write_table` call.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence
+from contextlib import ExitStack
+from pathlib import Path
+
+import numpy as np
+
+from .arrow import write_arrow_table
+from .atomic import atomic_output
+
+__all__ = ["NotPlain", "numeric_blocks", "CsvBlockWriter", "BLOCK_BYTES"]
+
+#: bytes of the file parsed per block (about 100,000 rows of a run file)
+BLOCK_BYTES = 16 << 20
+
+
+class NotPlain(Exception):
+    """The file needs the whole-file reader (see :func:`numeric_blocks`)."""
+
+
+def _header(path: Path) -> list[str]:
+    with open(path, "rb") as f:
+        first = f.readline()
+    if first.startswith(b"\xef\xbb\xbf") or b'"' in first or not first.endswith(b"\n"):
+        raise NotPlain("header")
+    try:
+        text = first.decode("utf-8").rstrip("\r\n")
+    except UnicodeDecodeError:
+        raise NotPlain("header encoding") from None
+    return text.split(",")
+
+
+def numeric_blocks(path: str | Path, names: Sequence[str], *,
+                   block_bytes: int = BLOCK_BYTES) -> Iterator[dict[str, np.ndarray]]:
+    """Blocks of the float64 columns ``names`` of a plain CSV file whose header is exactly
+    ``names`` (in any order), in file order: dicts name -> (rows of the block,) array.
+
+    Raises
+    ------
+    NotPlain
+        As soon as the file is not plain (before or between blocks; a caller that wrote
+        output from earlier blocks discards it).
+    """
+    import pyarrow as pa
+    import pyarrow.csv as pcsv
+
+    p = Path(path)
+    header = _header(p)
+    if sorted(header) != sorted(names) or len(set(header)) != len(header):
+        raise NotPlain("columns")
+    try:
+        reader = pcsv.open_csv(
+            p, read_options=pcsv.ReadOptions(block_size=block_bytes),
+            parse_options=pcsv.ParseOptions(newlines_in_values=False, ignore_empty_lines=False),
+            convert_options=pcsv.ConvertOptions(column_types=dict.fromkeys(header, pa.float64()),
+                                                strings_can_be_null=False, quoted_strings_can_be_null=False))
+        for batch in reader:
+            if batch.num_rows == 0:
+                continue
+            out = {}
+            for name in names:
+                col = batch.column(name)
+                if col.null_count:
+                    raise NotPlain("empty cell")
+                out[name] = np.asarray(col.to_numpy(zero_copy_only=False), dtype=np.float64)
+            yield out
+    except (pa.ArrowInvalid, pa.ArrowNotImplementedError, pa.ArrowTypeError, UnicodeDecodeError) as err:
+        raise NotPlain(str(err)) from None
+
+
+class CsvBlockWriter:
+    """``with CsvBlockWriter(path, force=...) as w: w.write(columns)`` for each block: one
+    header (the first block's names), then the rows; the file appears when the block ends
+    without an error, never over an existing file unless ``force``."""
+
+    def __init__(self, path: str | Path, *, force: bool = False):
+        self.path = Path(path)
+        self.force = force
+        self.names: list[str] | None = None
+        self.rows = 0
+        self._stack = ExitStack()
+
+    def __enter__(self) -> CsvBlockWriter:
+        self._f = self._stack.enter_context(atomic_output(self.path, force=self.force, binary=True))
+        return self
+
+    def __exit__(self, *exc) -> bool:
+        return self._stack.__exit__(*exc)
+
+    def write(self, columns: dict[str, object]) -> None:
+        """Rows of one block, name -> (n,) column, the same names in the same order each time."""
+        names = list(columns)
+        first = self.names is None
+        if first:
+            self.names = names
+        elif names != self.names:
+            raise ValueError(f"block columns {names} differ from the first block's {self.names}")
+        write_arrow_table(self._f, columns, parquet=False, header=first)
+        self.rows += len(columns[names[0]]) if names else 0
