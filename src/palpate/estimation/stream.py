@@ -24,15 +24,10 @@ from ..io.estimates import estimate_columns
 from ..io.plausibility import warn_base_wrench, warn_pressure_units
 from ..io.runs import RunData
 from ..units import canonical_pressure_unit, pressure_factor
+from .kernel import EstimateSummary, estimate_run, status_name
 
 __all__ = ["estimate_file_blocks", "STREAM_MIN_BYTES"]
 
-
-def estimate_run(run, robot, **kw):
-    """:func:`palpate.estimation.batch.estimate_run` (imported on use: batch imports this module)."""
-    from .batch import estimate_run as run_batch
-
-    return run_batch(run, robot, **kw)
 
 #: run files at least this large are streamed (smaller ones fit in memory many times over)
 STREAM_MIN_BYTES = 256 << 20
@@ -48,7 +43,6 @@ def estimate_file_blocks(run_path: str | Path, out_path: str | Path, robot: Robo
     is called as ``progress(rows done, rows expected)``, the total judged from the bytes
     read so far."""
     from ..rod import Status
-    from .batch import EstimateSummary, status_name
 
     t_start = time.perf_counter()
     factor = pressure_factor(canonical_pressure_unit(pressure_unit))
