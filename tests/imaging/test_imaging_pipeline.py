@@ -322,7 +322,9 @@ def test_answer_leads_with_the_continuum_probe_and_the_runs_table_shows_the_lane
     assert answer.index("the rigid probe (the comparison)") > answer.index("</p>")
     # a run that follows the line x_t = -4 mm from a frame 19.7 mm off
     p0 = res.core.runs[0]
-    moved = dataclasses.replace(p0, run=dataclasses.replace(p0.run, pass_x=-0.0197, line_x=-0.004))
+    est = p0.run  # the estimated run; its record's info holds what the manifest says
+    info = dataclasses.replace(est.run.info, pass_x=-0.0197, line_x=-0.004)
+    moved = dataclasses.replace(p0, run=dataclasses.replace(est, run=dataclasses.replace(est.run, info=info)))
     table = _runs_html(dataclasses.replace(res, core=dataclasses.replace(res.core, runs=[moved])))
     assert "<th>lane x_t</th>" in table
     assert "-4 mm" in table and "-19.7" not in table

@@ -93,9 +93,14 @@ def test_solve_with_an_absurd_tip_force_fails_with_a_status_and_no_numpy_warning
 # ---------------------------------------------------------------- one source of truth
 
 def test_kernel_status_constants_are_the_status_enum():
-    for member in Status:
-        assert getattr(state, f"ST_{member.name}") == int(member)
-        assert isinstance(getattr(state, f"ST_{member.name}"), int)
+    """The kernels' own codes (ST_*) are the enum's values; the shooting-only NOT_CONVERGED
+    has none (its aliases went out with the unused ST_* names)."""
+    names = [n for n in dir(state) if n.startswith("ST_")]
+    assert {"ST_OK", "ST_BAD_INPUT", "ST_NO_STRETCH_ROOT", "ST_STEP_UNDERFLOW", "ST_MAX_STEPS",
+            "ST_NON_FINITE"} <= set(names)
+    for n in names:
+        value = getattr(state, n)
+        assert isinstance(value, int) and value == int(Status[n[3:]])
 
 
 def test_every_compiled_function_goes_through_the_one_jit_decorator():
