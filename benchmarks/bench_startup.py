@@ -119,7 +119,8 @@ def main(argv=None):
         cli = [str(exe)] if exe.exists() else [sys.executable, "-m", "palpate"]
         cmd = cli + ["estimate", str(run_csv), "-o", str(tmp / "out.csv"), "--force", "-q"]
         cache2 = tmp / "numba-cache-cli"
-        env2 = dict(os.environ, NUMBA_CACHE_DIR=str(cache2))
+        # --quick (a smoke run) compiles once: the CLI's "first time" then has the cache
+        env2 = env if args.quick else dict(os.environ, NUMBA_CACHE_DIR=str(cache2))
         cli_cold, _ = run(cmd, env2)
         cli_runs = [run(cmd, env2)[0] for _ in range(reps)]
         cli_warm = float(np.median(cli_runs))
