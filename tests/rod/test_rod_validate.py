@@ -93,12 +93,14 @@ def test_solve_with_an_absurd_tip_force_fails_with_a_status_and_no_numpy_warning
 # ---------------------------------------------------------------- one source of truth
 
 def test_kernel_status_constants_are_the_status_enum():
-    # the kernels' codes (the ones they return) are the enum's, as plain ints
-    names = [n for n in state.__all__ if n.startswith("ST_")]
-    assert "ST_OK" in names and "ST_NO_STRETCH_ROOT" in names
-    for name in names:
-        value = getattr(state, name)
-        assert isinstance(value, int) and value == int(Status[name[3:]])
+    """The kernels' own codes (ST_*) are the enum's values; the shooting-only NOT_CONVERGED
+    has none (its aliases went out with the unused ST_* names)."""
+    names = [n for n in dir(state) if n.startswith("ST_")]
+    assert {"ST_OK", "ST_BAD_INPUT", "ST_NO_STRETCH_ROOT", "ST_STEP_UNDERFLOW", "ST_MAX_STEPS",
+            "ST_NON_FINITE"} <= set(names)
+    for n in names:
+        value = getattr(state, n)
+        assert isinstance(value, int) and value == int(Status[n[3:]])
 
 
 def test_every_compiled_function_goes_through_the_one_jit_decorator():
