@@ -37,6 +37,7 @@ def main(argv=None):
     args.no_pin = True  # all cores
     info = cm.start(args, "bench_estimate_e2e: palpate estimate end to end")
     from palpate.estimation import estimate_file
+    from palpate.estimation.stream import STREAM_MIN_BYTES
     from palpate.io import write_run
 
     n = args.rows or (20_000 if args.quick else 1_000_000)
@@ -63,8 +64,13 @@ def main(argv=None):
                         "--progress", "never"], check=True, env=env)
         wall = time.perf_counter() - t0
         rate = n / wall
+        import resource
+
+        peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
         print(f"palpate estimate, fresh process, start to finish: {wall:.2f} s = {rate:,.0f} samples/s "
-              f"(target >= {TARGET_RATE:,}: {'PASS' if rate >= TARGET_RATE else 'FAIL'})")
+              f"(target >= {TARGET_RATE:,}: {'PASS' if rate >= TARGET_RATE else 'FAIL'}); peak memory "
+              f"{peak_mb:,.0f} MB ({'streamed' if size >= STREAM_MIN_BYTES else 'whole file'}: files of "
+              f">= {STREAM_MIN_BYTES >> 20} MB are streamed; --rows 10000000 for the 10M-row case)")
         # breakdown, in this process (numba threads: what this process got)
         t0 = time.perf_counter()
         s = estimate_file(run, Path(d) / "out2.csv", rob, force=True)
@@ -83,7 +89,7 @@ def main(argv=None):
           f"(target >= {TARGET_RATIO}x: {'PASS' if ratio >= TARGET_RATIO else 'FAIL'})")
     cm.write_json(args, dict(bench="estimate_e2e", machine=info, quick=args.quick,
                              settings=dict(rows=n, unique=len(W), dropped=dropped, csv_bytes=size),
-                             wall_s=wall, rate=rate, estimate_s=s.estimate_time, io_s=io_s,
+                             wall_s=wall, rate=rate, peak_mb=peak_mb, estimate_s=s.estimate_time, io_s=io_s,
                              threads=numba.get_num_threads(), baseline_rate=base_rate, ratio=ratio))
 
 
