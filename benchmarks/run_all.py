@@ -22,7 +22,7 @@ HERE = Path(__file__).parent
 HISTORY = "<!-- history: hand-written, kept as it is by run_all.py -->"
 #: every benchmark (``make bench``); each takes ``--quick`` (a smoke run) and ``--json PATH``
 BENCHES = ["bench_estimate", "bench_stream", "bench_shooting", "bench_startup", "bench_estimate_e2e", "bench_live",
-           "bench_uncertainty", "bench_simulate", "bench_study"]
+           "bench_uncertainty", "bench_simulate", "bench_study", "bench_csv_format"]
 
 
 def run_bench(name: str, quick: bool, tmp: Path, extra=()) -> dict | None:
@@ -121,6 +121,15 @@ def write_md(res: dict, quick: bool, path: Path) -> None:
                  f"({e2e['threads']} threads) | **{e2e['rate']:,.0f} samples/s** ({e2e['wall_s']:.1f} s; "
                  f"estimation {e2e['estimate_s']:.1f} s, read + write {e2e['io_s']:.1f} s) | ≥ 100,000 | "
                  f"{e2e['baseline_rate']:,.0f} samples/s (no I/O) | {e2e['ratio']:,.0f}× (≥ 1000×) |")
+    cf = res.get("bench_csv_format")
+    if cf:
+        w = cf["writer_wall"]
+        per = cf["rows"] * 10 / 1e9  # float values, in ns
+        L.append(f"| CSV float formatting, {cf['rows']:,} rows × 12 columns | **{cf['palpate_s'] / per:.0f} ns** "
+                 f"a float (pyarrow {cf['pyarrow_s'] / per:.0f} ns; file writer on {w['cores']} cores "
+                 f"{w['palpate']:.2f} s vs {w['pyarrow']:.2f} s), bytes identical: {cf['identical']} "
+                 f"| several × pyarrow | Python `str` {cf['python_s'] / per:.0f} ns "
+                 f"| {cf['ratio']:.1f}× pyarrow, {cf['python_s'] / cf['palpate_s']:.0f}× Python |")
     lv = res.get("bench_live")
     if lv:
         w = lv["written_us"]
