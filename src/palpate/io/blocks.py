@@ -60,24 +60,47 @@ def numeric_blocks(path: str | Path, names: Sequence[str], *,
     header = _header(p)
     if sorted(header) != sorted(names) or len(set(header)) != len(header):
         raise NotPlain("columns")
-    try:
-        reader = pcsv.open_csv(
-            p, read_options=pcsv.ReadOptions(block_size=block_bytes),
-            parse_options=pcsv.ParseOptions(newlines_in_values=False, ignore_empty_lines=False),
-            convert_options=pcsv.ConvertOptions(column_types=dict.fromkeys(header, pa.float64()),
-                                                strings_can_be_null=False, quoted_strings_can_be_null=False))
-        for batch in reader:
-            if batch.num_rows == 0:
-                continue
+    # blocks cut by hand at a line end and parsed one at a time: pyarrow's streaming reader
+    # reads ahead without bound while the consumer (the estimation) is slower
+    read = pcsv.ReadOptions(column_names=header, use_threads=True)
+    parse = pcsv.ParseOptions(newlines_in_values=False, ignore_empty_lines=False)
+    convert = pcsv.ConvertOptions(column_types=dict.fromkeys(header, pa.float64()),
+                                  strings_can_be_null=False, quoted_strings_can_be_null=False)
+    with open(p, "rb") as f:
+        f.readline()
+        rest = b""
+        while True:
+            data = f.read(block_bytes)
+            chunk = rest + data
+            if not data:
+                if chunk:
+                    if not chunk.endswith(b"\n"):
+                        chunk += b"\n"
+                else:
+                    return
+                rest = b""
+            else:
+                cut = chunk.rfind(b"\n") + 1
+                if cut == 0:
+                    rest = chunk
+                    continue
+                chunk, rest = chunk[:cut], chunk[cut:]
+            try:
+                table = pcsv.read_csv(pa.BufferReader(chunk), read_options=read, parse_options=parse,
+                                      convert_options=convert)
+            except (pa.ArrowInvalid, pa.ArrowNotImplementedError, pa.ArrowTypeError) as err:
+                raise NotPlain(str(err)) from None
             out = {}
             for name in names:
-                col = batch.column(name)
+                col = table.column(name)
                 if col.null_count:
                     raise NotPlain("empty cell")
-                out[name] = np.asarray(col.to_numpy(zero_copy_only=False), dtype=np.float64)
-            yield out
-    except (pa.ArrowInvalid, pa.ArrowNotImplementedError, pa.ArrowTypeError, UnicodeDecodeError) as err:
-        raise NotPlain(str(err)) from None
+                out[name] = np.asarray(col.to_numpy(), dtype=np.float64)
+            del table, chunk
+            if out[names[0]].size:
+                yield out
+            if not data:
+                return
 
 
 class CsvBlockWriter:
