@@ -53,6 +53,18 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="study config (default: the shipped configs/study.toml)")
     parser.add_argument("-o", "--out", required=True, metavar="DIR",
                         help="study directory (created; reusing it resumes the study)")
+    parser.add_argument("--second-look", type=int, choices=(0, 1, 2), metavar="N",
+                        help="extra passes through an undecided best candidate after the survey "
+                        "(default: the config's, 2)")
+    parser.add_argument("--null-twins", action="store_true",
+                        help="also image each nut phantom's null twin (nut off) and report the "
+                        "paired signal, the detectable flag and the binned sensitivity")
+    parser.add_argument("--null-only", action="store_true",
+                        help="every phantom with its nut off: a null-phantom calibration set; "
+                        "writes DIR/null-calibration.toml for detection_calibration")
+    parser.add_argument("--cache", metavar="DIR",
+                        help="cache of the simulated runs (reused by any study with the same "
+                        "phantoms; re-imaging then costs no simulation)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -67,9 +79,12 @@ def load_config(args: argparse.Namespace):
         e["scenarios"] = list(args.scenarios)
         # subsets that name a scenario no longer simulated are dropped, not an error
         e["subsets"] = [s for s in e["subsets"] if set(s) <= set(args.scenarios)]
-    for key in ("repeats", "passes"):
-        if getattr(args, key) is not None:
+    for key in ("repeats", "passes", "second_look"):
+        if getattr(args, key, None) is not None:
             e[key] = getattr(args, key)
+    for key in ("null_twins", "null_only"):
+        if getattr(args, key, False):
+            e[key] = True
     return study_config_from_dict(data, f"{args.config} (with the command-line options)")
 
 
@@ -135,8 +150,9 @@ def run_in_dir(args: argparse.Namespace, *, client=None, delay_s: float = 0.0,
         raise StudyOptionError(str(err)) from None
     n = args.phantoms
     todo = [i for i in range(n) if i not in table.rows]
-    specs = [PhantomSpec(i, args.seed, cfg, settings["phantom"], settings["robot"], delay_s=delay_s)
-             for i in todo]
+    cache = str(Path(args.cache).resolve()) if getattr(args, "cache", None) else None
+    specs = [PhantomSpec(i, args.seed, cfg, settings["phantom"], settings["robot"], delay_s=delay_s,
+                         cache=cache) for i in todo]
     bar = _Bar(not args.no_progress, n, n - len(todo))
     counted = {"new": 0}
 
@@ -214,6 +230,9 @@ def _finish(args, cfg, table, run, workers, new: int, elapsed: float, figures: b
             warns.append(f"figures not drawn: {err}")
     study["figures"] = figs
     study["warnings"] = warns
+    if e.null_only and rows:
+        _write(out / "null-calibration.toml", null_calibration_toml(rows, names[0], args.seed, e))
+        study["null_calibration"] = str(out / "null-calibration.toml")
     _write(out / "study.json", json.dumps(_clean(study), indent=2, allow_nan=False) + "\n")
     meta = {"seed": args.seed, "phantoms": f"{len(rows)} of {n}", **study["size"],
             "workers": workers, "elapsed (this invocation)": f"{elapsed:.1f} s",
@@ -223,6 +242,20 @@ def _finish(args, cfg, table, run, workers, new: int, elapsed: float, figures: b
     if rows:
         _write(out / "index.html", render_study_html(summary, figs, meta))
     return study
+
+
+def null_calibration_toml(rows: list[dict[str, Any]], subset: str, seed: int, e) -> str:
+    """The null-phantom calibration (``detection_calibration``) of a ``--null-only`` study:
+    each phantom's best matched-filter T after its second look, with its provenance."""
+    t = [float(r[f"{subset}:t_final"]) for r in rows if r["status"] == "ok"]
+    t = [v if math.isfinite(v) else -1e300 for v in t]
+    src = (f"palpate study --null-only --seed {seed}, {len(t)} phantoms, scenarios {subset}, "
+           f"{e.repeats} repeats, {e.passes} passes, {e.duration:g} s runs, second look {e.second_look}")
+    vals = ", ".join(f"{v:.6g}" for v in t)
+    return (f"# null-phantom calibration of the matched detection (docs/imaging.md)\n"
+            f"source = {json.dumps(src)}\nseed = {seed}\nphantoms = {len(t)}\n"
+            f"statistic = \"best valid matched-filter T of the C map, max over survey and second look\"\n"
+            f"t_null = [{vals}]\n")
 
 
 def _clean(x):

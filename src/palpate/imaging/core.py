@@ -23,6 +23,7 @@ from dataclasses import replace
 
 from .confidence import sigma_maps
 from .detect import bootstrap_centre, detect_probe
+from .detect_coef import matched_sources
 from .maps import build_maps, truth_maps
 from .metrics import Metrics, compute_metrics
 from .pairs import pair_profiles
@@ -111,6 +112,8 @@ def process_runs(runs: list[RunData], settings: ImagingSettings | None = None, *
     by_src = {src: detect_probe(profiles, pairs, maps, s, src)
               for src in (Source.B, Source.T, Source.R)
               if src.key("kz") in maps.values or src.key("kz_star") in maps.values}
+    # detection_map = matched: the continuum probe's C map and matched filter (issue 17)
+    coef = matched_sources(profiles, maps, s, by_src)
     found = [by_src[k] for k in (Source.B, Source.R) if k in by_src and by_src[k][0].detected]
     head = max(found, key=lambda n: n[0].confidence) if found else None
     if head is None:
@@ -118,7 +121,7 @@ def process_runs(runs: list[RunData], settings: ImagingSettings | None = None, *
                     None) or detect_probe(profiles, pairs, maps, s)
     # the centre's uncertainty: a bootstrap over the repeats, for each detection
     for src, (n, used_src) in list(by_src.items()):
-        if n.detected and used_src is not None and s.bootstrap:
+        if n.detected and used_src is not None and s.bootstrap and n.centre_sigma is None:
             sig, rate, how = bootstrap_centre(profiles, passes, grid, s, used_src, s.bootstrap)
             by_src[src] = (replace(n, centre_sigma=sig, centre_sigma_method=how,
                                    bootstrap_rate=rate), used_src)
@@ -133,4 +136,4 @@ def process_runs(runs: list[RunData], settings: ImagingSettings | None = None, *
     metrics = compute_metrics(profiles, pairs, maps, table, ptable, nod, nod_src, true_nodule,
                               s, probes, excluded)
     return ImagingCore(s, h, grid, passes, profiles, pairs, table, ptable, maps, nod,
-                       true_nodule, metrics, warns, excluded)
+                       true_nodule, metrics, warns, excluded, coef)

@@ -231,7 +231,9 @@ def detect_probe(profiles: list[RunProfile], pairs: list[PairProfile], maps: Map
 def _policy(src: Source, flat: str, star: str, has, profiles, pairs, maps: Maps,
             s: ImagingSettings) -> NoduleDetection:
     """:func:`detect_probe` once the source is chosen."""
-    mode = s.detection_map
+    # matched (imaging/detect_coef.py) needs the continuum runs' C map; here, on the maps
+    # alone (the rigid probe, the ideal-sensor maps), the paper's policy stands in
+    mode = "paper" if s.detection_map == "matched" else s.detection_map
     ename = src.key("e")
     if mode == "paper":
         return _paper_policy(src, flat, star, has, profiles, pairs, maps, s)

@@ -179,8 +179,11 @@ class ImagingSettings(StrictModel):
     detection_min_extent: float = Field(
         2e-3, ge=0, description="[m] narrowest nodule region (FWHM in y_t) taken as one: "
         "the smoothing alone widens any real feature beyond this; narrower is a spike")
-    detection_map: Literal["paper", "both", "kz_star", "kz"] = Field(
-        "paper", description="maps the nodule detection uses: paper = flat-surface k_z on "
+    detection_map: Literal["matched", "paper", "both", "kz_star", "kz"] = Field(
+        "matched", description="maps the nodule detection uses: matched = a matched filter "
+        "of nut-sized discs over the Hertz contact-coefficient map C (imaging/contact_coef.py, "
+        "imaging/matched_filter.py; hump-proof: a hump moves the surface e, not C), its "
+        "threshold set for a false-alarm budget on null phantoms; paper = flat-surface k_z on "
         "top of the nodule confirmed by a k_y peak just before it (paper §III, Fig. 9), "
         "vetoed where k*_z shows the rise is a surface hump; both = k_z and two-run k*_z "
         "must both pass; or one of k_z, k*_z alone")
@@ -208,6 +211,41 @@ class ImagingSettings(StrictModel):
                                    "taken to explain a flat-k_z rise that k*_z does not share")
     ky_lead_max: float = Field(0.015, gt=0, description="[m] how far before the k_z peak a "
                                "k_y peak counts as 'just before' (paper §III, Fig. 9)")
+    nut_templates: dict[str, float] = Field(
+        {"M6": 0.01105, "M8": 0.01438, "M10": 0.01777}, description="detection_map = matched: "
+        "the nut sizes looked for, name -> width across the corners [m] (ISO 4032 e_min); each "
+        "gives a disc template of half that radius")
+    false_alarm_rate: float = Field(0.05, gt=0, lt=1, description="detection_map = matched: "
+                                    "the false-alarm budget per phantom the threshold is set for")
+    detection_threshold: float | None = Field(
+        None, description="detection_map = matched: the threshold on the matched filter's T; "
+        "None = from the null-phantom calibration at false_alarm_rate")
+    detection_calibration: str | None = Field(
+        None, description="detection_map = matched: a null-phantom calibration (TOML with "
+        "t_null, from `palpate study --null-only`); None = the one shipped with palpate")
+    noise_corr_length: float = Field(3.5e-3, gt=0, description="[m] correlation length of the "
+                                     "C map's noise along y_t (the smoothing window's slide)")
+    coef_scenarios: tuple[str, ...] | None = Field(
+        ("II", "III"), description="detection_map = matched: the continuum scenarios the C "
+        "fit uses (None = all). Scenario I is left out by default: its tilted tip's contact "
+        "point is off by up to 1 mm in d on the twin (docs/imaging.md), which the Hertz line "
+        "through the depths cannot absorb")
+    coef_x_step: float | None = Field(None, gt=0, description="[m] x_t bin width of the C map; "
+                                      "None = as the other maps (map_x_step)")
+    coef_background: float = Field(0.04, gt=0, description="[m] window of the running "
+                                   "median along y_t that is the C map's background (and the "
+                                   "repeats' slow level): over twice the largest nut")
+    localise: Literal["deflection", "filter"] = Field(
+        "deflection", description="detection_map = matched: where the detected nut is placed: "
+        "deflection = from the sideways push of the deepest scenario's tip (imaging/localise.py), "
+        "filter = the matched filter's best disc centre")
+    second_look_sigma: float = Field(1e-3, gt=0, description="[m] a candidate whose centre "
+                                     "σ exceeds this gets a second look (imaging/next_lane.py)")
+    coef_edge: float = Field(3e-3, ge=0, description="[m] a matched-filter maximum this close "
+                             "to the end of the scanned y_t range is passed over (a trend)")
+    coef_min_coverage: float = Field(0.1, ge=0, le=1, description="a matched-filter maximum "
+                                     "whose disc has C values on less than this fraction of "
+                                     "its cells is passed over")
 
     # --- output ---------------------------------------------------------------------
     figure_formats: tuple[Literal["png", "svg", "pdf"], ...] = ("png",)

@@ -208,6 +208,9 @@ class ImagingCore:
     metrics: Metrics
     warnings: list[str]
     excluded: dict[str, int]
+    #: detection_map = matched: per continuum source, the C maps and the matched filter's
+    #: decision (:class:`~palpate.imaging.detect_coef.CoefDetection`)
+    coef: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

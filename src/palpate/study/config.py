@@ -137,6 +137,12 @@ class ExperimentSize(_Strict):
     match_radius: float = Field(0.005, gt=0, description="[m] a detection farther from the "
                                 "true centre than this is not a find")
     noise: bool = True
+    second_look: int = Field(2, ge=0, le=2, description="extra passes through the best "
+                             "candidate after the survey when it is undecided (0 = none)")
+    null_twins: bool = Field(False, description="also image each nut phantom's null twin "
+                             "(same draw and noise seed, nut off) and report the paired signal")
+    null_only: bool = Field(False, description="image every phantom with its nut off: a "
+                            "null-phantom calibration set for the detection threshold")
 
     @model_validator(mode="after")
     def _check(self) -> ExperimentSize:

@@ -15,19 +15,30 @@ import socket
 import time
 import traceback
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
+from ..imaging.types import Source
 from .config import StudyConfig
 from .draw import PhantomDraw, build_phantom, draw_phantom
+from .null_twin import paired_signal
+from .second_look import second_look
+from .sim_cache import simulate_specs
+
+#: the threshold of a calibration run (``null_only``): nothing is decided
+NO_DECISION = 1e6
 
 __all__ = ["PhantomSpec", "Detection", "PhantomResult", "run_phantom", "result_row",
            "twin_seed", "DETECTION_FIELDS"]
 
 #: per-subset result columns, prefixed ``<subset>:`` in the results table
-DETECTION_FIELDS = ("detected", "found", "score", "x_t", "y_t", "error_mm", "contrast", "z")
+DETECTION_FIELDS = ("detected", "found", "score", "x_t", "y_t", "error_mm", "contrast", "z",
+                    "t_survey", "t_final", "threshold", "looks", "look_s")
+#: the null twin's columns (``twin:``), with the headline subset only
+TWIN_FIELDS = ("declared", "score", "t_final", "paired_rise_pct", "paired_z", "tip_over",
+               "detectable")
 
 
 @dataclass(frozen=True)
@@ -43,6 +54,7 @@ class PhantomSpec:
     robot : the robot config, as a TOML-shaped dict
     imaging : :class:`~palpate.imaging.ImagingSettings` overrides, as a dict
     delay_s : sleep this long before starting (tests: to kill a worker mid-task)
+    cache : directory of the simulated-run cache (:mod:`.sim_cache`), or None
     """
 
     index: int
@@ -52,6 +64,7 @@ class PhantomSpec:
     robot: dict[str, Any]
     imaging: dict[str, Any] = field(default_factory=dict)
     delay_s: float = 0.0
+    cache: str | None = None
 
 
 @dataclass(frozen=True)
@@ -72,6 +85,11 @@ class Detection:
     error_mm: float
     contrast: float
     z: float
+    t_survey: float = math.nan
+    t_final: float = math.nan
+    threshold: float = math.nan
+    looks: int = 0
+    look_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -87,6 +105,20 @@ class PhantomResult:
     runs: int
     invalid_samples: int
     worker: str
+    twin: dict[str, Any] | None = None
+    pass_offset_mm: float = math.nan
+
+
+def pass_offset_mm(x_t: float, centre: float, spacing: float, passes: int) -> float:
+    """|x_t − the nearest pass line| [mm] (``passes`` lines ``spacing`` apart about
+    ``centre``, as the study plans them)."""
+    lines = [centre + (k - (passes - 1) / 2.0) * spacing for k in range(passes)]
+    return 1e3 * min(abs(x_t - lx) for lx in lines)
+
+
+def hump_near(d: PhantomDraw, within: float = 0.007) -> bool:
+    """A hump within ``within`` [m] of the nut's centre."""
+    return bool(d.hump and math.hypot(d.hump_x - d.x_t, d.hump_y - d.y_t) <= within)
 
 
 def twin_seed(seed: int, index: int) -> int:
@@ -121,29 +153,24 @@ def _detection(core, draw: PhantomDraw, radius: float) -> Detection:
     if det and draw.nodule:
         err = 1e3 * math.hypot(x - draw.x_t, y - draw.y_t)
     found = bool(det and draw.nodule and err <= 1e3 * radius)
-    return Detection(bool(det), found, _nan(score), x, y, err, _nan(con), _nan(z))
+    t = thr = math.nan
+    rec = getattr(core, "coef", {}).get(Source.B) if want == "B" else None
+    if rec is not None:
+        t, thr = rec.result.t_max, rec.result.threshold
+    return Detection(bool(det), found, _nan(score), x, y, err, _nan(con), _nan(z), t, t, thr)
 
 
-def _simulate(spec: PhantomSpec, phantom, robot):
-    from ..sim import ContactLaw, SimulationWarning, plan_runs, simulate_continuum_run, simulate_rigid_run
-    from ..sim.phantom import RIGID_SCENARIO
+def _simulate(spec: PhantomSpec, phantom, robot, run_specs=None):
+    from ..sim import plan_runs
 
     e = spec.config.experiment
-    # the passes follow lines centred on the block, not on the (unknown) nodule
-    planner = phantom.model_copy(update={"nodule": phantom.nodule.model_copy(update={"enabled": False})})
-    specs = plan_runs(planner, e.scenarios, e.repeats, e.passes)
-    law = ContactLaw.from_phantom(phantom, robot.tip.sphere_radius)
-    seed = twin_seed(spec.seed, spec.index)
-    results = []
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", SimulationWarning)
-        for rs in specs:
-            if rs.scenario == RIGID_SCENARIO:
-                results.append(simulate_rigid_run(phantom, rs, seed=seed, noise=e.noise))
-            else:
-                results.append(simulate_continuum_run(robot, phantom, rs, seed=seed, noise=e.noise,
-                                                      law=law))
-    return results
+    if run_specs is None:
+        # the passes follow lines centred on the block, not on the (unknown) nodule
+        planner = phantom.model_copy(update={"nodule": phantom.nodule.model_copy(
+            update={"enabled": False})})
+        run_specs = plan_runs(planner, e.scenarios, e.repeats, e.passes)
+    return simulate_specs(phantom, robot, run_specs, twin_seed(spec.seed, spec.index), e.noise,
+                          spec.robot, spec.cache)
 
 
 def _entry(res) -> dict[str, Any]:
@@ -167,15 +194,44 @@ def _image_phantom(spec: PhantomSpec, base, draw: PhantomDraw, subsets):
         "format": MANIFEST_FORMAT, "robot": spec.robot, "phantom": phantom.to_dict(),
         "surface_height": su.surface_height, "slider_speed": su.slider_speed,
         "runs": [_entry(r) for r in sims]}, f"study phantom {spec.index}")
-    settings = ImagingSettings(**spec.imaging)
+    imaging = dict(spec.imaging)
+    null_only = cfg.experiment.null_only
+    if null_only:  # a calibration set: no decision, every phantom gets its second look
+        imaging["detection_threshold"] = NO_DECISION
+    settings = ImagingSettings(**imaging)
     runs, _ = runs_from_tables(man, [(e, r.columns) for e, r in zip(man.runs, sims)], settings)
     truth = (draw.x_t, draw.y_t) if draw.nodule else None
-    dets = {}
-    for name, scen in subsets:
+    dets, cores = {}, {}
+    for k, (name, scen) in enumerate(subsets):
         sub = [r for r in runs if r.scenario in scen]
         core = process_runs(sub, settings, surface_height=su.surface_height, true_nodule=truth)
-        dets[name] = _detection(core, draw, cfg.experiment.match_radius)
-    return dets, len(sims), n_bad
+        det = _detection(core, draw, cfg.experiment.match_radius)
+        if k == 0 and cfg.experiment.second_look:
+            look = second_look(core, sub, phantom, robot, spec.robot, settings,
+                               twin_seed(spec.seed, spec.index), cfg.experiment.noise,
+                               cfg.experiment.duration, cfg.experiment.second_look, truth,
+                               spec.cache, always=null_only)
+            if look.core is not None:
+                t0 = det.t_survey
+                core = look.core
+                det = _detection(core, draw, cfg.experiment.match_radius)
+                det = replace(det, t_survey=t0, t_final=max(t0, det.t_final) if null_only
+                              else det.t_final, looks=len(look.lanes), look_s=look.extra_s)
+        dets[name] = det
+        cores[name] = core
+    return dets, len(sims), n_bad, cores, (phantom, robot, settings)
+
+
+def _twin(spec: PhantomSpec, base, draw: PhantomDraw, subsets, core_nut, settings) -> dict:
+    """Image the nut phantom's null twin (same draw and noise seed, nut off) and pair it."""
+    dets, _, _, cores, _ = _image_phantom(spec, base, replace(draw, nodule=False), subsets[:1])
+    name = subsets[0][0]
+    d = dets[name]
+    ps = paired_signal(core_nut, cores[name], (draw.x_t, draw.y_t), draw.size,
+                       settings.noise_corr_length)
+    return {"declared": int(d.detected), "score": d.score, "t_final": d.t_final,
+            "paired_rise_pct": ps.rise_pct, "paired_z": ps.z, "tip_over": int(ps.tip_over),
+            "detectable": int(ps.detectable)}
 
 
 def run_phantom(spec: PhantomSpec) -> PhantomResult:
@@ -196,17 +252,26 @@ def run_phantom(spec: PhantomSpec) -> PhantomResult:
     subsets = cfg.subset_names()
     nan_det = Detection(False, False, math.nan, math.nan, math.nan, math.nan, math.nan, math.nan)
     n_runs = n_bad = 0
+    twin = None
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # NaN slices of empty map cells
-            dets, n_runs, n_bad = _image_phantom(spec, base, draw, subsets)
+            if cfg.experiment.null_only:
+                draw = replace(draw, nodule=False)
+            dets, n_runs, n_bad, cores, (_, _, settings) = _image_phantom(spec, base, draw,
+                                                                           subsets)
+            if cfg.experiment.null_twins:
+                twin = (_twin(spec, base, draw, subsets, cores[subsets[0][0]], settings)
+                        if draw.nodule else {})
         status = "ok"
     except Exception as err:  # noqa: BLE001 - a bad phantom is data, the study carries on
         tb = traceback.extract_tb(err.__traceback__)[-1]
         status = f"error: {type(err).__name__}: {err} ({os.path.basename(tb.filename)}:{tb.lineno})"
         dets = {name: nan_det for name, _ in subsets}
     return PhantomResult(spec.index, draw, dets, status, time.perf_counter() - t0,
-                         time.process_time() - c0, n_runs, n_bad, worker)
+                         time.process_time() - c0, n_runs, n_bad, worker, twin,
+                         pass_offset_mm(draw.x_t, base.tissue.centre[0], base.setup.pass_spacing,
+                                        cfg.experiment.passes))
 
 
 def result_row(res: PhantomResult) -> dict[str, Any]:
@@ -224,6 +289,9 @@ def result_row(res: PhantomResult) -> dict[str, Any]:
         for f in DETECTION_FIELDS:
             v = getattr(det, f)
             row[f"{name}:{f}"] = int(v) if isinstance(v, bool) else v
+    if res.twin is not None:
+        row.update({f"twin:{k}": res.twin.get(k, math.nan) for k in TWIN_FIELDS})
+    row.update(pass_offset_mm=res.pass_offset_mm, hump_near=int(hump_near(d)))
     row.update(status=res.status, runs=res.runs, invalid_samples=res.invalid_samples,
                time_s=res.time_s, cpu_s=res.cpu_s, worker=res.worker)
     return row

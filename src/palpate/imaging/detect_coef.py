@@ -1,0 +1,162 @@
+"""The continuum probe's nodule detection on the contact-coefficient map (issue 17):
+``detection_map = "matched"``.
+
+:func:`.contact_coef.coef_map` gives the Hertz coefficient ``C`` over (x_t, y_t), with
+its standard error from the repeats; :mod:`.matched_filter` tests its rise against disc
+templates of the configured nut sizes, with the threshold set for a false-alarm budget
+per phantom (:func:`resolve_threshold`). The result is a :class:`NoduleDetection` like
+the other policies', so the study, the report and the metrics read it the same way.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from .contact_coef import CoefMap, coef_map
+from .localise import Deflection, deflection_centre
+from .matched_filter import MatchedResult, matched_detect, noise_threshold, residual_map, threshold_from_nulls
+from .settings import ImagingSettings
+from .types import Maps, NoduleDetection, RunProfile, Source
+
+__all__ = ["CoefDetection", "detect_matched", "matched_sources", "resolve_threshold", "load_null_calibration",
+           "SHIPPED_CALIBRATION"]
+
+#: the null-phantom calibration shipped with the package (``palpate study --null-only``)
+SHIPPED_CALIBRATION = Path(__file__).resolve().parents[1] / "configs" / "detection-null.toml"
+
+
+@dataclass(frozen=True)
+class CoefDetection:
+    """What the matched detection computed for one source: the maps and the decision."""
+
+    coef: CoefMap | None
+    result: MatchedResult
+    residual: np.ndarray | None
+    background: np.ndarray | None
+    deflection: Deflection | None = None
+
+
+def load_null_calibration(path: str | Path) -> dict:
+    """Read a null-phantom calibration (TOML: ``t_null`` = the best valid T of each
+    null phantom, plus where it came from). Raises ValueError naming the file."""
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"{p}: null-phantom calibration file not found")
+    try:
+        data = tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as err:
+        raise ValueError(f"{p}: cannot parse the calibration: {err}") from None
+    t = data.get("t_null")
+    if not isinstance(t, list) or not t or not all(isinstance(v, (int, float)) for v in t):
+        raise ValueError(f"{p}: [t_null] must be a non-empty list of numbers")
+    return data
+
+
+def resolve_threshold(s: ImagingSettings, mask: np.ndarray | None = None, x_rows=None, y=None,
+                      radii=None, window: int | None = None) -> tuple[float, str]:
+    """The decision threshold on T and a sentence on its source.
+
+    In order: ``detection_threshold`` given explicitly; the null-phantom calibration
+    ``detection_calibration`` (None: the shipped one) at ``false_alarm_rate``; else the
+    noise model's own Monte Carlo on this map's geometry.
+    """
+    a = s.false_alarm_rate
+    if s.detection_threshold is not None:
+        return float(s.detection_threshold), "the setting detection_threshold"
+    path = Path(s.detection_calibration) if s.detection_calibration else SHIPPED_CALIBRATION
+    if path.is_file():
+        cal = load_null_calibration(path)
+        thr = threshold_from_nulls(cal["t_null"], a)
+        what = cal.get("source", "")
+        return thr, (f"null phantoms: the {100 * (1 - a):g} % quantile of the best T on "
+                     f"{len(cal['t_null'])} null phantoms ({what}; {path.name})")
+    if mask is None:
+        return math.inf, "no calibration and no map"
+    draws = 200
+    thr = noise_threshold(mask, x_rows, y, radii, s.noise_corr_length, a, draws=draws,
+                          window=window, edge=s.coef_edge, min_coverage=s.coef_min_coverage)
+    return thr, (f"noise model: the {100 * (1 - a):g} % quantile of the best T on {draws} "
+                 "correlated-noise maps of this geometry (no null-phantom calibration found)")
+
+
+def detect_matched(profiles: list[RunProfile], maps: Maps, s: ImagingSettings,
+                   src: Source = Source.B) -> tuple[NoduleDetection, CoefDetection]:
+    """The matched detection on the C map of ``src`` (B or T) and the record behind it."""
+    name = src.key("C")
+    passes = maps.x_bins if maps.x_bins is not None else maps.x
+    cm = coef_map(profiles, passes, maps.y, src=src, x_step=s.coef_x_step,
+                  min_spread=s.min_delta_indentation, scenarios=s.coef_scenarios,
+                  background=s.coef_background)
+    radii = {k: 0.5 * v for k, v in s.nut_templates.items()}
+    if cm is None or not np.isfinite(cm.C).any() or not np.isfinite(cm.sigma).any():
+        thr, how = resolve_threshold(s)
+        res = MatchedResult(False, None, (), thr, how, s.false_alarm_rate, -math.inf)
+        why = ("no contact-coefficient map (needs two scenarios of different depths and two "
+               "repeats at the same place)")
+        return _none(name, why), CoefDetection(cm, res, None, None)
+    win = max(3, int(round(s.coef_background / float(np.median(np.diff(cm.y))))))
+    Z, b = residual_map(cm.C, cm.sigma, win)
+    thr, how = resolve_threshold(s, np.isfinite(Z), cm.x, cm.y, radii, win)
+    res = matched_detect(Z, cm.x, cm.y, radii, s.noise_corr_length, thr, how, s.false_alarm_rate,
+                         edge=s.coef_edge, min_coverage=s.coef_min_coverage)
+    rec = CoefDetection(cm, res, Z, b)
+    c = res.best
+    if c is None:
+        return _none(name, "no local maximum of the matched filter inside the scanned area"), rec
+    conf = 1.0 / (1.0 + math.exp(min(700.0, -(c.T - thr))))
+    ip = int(np.argmin(np.abs(cm.x - c.centre[0])))
+    ig = int(np.argmin(np.abs(cm.y - c.centre[1])))
+    bg = float(b[ip, ig])
+    pv = float(cm.C[ip, ig]) if np.isfinite(cm.C[ip, ig]) else math.nan
+    passed = sum(1 for k in res.candidates if not k.valid and k.T > c.T)
+    tried = f" (after passing over {passed} higher maxim{'um' if passed == 1 else 'a'})" if passed else ""
+    text = (f"the contact coefficient C rises over a {c.size} disc at (x_t, y_t) = "
+            f"({1e3 * c.centre[0]:.1f}, {1e3 * c.centre[1]:.1f}) mm: matched filter T = {c.T:.1f}"
+            f"{tried}, threshold {thr:.2f} ({how})")
+    common = dict(peak=c.centre, peak_value=pv, background=bg, noise=float(cm.sigma[ip, ig]),
+                  contrast=(pv / bg - 1.0) if bg > 0 else math.nan, z=c.T, map_name=name,
+                  ky_peak_y=None, ky_lead=None, ky_precedes=None, centre_sigma=c.sigma,
+                  centre_sigma_method="profile likelihood of the matched filter (T ≥ √(T² − 1))")
+    if not res.detected:
+        return NoduleDetection(False, None, None, conf, reason=text + ": below it, no nodule",
+                               **common), rec
+    centre, where = c.centre, ""
+    if s.localise == "deflection":
+        dfl = deflection_centre(profiles, maps.y, c.centre)
+        if dfl is not None:
+            centre = (dfl.x if dfl.x is not None else c.centre[0], dfl.y)
+            where = (f"; placed at ({1e3 * centre[0]:.1f}, {1e3 * centre[1]:.1f}) mm by the "
+                     f"sideways push of scenario {dfl.scenario}'s tip (peak {1e3 * dfl.peak:.1f} mm"
+                     + ("" if dfl.x is not None else "; no sign change between passes: x_t "
+                        "from the filter") + ")")
+            rec = replace(rec, deflection=dfl)
+    return NoduleDetection(True, centre, (2 * c.radius, 2 * c.radius), conf,
+                           reason=text + ": a nodule" + where, **common), rec
+
+
+def _none(name: str, reason: str) -> NoduleDetection:
+    return NoduleDetection(False, None, None, 0.0, None, math.nan, math.nan, math.nan, math.nan,
+                           math.nan, name, None, None, None, reason)
+
+
+def matched_sources(profiles: list[RunProfile], maps: Maps, s: ImagingSettings,
+                    by_src: dict) -> dict:
+    """With ``detection_map = matched``: replace the continuum sources' (B, T) entries of
+    ``by_src`` (source -> (NoduleDetection, source)) by the matched detection, in place,
+    the rigid probe (R) keeps the paper's policy (:func:`.detect.detect_probe` reads
+    ``matched`` as ``paper`` without the continuum runs). Returns {source: CoefDetection}; empty otherwise."""
+    if s.detection_map != "matched":
+        return {}
+    out = {}
+    for src in (Source.B, Source.T):
+        if not any(r.used and src.key("fz") in r.channels for r in profiles):
+            continue
+        det, rec = detect_matched(profiles, maps, s, src)
+        by_src[src] = (det, src)
+        out[src] = rec
+    return out

@@ -1,0 +1,105 @@
+"""The next lane to probe: a second look through the best candidate (issue 17).
+
+After the survey, when the matched filter's best candidate is below the decision
+threshold, or its centre is uncertain by more than ``second_look_sigma`` (1 mm), one or
+two extra passes through it settle the question: the continuum scenario whose tips went
+nearest the candidate, and (the C fit needs two depths at the same place) the fitted
+scenario that indents most differently from it, both commanded along the candidate's
+x_t. On the twin the study runs them (:mod:`palpate.study.second_look`); on a real rig
+``palpate image`` writes them as a suggestion (``imaging.json`` → ``next_lanes``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .settings import ImagingSettings
+from .types import ImagingCore, Source
+
+__all__ = ["Lane", "needs_second_look", "plan_lanes"]
+
+
+@dataclass(frozen=True)
+class Lane:
+    """One suggested pass: scenario, commanded line x_t [m], the candidate it aims at
+    (x_t, y_t) [m] and why."""
+
+    scenario: str
+    line_x: float
+    target: tuple[float, float]
+    reason: str
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _best(core: ImagingCore):
+    rec = core.coef.get(Source.B)
+    if rec is None:
+        return None, None
+    res = rec.result
+    cand = res.best or (res.candidates[0] if res.candidates else None)
+    return rec, cand
+
+
+def needs_second_look(core: ImagingCore, s: ImagingSettings) -> tuple[bool, str]:
+    """Whether the continuum probe's matched detection calls for a second look, and why."""
+    rec, c = _best(core)
+    if rec is None:
+        return False, "no contact-coefficient map (detection_map is not matched)"
+    if c is None:
+        return False, "no candidate to look at"
+    thr = rec.result.threshold
+    if c.T < thr:
+        return True, f"the best candidate's T = {c.T:.1f} is below the threshold {thr:.2f}"
+    sig = max(c.sigma)
+    if sig > s.second_look_sigma:
+        return True, (f"the centre's σ = {1e3 * sig:.1f} mm exceeds "
+                      f"{1e3 * s.second_look_sigma:g} mm")
+    return False, f"decided (T = {c.T:.1f} ≥ {thr:.2f}, centre σ {1e3 * sig:.1f} mm)"
+
+
+def plan_lanes(core: ImagingCore, s: ImagingSettings, lanes: int = 2) -> list[Lane]:
+    """Up to ``lanes`` (1 or 2) passes through the best candidate (module docstring).
+
+    The target is the deflection localisation when it exists, else the candidate's
+    disc centre. Returns [] without a candidate or a C map.
+    """
+    rec, c = _best(core)
+    if rec is None or c is None or lanes < 1:
+        return []
+    target = c.centre
+    if rec.deflection is not None:
+        d = rec.deflection
+        target = (d.x if d.x is not None else c.centre[0], d.y)
+    fit = s.coef_scenarios
+    cont = [r for r in core.runs if r.used and r.run.probe == "continuum" and "x" in r.channels
+            and (fit is None or r.run.scenario in fit)]
+    y = np.asarray(core.grid, float)
+    near = np.abs(y - target[1]) <= 2e-3
+    dist: dict[str, float] = {}
+    depth: dict[str, list[float]] = {}
+    for r in cont:
+        x = np.asarray(r.channels["x"], float)[near]
+        x = x[np.isfinite(x)]
+        if x.size:
+            dist[r.run.scenario] = min(dist.get(r.run.scenario, math.inf),
+                                       float(np.min(np.abs(x - target[0]))))
+        depth.setdefault(r.run.scenario, []).append(float(np.nanmedian(r.channels["d"])))
+    if not dist:
+        return []
+    first = min(dist, key=dist.get)
+    out = [Lane(first, float(target[0]), (float(target[0]), float(target[1])),
+                f"scenario {first}'s tips went nearest the candidate ({1e3 * dist[first]:.1f} mm) "
+                f"at ({1e3 * target[0]:.1f}, {1e3 * target[1]:.1f}) mm, T = {c.T:.1f}")]
+    others = [k for k in depth if k != first]
+    if lanes >= 2 and others:
+        d0 = float(np.nanmedian(depth[first]))
+        second = max(others, key=lambda k: abs(float(np.nanmedian(depth[k])) - d0))
+        out.append(Lane(second, float(target[0]), out[0].target,
+                        f"scenario {second} indents most differently from {first} (the C fit "
+                        "needs two depths at the same place)"))
+    return out
