@@ -35,7 +35,7 @@ import numpy as np
 from .maps import _bin_of, x_bins
 from .types import RunProfile, Source
 
-__all__ = ["CoefMap", "fit_cells", "coef_map", "running_median"]
+__all__ = ["CoefMap", "fit_cells", "coef_map", "colocated", "running_median"]
 
 #: 2/3: the linearising power of the Hertz law (F^{2/3} is linear in d)
 _P = 2.0 / 3.0
@@ -118,6 +118,25 @@ def fit_cells(cell: np.ndarray, d: np.ndarray, F: np.ndarray, n_cells: int,
     return C, e, n, prec
 
 
+def colocated(cell: np.ndarray, x: np.ndarray, half: float) -> np.ndarray:
+    """``cell`` with −1 for every sample farther than ``half`` from its cell's median
+    x_t (or with no x_t): a cell then compares tips that were at one place."""
+    cell = np.asarray(cell).copy()
+    ok = (cell >= 0) & np.isfinite(x)
+    cell[~ok] = -1
+    idx = np.flatnonzero(ok)
+    if idx.size == 0:
+        return cell
+    order = idx[np.argsort(cell[idx], kind="stable")]
+    cs = cell[order]
+    cut = np.flatnonzero(np.diff(cs)) + 1
+    for grp in np.split(order, cut):
+        m = np.median(x[grp])
+        far = grp[np.abs(x[grp] - m) > half]
+        cell[far] = -1
+    return cell
+
+
 def running_median(V: np.ndarray, w: int) -> np.ndarray:
     """Centred running median of each row of ``V`` (P, G) over ``w`` cells, NaN-aware
     (a cell with no finite neighbour in its window is NaN; the window is cut at the ends)."""
@@ -143,8 +162,8 @@ def _chi2_median_ratio(k: int) -> float:
 def coef_map(profiles: list[RunProfile], passes: np.ndarray, grid: np.ndarray, *,
              src: Source = Source.B, x_step: float | None = None, min_samples: int = 3,
              min_spread: float = 3e-4, min_indentation: float = 0.0,
-             scenarios: tuple[str, ...] | None = None, background: float = 0.04
-             ) -> CoefMap | None:
+             scenarios: tuple[str, ...] | None = None, background: float = 0.04,
+             max_dx: float | None = None) -> CoefMap | None:
     """The C, e and σ maps of the continuum runs' channels (module docstring).
 
     Parameters
@@ -159,6 +178,9 @@ def coef_map(profiles: list[RunProfile], passes: np.ndarray, grid: np.ndarray, *
     scenarios : the scenarios to fit (None: every continuum scenario)
     background : [m] window of the running median that is a row's slow level (the
         repeats' spread is taken about it; longer than twice the largest nut)
+    max_dx : [m] a cell's samples must lie within ``max_dx/2`` of their median x_t (the
+        others are left out of it): over a hump, two scenarios' tips a few mm apart sit on
+        surfaces of different height, and one line through them would read that as C
     min_indentation : [m] samples indenting less than this below the plane are left out
         (a hump makes d small; d − e stays positive, so the default keeps them)
 
@@ -191,6 +213,8 @@ def coef_map(profiles: list[RunProfile], passes: np.ndarray, grid: np.ndarray, *
         rr.append(np.full(G, rep_ix[r.run.repeat]))
     cell, d, F, x, rep = (np.concatenate(v) for v in (cells, ds, Fs, xs, rr))
     n_cells = P * G
+    if max_dx is not None:
+        cell = colocated(cell, x, 0.5 * max_dx)
     C, e, n, prec = fit_cells(cell, d, F, n_cells, min_samples, min_spread)
     # mean x_t of the samples in each cell
     ok = (cell >= 0) & np.isfinite(x)

@@ -91,7 +91,7 @@ def detect_matched(profiles: list[RunProfile], maps: Maps, s: ImagingSettings,
     passes = maps.x_bins if maps.x_bins is not None else maps.x
     cm = coef_map(profiles, passes, maps.y, src=src, x_step=s.coef_x_step,
                   min_spread=s.min_delta_indentation, scenarios=s.coef_scenarios,
-                  background=s.coef_background)
+                  background=s.coef_background, max_dx=s.coef_max_dx)
     radii = {k: 0.5 * v for k, v in s.nut_templates.items()}
     if cm is None or not np.isfinite(cm.C).any() or not np.isfinite(cm.sigma).any():
         thr, how = resolve_threshold(s)

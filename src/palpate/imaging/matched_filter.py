@@ -153,26 +153,28 @@ def statistic_map(Z: np.ndarray, x_rows: np.ndarray, y: np.ndarray, radii: dict[
     cov = np.zeros_like(T)
     for si, nm in enumerate(names):
         R = radii[nm]
-        for ix, xc in enumerate(x0):
-            num = np.zeros(len(jy))
-            var = np.zeros(len(jy))
-            tot = np.zeros(len(jy))
-            fc = np.zeros(len(jy))
-            for p in range(P):
-                dx = x_rows[p] - xc
-                if abs(dx) >= R:
-                    continue
-                k = int(math.sqrt(R * R - dx * dx) / dy)
-                lo = np.clip(jy - k, 0, G)
-                hi = np.clip(jy + k + 1, 0, G)
-                n = cn[p, hi] - cn[p, lo]
-                num += cz[p, hi] - cz[p, lo]
-                var += V[n.astype(int)]
-                fc += n
-                tot += 2 * k + 1
-            with np.errstate(invalid="ignore", divide="ignore"):
-                T[si, ix] = np.where(var > 0, num / np.sqrt(var), -np.inf)
-                cov[si, ix] = np.where(tot > 0, fc / tot, 0.0)
+        num = np.zeros((len(x0), len(jy)))
+        var = np.zeros_like(num)
+        tot = np.zeros_like(num)
+        fc = np.zeros_like(num)
+        for p in range(P):
+            dx = x_rows[p] - x0                                  # (NX,)
+            inside = np.abs(dx) < R
+            if not inside.any():
+                continue
+            k = np.where(inside, np.floor(np.sqrt(np.clip(R * R - dx * dx, 0, None)) / dy), -1)
+            k = k.astype(int)[:, None]                            # (NX, 1)
+            lo = np.clip(jy[None, :] - k, 0, G)
+            hi = np.clip(jy[None, :] + k + 1, 0, G)
+            hi = np.where(k >= 0, hi, lo)                         # rows outside the disc: empty
+            n = (cn[p, hi] - cn[p, lo]).astype(int)
+            num += cz[p, hi] - cz[p, lo]
+            var += V[n]
+            fc += n
+            tot += np.where(k >= 0, 2 * k + 1, 0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            T[si] = np.where(var > 0, num / np.sqrt(var), -np.inf)
+            cov[si] = np.where(tot > 0, fc / tot, 0.0)
     return T, cov, x0, y[jy], names
 
 

@@ -230,6 +230,10 @@ class ImagingSettings(StrictModel):
         "fit uses (None = all). Scenario I is left out by default: its tilted tip's contact "
         "point is off by up to 1 mm in d on the twin (docs/imaging.md), which the Hertz line "
         "through the depths cannot absorb")
+    coef_max_dx: float | None = Field(
+        None, gt=0, description="detection_map = matched: a C-map cell keeps only samples "
+        "within coef_max_dx/2 of their median x_t (None = every sample in the bin). On the "
+        "development phantoms 1.5 mm cut the nuts' signal more than the humps' (docs/imaging.md)")
     coef_x_step: float | None = Field(None, gt=0, description="[m] x_t bin width of the C map; "
                                       "None = as the other maps (map_x_step)")
     coef_background: float = Field(0.04, gt=0, description="[m] window of the running "

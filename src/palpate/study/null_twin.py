@@ -85,7 +85,6 @@ def paired_signal(core_nut, core_twin, centre: tuple[float, float], size: str,
                 for i, x in enumerate(cm.x) for j, y in enumerate(cm.y)}
     ib = index(B)
     ma = _cells(A, centre, radius)
-    num = den = 0.0
     vals_a, vals_b, var = [], [], 0.0
     rows: dict[int, int] = {}
     for i, j in zip(*np.nonzero(ma)):
@@ -104,7 +103,6 @@ def paired_signal(core_nut, core_twin, centre: tuple[float, float], size: str,
     n = len(vals_a)
     if n == 0:
         return PairedSignal(math.nan, math.nan, tip, False)
-    del num, den
     dy = float(np.median(np.diff(A.y)))
     # variance of the sum: each row's cells correlated along y (V(n) per unit variance)
     Vn = _V(max(rows.values()), dy, corr_length)
