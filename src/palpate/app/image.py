@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from ..imaging import ImagingResult, ImagingSettings, load_runs, process_runs
+from ..imaging.next_lane import coef_arrays, matched_json
 from ..imaging.result import jsonable
 from ..imaging.settings import load_settings, parse_overrides
 from ..io.atomic import write_atomic
@@ -181,7 +182,8 @@ def _write_tables(res: ImagingResult) -> None:
     def maps():
         buf = io.BytesIO()
         np.savez_compressed(buf, x=core.maps.x, y=core.maps.y,
-                            **{k: v for k, v in core.maps.values.items()})
+                            **{k: v for k, v in core.maps.values.items()},
+                            **coef_arrays(core))
         return write_atomic(out / "maps.npz", buf.getvalue())
 
     _guard(res, "maps", maps)
@@ -221,6 +223,7 @@ def _result_json(res: ImagingResult) -> dict[str, Any]:
         if len(core.grid) else None,
         "passes_m": core.passes,
         "runs": runs,
+        "matched": matched_json(core),
         "warnings": res.warnings,
         "settings": core.settings.to_json_dict(),
     })

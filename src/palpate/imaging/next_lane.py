@@ -19,7 +19,7 @@ import numpy as np
 from .settings import ImagingSettings
 from .types import ImagingCore, Source
 
-__all__ = ["Lane", "needs_second_look", "plan_lanes"]
+__all__ = ["Lane", "needs_second_look", "plan_lanes", "matched_json", "coef_arrays"]
 
 
 @dataclass(frozen=True)
@@ -102,4 +102,48 @@ def plan_lanes(core: ImagingCore, s: ImagingSettings, lanes: int = 2) -> list[La
         out.append(Lane(second, float(target[0]), out[0].target,
                         f"scenario {second} indents most differently from {first} (the C fit "
                         "needs two depths at the same place)"))
+    return out
+
+
+def matched_json(core: ImagingCore) -> dict | None:
+    """The matched detection of ``imaging.json``: threshold and its source, the budget,
+    every candidate, the deflection localisation, whether a second look is due and the
+    next lanes a rig should probe (None without a C map)."""
+    rec = core.coef.get(Source.B)
+    if rec is None:
+        return None
+    res = rec.result
+    s = core.settings
+    need, why = needs_second_look(core, s)
+    d = rec.deflection
+    return {
+        "map": Source.B.key("C"), "threshold": res.threshold,
+        "threshold_source": res.threshold_source, "false_alarm_rate": res.false_alarm_rate,
+        "t_max": res.t_max if math.isfinite(res.t_max) else None, "detected": res.detected,
+        "candidates": [{"centre_m": list(c.centre), "T": c.T, "size": c.size,
+                        "radius_m": c.radius, "sigma_m": [v if math.isfinite(v) else None
+                                                          for v in c.sigma],
+                        "coverage": c.coverage, "tried": c.valid, "passed_over_because": c.why}
+                       for c in res.candidates],
+        "deflection": None if d is None else {
+            "x_m": d.x, "y_m": d.y, "peak_m": d.peak, "scenario": d.scenario,
+            "pushes_m": [list(p) for p in d.pushes]},
+        "second_look": {"needed": need, "why": why,
+                        "next_lanes": [ln.to_dict() for ln in plan_lanes(core, s)] if need else []},
+        "sigma_one_repeat": rec.coef.sigma_one if rec.coef is not None else None,
+    }
+
+
+def coef_arrays(core: ImagingCore) -> dict[str, np.ndarray]:
+    """The C maps for ``maps.npz``: ``coef_<src>_{x,y,C,e,sigma,Z,x_cell}``."""
+    out = {}
+    for src, rec in core.coef.items():
+        cm = rec.coef
+        if cm is None:
+            continue
+        k = f"coef_{src.value}_"
+        out.update({k + "x": cm.x, k + "y": cm.y, k + "C": cm.C, k + "e": cm.e,
+                    k + "sigma": cm.sigma, k + "x_cell": cm.x_cell})
+        if rec.residual is not None:
+            out[k + "Z"] = rec.residual
     return out

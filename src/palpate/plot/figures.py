@@ -20,6 +20,7 @@ from ..imaging.stats import mstd, nanmean
 from ..io.atomic import atomic_output
 from ..units import ATM
 from .bands import sigma_band, sigma_band_of_mean, sigma_band_of_rows
+from .coef_figure import fig_coef_map
 
 __all__ = ["fig_raw_run", "fig_tip_force", "fig_stiffness", "fig_error_analysis",
            "fig_surface_3d", "fig_maps", "save_figure", "make_figures", "FIGURES"]
@@ -512,6 +513,7 @@ FIGURES: dict[str, Callable[[ImagingCore], Figure]] = {
     "fig8_error_analysis": fig_error_analysis,
     "fig9_surface_3d": fig_surface_3d,
     "fig_maps": fig_maps,
+    "fig_coef_map": fig_coef_map,
 }
 
 

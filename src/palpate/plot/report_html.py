@@ -207,6 +207,9 @@ _CAPTIONS = {
                            "surface e per pair with ±MSTD bands; the rigid probe.",
     "fig9_surface_3d": "Fig. 9 counterpart: the estimated 3D surface coloured by stiffness, "
                        "continuum probe (B, T) vs rigid probe (R).",
+    "fig_coef_map": "The hump-proof channel: the Hertz contact coefficient C and surface e fitted "
+                    "across the scenarios' depths in every map cell, and the matched filter's "
+                    "residual Z with its candidates and the decision (docs/imaging.md).",
     "fig_maps": "Maps over (x_t, y_t): k_z, k_y and the surface e of the continuum probe (base "
                 "sensor B, tip sensor T), the rigid probe and the simulator's truth, each row "
                 "on one colour scale; detected nodule (magenta cross, extent box) and true "

@@ -33,6 +33,44 @@ def _rows(s: dict[str, Any]) -> str:
             f"<td>{s['found']} / {s['with_nodule']}</td><td>{s['false_alarms']} / {s['without_nodule']}</td>")
 
 
+def _issue17_html(hs: dict[str, Any], tw: dict[str, Any] | None) -> str:
+    """The headline subset's sensitivity by pass offset and nearby hump, the second look's
+    cost, and the null twins (empty for studies without these columns)."""
+    parts = []
+
+    def rows(items, label):
+        return "".join(f"<tr><td>{label(b)}</td><td>{_pct(b['sensitivity'], b['sensitivity_ci95'])}"
+                       f" <small>({b['found']}/{b['with_nodule']})</small></td></tr>" for b in items)
+
+    if hs.get("by_pass_offset"):
+        parts.append("<h2>Sensitivity by the nut's offset from the nearest pass</h2><table>"
+                     "<tr><th>offset</th><th>sensitivity</th></tr>" + rows(
+                         hs["by_pass_offset"], lambda b: f"{b['offset_mm'][0]:g}–{b['offset_mm'][1]:g} mm")
+                     + "</table>")
+    if hs.get("by_hump_near"):
+        parts.append("<h2>Sensitivity with a hump within 7 mm</h2><table><tr><th>hump</th>"
+                     "<th>sensitivity</th></tr>" + rows(
+                         hs["by_hump_near"], lambda b: "yes" if b["hump_within_7mm"] else "no")
+                     + "</table>")
+    sl = hs.get("second_look")
+    if sl:
+        parts.append(f"<p>Second look: {sl['phantoms']} of {sl['of']} phantoms, {sl['extra_runs']} "
+                     f"extra runs, {sl['extra_probing_s']:.0f} s of extra probing "
+                     f"({sl['extra_probing_s_per_phantom']:.1f} s per phantom).</p>")
+    if tw:
+        z = tw["paired_z_min_median_max"]
+        r = tw["paired_rise_pct_min_median_max"]
+        sd = tw["sensitivity_detectable"]
+        parts.append(
+            f"<h2>Null twins</h2><p>{tw['twins']} nut phantoms, each with its twin (nut off). "
+            + (f"Paired C rise {r[0]:.0f} / {r[1]:.0f} / {r[2]:.0f} % (min / median / max), "
+               f"{z[0]:.1f} / {z[1]:.1f} / {z[2]:.1f} σ. " if z and r else "")
+            + f"Detectable (≥ 5 σ and the tip over the nut): {tw['detectable']}; found among them "
+            f"{sd['found']}/{sd['with_nodule']} ({_pct(sd['sensitivity'], sd['sensitivity_ci95'])}). "
+            f"False alarms on the twins: {tw['twin_false_alarms']} of {tw['twins']}.</p>")
+    return "".join(parts)
+
+
 def render_study_html(summary: dict[str, Any], figures: dict[str, str], meta: dict[str, Any]) -> str:
     """The study page.
 
@@ -67,6 +105,7 @@ def render_study_html(summary: dict[str, Any], figures: dict[str, str], meta: di
     sub_head = "".join(f"<th>{e(n)}</th>" for n in subs)
     figs = "".join(f'<figure><img src="{e(p)}" alt="{e(n)}"><figcaption>{e(n)}</figcaption></figure>'
                    for n, p in figures.items())
+    extra = _issue17_html(hs, summary.get("null_twins"))
     errs = summary.get("errors") or {}
     err_html = ("<h2>Phantoms that failed</h2><ul>" + "".join(
         f"<li>phantom {i}: {e(str(m))}</li>" for i, m in errs.items()) + "</ul>") if errs else ""
@@ -89,6 +128,7 @@ phantom with a nodule.</small></p>
 {figs}
 <h2>Sensitivity by depth</h2><table><tr><th>depth</th>{sub_head}</tr>{depth}</table>
 <h2>Sensitivity by nut size</h2><table><tr><th>size</th>{sub_head}</tr>{size}</table>
+{extra}
 {err_html}
 <h2>Settings</h2><table>{metas}</table>
 <p>Rows: <a href="results.csv">results.csv</a>; every figure as JSON: <a href="study.json">study.json</a>.</p>

@@ -16,6 +16,8 @@ from typing import Any
 
 import numpy as np
 
+from .bins import issue17_bins, twin_summary
+
 __all__ = ["summarise", "roc_curve", "auc", "wilson", "DEPTH_BINS_MM"]
 
 #: depth bins [mm] of the binned figures (top face below the surface)
@@ -110,6 +112,7 @@ def _subset_summary(rows: list[dict[str, Any]], sub: str, shallow_mm: float,
                                "sensitivity": blk["sensitivity"],
                                "sensitivity_ci95": blk["sensitivity_ci95"],
                                "localisation_error_mm": blk["localisation_error_mm"]})
+    out.update(issue17_bins(rows, sub, _block))
     # false alarms with and without a surface hump (the confounder the detection must reject)
     out["false_alarm_rate_by_hump"] = {
         key: (lambda b: (sum(r[f"{sub}:detected"] for r in b) / len(b)) if b else None)(
@@ -133,4 +136,8 @@ def summarise(rows: Sequence[dict[str, Any]], subsets: Sequence[str], *, shallow
     head = dict(per[subsets[0]]) if subsets else {}
     head.update(headline_subset=subsets[0] if subsets else None, phantoms=len(rows),
                 scored=len(ok), errors=errors, subsets=per)
+    if subsets:
+        tw = twin_summary(ok, subsets[0], _block)
+        if tw:
+            head["null_twins"] = tw
     return head
