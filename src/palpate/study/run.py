@@ -249,17 +249,20 @@ def run_phantom(spec: PhantomSpec) -> PhantomResult:
     base = phantom_from_dict(spec.phantom, "study base phantom")
     draw = draw_phantom(cfg, spec.seed, spec.index, base.tissue.youngs_modulus)
     worker = f"{socket.gethostname()}:{os.getpid()}"
+    # a calibration set needs the headline subset only (its statistic); the others are NaN
     subsets = cfg.subset_names()
     nan_det = Detection(False, False, math.nan, math.nan, math.nan, math.nan, math.nan, math.nan)
     n_runs = n_bad = 0
+    cores = {}
     twin = None
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # NaN slices of empty map cells
             if cfg.experiment.null_only:
                 draw = replace(draw, nodule=False)
-            dets, n_runs, n_bad, cores, (_, _, settings) = _image_phantom(spec, base, draw,
-                                                                           subsets)
+            dets, n_runs, n_bad, cores, (_, _, settings) = _image_phantom(
+                spec, base, draw, subsets[:1] if cfg.experiment.null_only else subsets)
+            dets.update({n: nan_det for n, _ in subsets if n not in dets})
             if cfg.experiment.null_twins:
                 twin = (_twin(spec, base, draw, subsets, cores[subsets[0][0]], settings)
                         if draw.nodule else {})
