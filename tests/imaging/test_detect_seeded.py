@@ -38,7 +38,8 @@ def test_nodule_found_where_the_seed_put_it(seed):
     ky = gaussian_nodule(90.0, 1.2 * rise, x0, y0 - 0.004, 0.7 * width)
     runs = linear_spring_experiment(kz=kz, ky=ky, passes=PASSES, repeats=3, seed=seed,
                                     t_contact=12.0, **NOISE)
-    n = process_runs(runs, ImagingSettings(bootstrap=10), true_nodule=(x0, y0)).nodule
+    n = process_runs(runs, ImagingSettings(bootstrap=10, detection_map="paper"),
+                     true_nodule=(x0, y0)).nodule
     assert n.detected, (x0, y0, depth, n.reason)
     assert abs(n.centre[1] - y0) < 2e-3, (y0, n.centre)
     assert abs(n.centre[0] - x0) < 3e-3, (x0, n.centre)  # passes 4 mm apart
@@ -53,12 +54,12 @@ def test_no_nodule_and_hump_only_give_no_detection(seed):
     y0 = float(rng.uniform(0.045, 0.075))
     none = linear_spring_experiment(kz=300.0, passes=PASSES, repeats=3, seed=seed,
                                     t_contact=12.0, **NOISE)
-    assert not process_runs(none, ImagingSettings()).nodule.detected
+    assert not process_runs(none, ImagingSettings(detection_map="paper")).nodule.detected
     height = float(rng.uniform(0.2e-3, 0.5e-3))
     hump = lambda x, y: -height * np.exp(-((y - y0) / 0.004) ** 2)  # noqa: E731
     humped = linear_spring_experiment(kz=300.0, surface=hump, passes=PASSES, repeats=3,
                                       seed=seed, t_contact=12.0, **NOISE)
-    n = process_runs(humped, ImagingSettings()).nodule
+    n = process_runs(humped, ImagingSettings(detection_map="paper")).nodule
     assert not n.detected, n.reason
 
 
