@@ -11,6 +11,7 @@ numba core. The tip-sensor columns are written with the forward map of docs/mode
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import tomllib
 from pathlib import Path
@@ -102,17 +103,15 @@ def imaged(tmp_path_factory):
     runs = linear_spring_experiment(kz=kz, ky=ky, repeats=2, passes=(-0.004, 0.0, 0.004),
                                     noise_force=0.005, noise_T=0.002, noise_contact=1e-5,
                                     rigid_indentations=(0.5e-3, 1.0e-3), t_contact=12.0)
-    bad = runs[0]
-    bad.sim_status = bad.sim_status.copy()
-    bad.sim_status[400:410] = 3      # ten invalid samples, must be excluded and counted
-    for k in bad.truth:
-        bad.truth[k] = bad.truth[k].copy()
+    status = runs[0].sim_status.copy()
+    status[400:410] = 3      # ten invalid samples, must be excluded and counted
+    runs[0] = dataclasses.replace(runs[0], run=dataclasses.replace(runs[0].run, sim_status=status))
     man = write_experiment(root / "in", runs, nodule={"x_t": NOD[0], "y_t": NOD[1]},
                            skip=(runs[5].name,))
     out = root / "out"
     # tare off: the test double's base columns are not real base readings;
     # surface_exponent 1: the tissue is a linear spring, not Hertzian
-    st = ImagingSettings(figure_formats=("png", "svg"), tare="none", surface_exponent=1.0)
+    st = ImagingSettings(tare="none", surface_exponent=1.0)  # PNG only: svg and pdf in tests/plot
     res = image_experiment(man, out, st, progress=False, estimator=fake_estimator)
     return res, out, runs
 
@@ -127,7 +126,7 @@ def test_report_and_every_figure_written(imaged):
              "fig9_surface_3d", "fig_maps"}
     assert set(res.figures) == names, res.warnings
     for paths in res.figures.values():
-        assert {p.suffix for p in paths} == {".png", ".svg"}
+        assert {p.suffix for p in paths} == {".png"}
         for p in paths:
             assert p.is_file() and p.stat().st_size > 1000, p
     assert html.count("data:image/png;base64,") == len(names)
@@ -206,12 +205,11 @@ def test_bad_inputs_give_messages_and_the_rest(tmp_path):
                                     indentations={"I": 2e-3, "II": 2e-3, "III": 1.2e-3},
                                     t_contact=8.0)
     # a run that starts 300 mm further along: no overlap with the others
-    far = runs[-1]
-    far.slider_y = far.slider_y + 0.3
-    far.name = "III-far.csv"
+    far = runs[-1].run
+    runs[-1] = dataclasses.replace(runs[-1], run=dataclasses.replace(
+        far, slider_y=far.slider_y + 0.3, info=dataclasses.replace(far.info, name="III-far.csv")))
     # a run whose estimates are all NaN
-    nan_run = runs[0]
-    nan_run.load_B = np.full_like(nan_run.load_B, np.nan)
+    nan_run = runs[0] = dataclasses.replace(runs[0], load_B=np.full_like(runs[0].load_B, np.nan))
     man = write_experiment(tmp_path / "in", runs)
     res = image_experiment(man, tmp_path / "out", ImagingSettings(tare="none"), progress=False,
                            estimator=fake_estimator, figures=False)
@@ -224,6 +222,19 @@ def test_bad_inputs_give_messages_and_the_rest(tmp_path):
     # the rest is still produced: I-III and II-III give k* = 300 N/m
     good = [r for r in res.core.pair_table if r.quantity == "k*_zB" and r.scenario == "II-III"]
     assert good and abs(good[0].stat.M - 300.0) < 1e-6
+
+
+def test_no_usable_run_is_an_error_not_no_nodule(tmp_path, capsys):
+    """Issue 16 case 3: every run missing warned, printed "no nodule detected" and exit 0."""
+    runs = linear_spring_experiment(kz=300.0, repeats=1, t_contact=8.0)
+    man = write_experiment(tmp_path / "in", runs)
+    for r in runs:
+        (tmp_path / "in" / r.name).unlink()
+    line = _image_cli(capsys, man, "-o", tmp_path / "out", "--no-progress")
+    assert f"{man}: nothing to image: none of its runs could be read" in line
+    assert "no nodule" not in line
+    html = (tmp_path / "out" / "index.html").read_text()
+    assert "FAILED" in html and "nothing to image" in html
 
 
 def test_failure_leaves_a_report_that_says_so(tmp_path):
@@ -294,3 +305,40 @@ def test_cli_preset_paper_gives_the_model_md_section_9_definitions():
     d = app_image._settings(ap.parse_args(["m.json", "-o", "out"]))
     assert (d.preset, d.contact_point, d.surface_exponent, d.pressure_offsets) == (
         "default", "sphere", 1.5, True)
+
+
+def test_answer_leads_with_the_continuum_probe_and_the_runs_table_shows_the_lane(imaged):
+    """Issue 16 item 7: the answer box led with the rigid probe (the headline detection), and
+    the per-run table's "x pass" showed the frame offset where the lane is meant."""
+    import dataclasses
+
+    from palpate.plot.report_html import _runs_html, render_report
+
+    res, _, _ = imaged
+    page = render_report(res)
+    answer = page[page.index("<h2>Answer</h2>"):page.index("<h2>Warnings")]
+    first = answer[answer.index("<p class='answer"):answer.index("</p>")]
+    assert "continuum probe" in first and "rigid" not in first
+    assert answer.index("the rigid probe (the comparison)") > answer.index("</p>")
+    # a run that follows the line x_t = -4 mm from a frame 19.7 mm off
+    p0 = res.core.runs[0]
+    moved = dataclasses.replace(p0, run=dataclasses.replace(p0.run, pass_x=-0.0197, line_x=-0.004))
+    table = _runs_html(dataclasses.replace(res, core=dataclasses.replace(res.core, runs=[moved])))
+    assert "<th>lane x_t</th>" in table
+    assert "-4 mm" in table and "-19.7" not in table
+
+
+def test_fig9_draws_one_ribbon_per_lane_with_a_legend(imaged):
+    """Issue 16 item 7: Fig. 9's continuum surfaces were blank over the nodule (tip-following
+    bins there hold fewer than map_min_runs runs), its red dot had no legend."""
+    from palpate.plot.figures import _lane_maps, fig_surface_3d
+
+    res, _, _ = imaged
+    core = res.core
+    lane = _lane_maps(core)
+    assert lane.values["kz_B"].shape[0] == len(core.passes)
+    assert np.isfinite(lane.values["kz_B"]).sum() >= np.isfinite(core.maps.values["kz_B"]).sum()
+    fig = fig_surface_3d(core)
+    texts = [t.get_text() for leg in fig.legends for t in leg.get_texts()]
+    assert any(t.startswith("true nodule centre") for t in texts), texts
+    assert all(ax.get_xlabel() == "x_t [mm]" for ax in fig.axes if hasattr(ax, "get_zlabel"))

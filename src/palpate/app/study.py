@@ -33,7 +33,7 @@ class StudyOptionError(UserError):
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the ``palpate study`` arguments."""
-    parser.description = __doc__.split("\n\n")[1].replace("\n", " ")
+    parser.description = __doc__.split("\n\n")[1].replace("\n", " ").replace("``", "")  # no reST in --help
     parser.add_argument("--phantoms", type=int_at_least(1, "positive"), required=True, metavar="N",
                         help="number of random phantoms")
     parser.add_argument("--seed", type=int_at_least(0, "non-negative"), default=0, metavar="S",
@@ -66,6 +66,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="cache of the simulated runs (reused by any study with the same "
                         "phantoms; re-imaging then costs no simulation)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    from .cli.argtypes import add_reality_option
+
+    add_reality_option(parser)
 
 
 def load_config(args: argparse.Namespace):
@@ -115,6 +118,16 @@ class _Bar:
         self.bar.close()
 
 
+def base_phantom(phantom, reality):
+    """The study's base phantom with ``--reality`` (None: the phantom's own table). Each
+    drawn phantom keeps it and draws its own reality from its twin seed."""
+    if reality is None:
+        return phantom
+    from ..sim.reality import load_reality
+
+    return phantom.model_copy(update={"reality": load_reality(reality)})
+
+
 def run_in_dir(args: argparse.Namespace, *, client=None, delay_s: float = 0.0,
                figures: bool = True) -> dict[str, Any]:
     """Run (or resume) a study into ``args.out``; returns the study.json content.
@@ -130,7 +143,7 @@ def run_in_dir(args: argparse.Namespace, *, client=None, delay_s: float = 0.0,
 
     t0 = time.perf_counter()
     cfg = load_config(args)
-    base = load_phantom(cfg.phantom)
+    base = base_phantom(load_phantom(cfg.phantom), getattr(args, "reality", None))
     robot = load_robot(cfg.robot)
     try:
         check_area(cfg, base)

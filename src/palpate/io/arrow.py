@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["is_parquet", "ArrowColumns", "fast_csv", "read_csv_strings", "read_parquet", "to_float",
+__all__ = ["is_parquet", "ArrowColumns", "fast_csv", "read_parquet", "to_float",
            "labels_column", "write_arrow_table"]
 
 _STRUCTURAL = r'[,"\r\n]'
@@ -65,10 +65,26 @@ class ArrowColumns(Mapping):
     def __contains__(self, name: object) -> bool:
         return name in self._names
 
+    def non_numeric_type(self, name: str) -> str | None:
+        """The column's type if it can hold no number (bool, timestamp, list …), else None.
+
+        Text columns are parsed cell by cell; a boolean column would cast silently to
+        0 and 1, so it is named here instead."""
+        import pyarrow as pa
+
+        typ = self.table.column(name).type
+        t = pa.types
+        if (t.is_integer(typ) or t.is_floating(typ) or t.is_decimal(typ) or t.is_string(typ)
+                or t.is_large_string(typ) or t.is_null(typ)):
+            return None
+        return str(typ)
+
     def floats(self, name: str) -> np.ndarray | None:
-        """The column as float64, or None if a cell is empty or not a number."""
+        """The column as float64, or None if a cell is empty or not a number (or the column's
+        type holds no numbers: a boolean is not read as 0 / 1)."""
         if name not in self._float:
-            self._float[name] = to_float(self.table.column(name))
+            self._float[name] = (None if self.non_numeric_type(name) is not None
+                                 else to_float(self.table.column(name)))
         return self._float[name]
 
 
@@ -130,30 +146,6 @@ def is_parquet(path: str | Path) -> bool:
     return Path(path).suffix.lower() in (".parquet", ".pq")
 
 
-def read_csv_strings(path: Path):
-    """The CSV file as a ``pyarrow.Table`` of string columns, or None if pyarrow cannot
-    parse it exactly as the csv-module reader would (then use that reader)."""
-    import pyarrow as pa
-    import pyarrow.csv as pcsv
-
-    try:
-        with open(path, "rb") as f:
-            head = f.readline()
-        text = head.decode("utf-8-sig")
-        names = next(csv.reader([text]), None)
-        if not names or len(set(n.strip() for n in names)) != len(names):
-            return None
-        table = pcsv.read_csv(
-            path,
-            read_options=pcsv.ReadOptions(column_names=names, skip_rows=1),
-            parse_options=pcsv.ParseOptions(newlines_in_values=False),
-            convert_options=pcsv.ConvertOptions(column_types=dict.fromkeys(names, pa.string()),
-                                                strings_can_be_null=False, quoted_strings_can_be_null=False))
-    except (pa.ArrowInvalid, pa.ArrowNotImplementedError, UnicodeDecodeError, OSError, StopIteration):
-        return None
-    return table.rename_columns([n.strip() for n in names])
-
-
 def read_parquet(path: Path):
     """A Parquet file as a ``pyarrow.Table``; raises ``OSError``/``ArrowInvalid`` if unreadable."""
     import pyarrow.parquet as pq
@@ -208,28 +200,57 @@ def _arrow_column(name: str, values):
     return pa.array([v if isinstance(v, str) else str(v) for v in values], type=pa.string())
 
 
-def write_arrow_table(f, columns: Mapping[str, object], *, parquet: bool) -> None:
+def _check_lengths(names, arrays) -> None:
+    lengths = {len(a) for a in arrays}
+    if len(lengths) > 1:
+        sizes = ", ".join(f"{n}: {len(a)}" for n, a in zip(names, arrays))
+        raise ValueError(f"columns have different lengths ({sizes})")
+
+
+def _write_csv_compiled(f, header: bytes, arrays) -> bool:
+    """Header and rows through the compiled formatter (:mod:`palpate.io.csvfast`, the same
+    bytes), or False with nothing written when it does not handle the columns."""
+    from .csvfast import MIN_ROWS, plan_rows, write_plan
+
+    if not arrays or len(arrays[0]) < MIN_ROWS:
+        return False
+    plan = plan_rows(arrays)
+    if plan is None:
+        return False
+    f.write(header)
+    write_plan(f, plan)
+    return True
+
+
+def write_arrow_table(f, columns: Mapping[str, object], *, parquet: bool, header: bool = True) -> None:
     """Write named columns (numpy arrays, pyarrow arrays or sequences of str) to the binary
-    file ``f`` as CSV (header row, shortest round-trip floats) or Parquet."""
+    file ``f`` as CSV (header row unless ``header`` is false, shortest round-trip floats)
+    or Parquet. CSV rows written block by block with ``header=False`` after one header are
+    the bytes of one call."""
     import pyarrow as pa
     import pyarrow.compute as pc
     import pyarrow.csv as pcsv
 
     names = list(columns)
+    if not parquet:
+        _check_lengths(names, [columns[n] for n in names])
+        head = io.StringIO()
+        if header:
+            csv.writer(head, lineterminator="\n").writerow(names)
+        if _write_csv_compiled(f, head.getvalue().encode("utf-8"), [columns[n] for n in names]):
+            return
     arrays = [_arrow_column(n, columns[n]) for n in names]
-    lengths = {len(a) for a in arrays}
-    if len(lengths) > 1:
-        sizes = ", ".join(f"{n}: {len(a)}" for n, a in zip(names, arrays))
-        raise ValueError(f"columns have different lengths ({sizes})")
+    _check_lengths(names, arrays)
     table = pa.table(dict(zip(names, arrays)))
     if parquet:
         import pyarrow.parquet as pq
 
         pq.write_table(table, f)
         return
-    header = io.StringIO()
-    csv.writer(header, lineterminator="\n").writerow(names)
-    f.write(header.getvalue().encode("utf-8"))
+    if header:
+        head = io.StringIO()
+        csv.writer(head, lineterminator="\n").writerow(names)
+        f.write(head.getvalue().encode("utf-8"))
     if table.num_rows == 0:
         return
     needs_quotes = any(pa.types.is_string(a.type) and pc.any(pc.match_substring_regex(a, _STRUCTURAL)).as_py()

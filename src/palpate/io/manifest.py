@@ -13,7 +13,9 @@ import json
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import Field, ValidationError, model_validator
+
+from ..config import StrictModel
 
 __all__ = ["MANIFEST_FORMAT", "Manifest", "ManifestRun", "NoduleTruth", "ManifestError",
            "read_manifest", "manifest_json", "manifest_from_dict"]
@@ -25,18 +27,16 @@ class ManifestError(ValueError):
     """A manifest that cannot be used; the message names the file and the key."""
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
-class NoduleTruth(_Strict):
+class NoduleTruth(StrictModel):
     """The true nodule centre in phantom coordinates [m]."""
 
     x_t: float
     y_t: float
 
 
-class ManifestRun(_Strict):
+class ManifestRun(StrictModel):
     """One run of the experiment.
 
     Attributes
@@ -53,7 +53,8 @@ class ManifestRun(_Strict):
         contact [atm] (for the record)
     indentation : rigid runs: the set indentation [m] (required for them)
 
-    The other keys are the twin's per-run counts, for the record.
+    The other keys are the twin's per-run counts and, under a reality, its run-to-run
+    draw (``reality``), for the record.
     """
 
     file: str = Field(min_length=1)
@@ -74,6 +75,7 @@ class ManifestRun(_Strict):
     contact_time: float | None = None
     slider_start: float | None = None
     variation: dict[str, Any] | None = None
+    reality: dict[str, Any] | None = None
 
     @model_validator(mode="after")
     def _rigid_has_indentation(self) -> ManifestRun:
@@ -82,7 +84,7 @@ class ManifestRun(_Strict):
         return self
 
 
-class Manifest(_Strict):
+class Manifest(StrictModel):
     """A probing experiment: its runs and the set-up the imaging needs.
 
     Attributes
@@ -96,6 +98,8 @@ class Manifest(_Strict):
         for rigid-probe runs), or ``None`` for real runs
     nodule : the true nodule centre, if known
     seed, noise, variation, generator, sample_rate, sim_status, summary : for the record
+    reality : the twin's ``[reality]`` (docs/simulator.md §7): its table, the phantom's
+        draw and the true robot simulated; absent for ``none`` and real runs
     """
 
     format: str
@@ -111,6 +115,7 @@ class Manifest(_Strict):
     nodule: NoduleTruth | None = None
     sim_status: dict[str, str] | None = None
     summary: dict[str, Any] | None = None
+    reality: dict[str, Any] | None = None
     runs: list[ManifestRun] = Field(min_length=1)
 
     @property

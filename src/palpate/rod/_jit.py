@@ -1,23 +1,27 @@
-"""The one compilation setting for every kernel in :mod:`palpate.rod`, and :func:`borrowed`.
+"""The rod's compilation settings (the package's one decorator, :mod:`palpate.io._jit`, with
+its keyed on-disk cache) and :func:`borrowed`.
 
-``cache=True`` keeps compiled code on disk between runs (numba only notices edits
-to the kernel's own file: delete ``__pycache__/*.nb?`` after editing a dependency).
-``error_model="numpy"`` gives IEEE division (inf/nan instead of a Python
-exception check on every division); failures are caught as non-finite state.
+``error_model="numpy"`` gives IEEE division (inf/nan instead of a Python exception
+check on every division); failures are caught as non-finite state. The cache: docs/numerics.md.
 """
 
-from numba import njit, prange  # noqa: F401 - prange is re-exported for the parallel kernel
+from __future__ import annotations
+
+from numba import prange  # noqa: F401 - prange is re-exported for the parallel kernel
 from numba.core import cgutils, types
 from numba.extending import intrinsic
 
-kernel = njit(cache=True, error_model="numpy")
+from ..io._jit import KeyedCache, cached_njit, dependencies, kernel, source_key  # noqa: F401 - re-exported
+
+__all__ = ["kernel", "inner_kernel", "parallel_kernel", "borrowed", "prange", "source_key", "dependencies",
+           "KeyedCache"]
 
 #: the setting for the kernels of the integrator's inner loop, which allocate nothing:
 #: without numba's runtime (NRT) they make no reference-count calls at all
-inner_kernel = njit(cache=True, error_model="numpy", _nrt=False)
+inner_kernel = cached_njit(error_model="numpy", _nrt=False)
 
 #: the same setting for the one multi-threaded kernel (numba ``prange``)
-parallel_kernel = njit(cache=True, error_model="numpy", parallel=True)
+parallel_kernel = cached_njit(error_model="numpy", parallel=True)
 
 
 @intrinsic

@@ -48,10 +48,9 @@ def second_look(core, runs: list, phantom, robot, robot_dict: dict, settings, se
     truth : (x_t, y_t) of the true nodule or None (for the metrics)
     always : look whatever the survey decided (a null-phantom calibration)
     """
-    from ..imaging import process_runs, runs_from_tables
-    from ..io.manifest import MANIFEST_FORMAT, manifest_from_dict
+    from ..estimation import estimate_runs
+    from ..imaging import process_runs
     from ..sim.runs import RunSpec
-    from .run import _entry
     from .sim_cache import simulate_specs
 
     need, why = needs_second_look(core, settings)
@@ -65,11 +64,7 @@ def second_look(core, runs: list, phantom, robot, robot_dict: dict, settings, se
              for k, ln in enumerate(plan)]
     sims = simulate_specs(phantom, robot, specs, seed, noise, robot_dict, cache)
     su = phantom.setup
-    man = manifest_from_dict({
-        "format": MANIFEST_FORMAT, "robot": robot_dict, "phantom": phantom.to_dict(),
-        "surface_height": su.surface_height, "slider_speed": su.slider_speed,
-        "runs": [_entry(r) for r in sims]}, "second look")
-    extra, _ = runs_from_tables(man, [(e, r.columns) for e, r in zip(man.runs, sims)], settings)
+    extra, _ = estimate_runs([r.record for r in sims], robot, settings.estimation)
     # keep the survey's map bins: the extra lines would otherwise change the bin width
     step = core.maps.x_step or settings.map_x_step
     s2 = settings.model_copy(update={"map_x_step": step}) if step else settings
