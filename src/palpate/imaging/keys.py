@@ -18,9 +18,10 @@ import numpy as np
 __all__ = ["QUANTITIES", "SOURCES", "BARE", "is_name", "Channels"]
 
 #: quantities that come from a source: tip load [N, N·m], contact x_t, d [m],
-#: stiffness k [N/m], two-run k* [N/m], surface depth e and true surface [m]
+#: stiffness k [N/m], two-run k* [N/m], surface depth e and true surface [m], the Hertz
+#: contact coefficient C [N/m^1.5] (imaging/contact_coef.py)
 QUANTITIES = frozenset({"x", "d", "fx", "fy", "fz", "mx", "my", "mz", "ky", "kz", "ky_star",
-                        "kz_star", "e", "surface"})
+                        "kz_star", "e", "surface", "C"})
 #: where a quantity comes from: B (base readings), T (tip sensor), R (rigid probe), the
 #: twin's truth (``true``; ``R_true`` for the rigid probe's), ``ideal`` (e from the truth)
 SOURCES = frozenset({"B", "T", "R", "true", "R_true", "ideal"})

@@ -13,11 +13,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .settings import ImagingSettings
-from .types import ImagingCore, Source
+from .types import Source
+
+if TYPE_CHECKING:
+    from .core import ImagingCore
 
 __all__ = ["Lane", "needs_second_look", "plan_lanes", "matched_json", "coef_arrays"]
 

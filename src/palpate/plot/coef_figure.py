@@ -8,7 +8,8 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
-from ..imaging.types import ImagingCore, Source
+from ..imaging import ImagingCore
+from ..imaging.types import Source
 
 __all__ = ["fig_coef_map"]
 
