@@ -85,7 +85,7 @@ def test_one_depth_only_is_inconclusive():
                                     passes=PASSES, repeats=3, seed=1, t_contact=12.0,
                                     indentations={"I": 1.2e-3, "II": 1.2e-3, "III": 1.2e-3},
                                     **NOISE)
-    s = ImagingSettings(pair_max_dx=1e-9)
+    s = ImagingSettings(pair_max_dx=1e-9, detection_map="paper")
     core = process_runs(runs, s)
     a = _detect_one(False, Source.B, core.runs, core.pairs, core.maps, s)
     dt = depth_test(core.runs, core.maps, Source.B, a, s)

@@ -149,6 +149,10 @@ def process_runs(runs: Sequence[EstimatedRun], settings: ImagingSettings | None 
     coef = matched_sources(profiles, maps, s, by_src)
     found = [by_src[k] for k in (Source.B, Source.R) if k in by_src and by_src[k][0].detected]
     head = max(found, key=lambda n: n[0].confidence) if found else None
+    if coef and Source.R in by_src and by_src[Source.R][0].detected:
+        # the matched detection's confidence (logistic of T over its threshold) is on no
+        # common scale with the paper policy's: the rigid probe, the reference, heads
+        head = by_src[Source.R]
     if head is None:
         head = next((by_src[k] for k in (Source.B, Source.R, Source.T) if k in by_src),
                     None) or detect_probe(profiles, pairs, maps, s)
