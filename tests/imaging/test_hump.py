@@ -37,7 +37,7 @@ def _plateau(height: float, y0: float = Y0, half: float = 0.006):
 def _core(kz=300.0, surface=0.0, seed=0, ky=None, **settings):
     runs = linear_spring_experiment(kz=kz, ky=ky, surface=surface, passes=PASSES, repeats=3,
                                     indentations=DEPTHS, seed=seed, t_contact=12.0, **NOISE)
-    s = ImagingSettings(**settings)
+    s = ImagingSettings(**{"detection_map": "paper", **settings})  # the paper policy's test
     return process_runs(runs, s), s
 
 
