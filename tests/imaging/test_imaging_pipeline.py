@@ -123,7 +123,7 @@ def test_report_and_every_figure_written(imaged):
     assert "INCOMPLETE" not in html and "FAILED" not in html
     assert "Table I" in html and "Settings used" in html
     names = {"fig4_raw_run", "fig6_tip_force", "fig7_stiffness", "fig8_error_analysis",
-             "fig9_surface_3d", "fig_maps"}
+             "fig9_surface_3d", "fig_maps", "fig_coef_map"}
     assert set(res.figures) == names, res.warnings
     for paths in res.figures.values():
         assert {p.suffix for p in paths} == {".png"}
