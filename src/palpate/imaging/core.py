@@ -21,13 +21,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from ..estimation.types import EstimatedRun
 from .confidence import sigma_maps
 from .detect import bootstrap_centre, detect_probe
+from .detect_coef import matched_sources
 from .estimates import place_contact
 from .maps import build_maps, truth_maps
 from .metrics import Metrics, compute_metrics
@@ -68,6 +69,9 @@ class ImagingCore:
     metrics: Metrics
     warnings: tuple[str, ...]
     excluded: dict[str, int]
+    #: detection_map = matched: per continuum source, the C maps and the matched filter's
+    #: decision (:class:`~palpate.imaging.detect_coef.CoefDetection`)
+    coef: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         # built: the channels and maps (and their arrays) are read-only from here on
@@ -141,14 +145,20 @@ def process_runs(runs: Sequence[EstimatedRun], settings: ImagingSettings | None 
     by_src = {src: detect_probe(profiles, pairs, maps, s, src)
               for src in (Source.B, Source.T, Source.R)
               if src.key("kz") in maps.values or src.key("kz_star") in maps.values}
+    # detection_map = matched: the continuum probe's C map and matched filter (issue 17)
+    coef = matched_sources(profiles, maps, s, by_src)
     found = [by_src[k] for k in (Source.B, Source.R) if k in by_src and by_src[k][0].detected]
     head = max(found, key=lambda n: n[0].confidence) if found else None
+    if coef and Source.R in by_src and by_src[Source.R][0].detected:
+        # the matched detection's confidence (logistic of T over its threshold) is on no
+        # common scale with the paper policy's: the rigid probe, the reference, heads
+        head = by_src[Source.R]
     if head is None:
         head = next((by_src[k] for k in (Source.B, Source.R, Source.T) if k in by_src),
                     None) or detect_probe(profiles, pairs, maps, s)
     # the centre's uncertainty: a bootstrap over the repeats, for each detection
     for src, (n, used_src) in list(by_src.items()):
-        if n.detected and used_src is not None and s.bootstrap:
+        if n.detected and used_src is not None and s.bootstrap and n.centre_sigma is None:
             sig, rate, how = bootstrap_centre(profiles, passes, grid, s, used_src, s.bootstrap)
             by_src[src] = (replace(n, centre_sigma=sig, centre_sigma_method=how,
                                    bootstrap_rate=rate), used_src)
@@ -163,7 +173,7 @@ def process_runs(runs: Sequence[EstimatedRun], settings: ImagingSettings | None 
     metrics = compute_metrics(profiles, pairs, maps, table, ptable, nod, nod_src, true_nodule,
                               s, probes, excluded)
     return ImagingCore(s, h, grid, passes, tuple(profiles), tuple(pairs), tuple(table),
-                       tuple(ptable), maps, nod, true_nodule, metrics, tuple(warns), excluded)
+                       tuple(ptable), maps, nod, true_nodule, metrics, tuple(warns), excluded, coef)
 
 
 def paper_comparison(core: ImagingCore, *, truth: bool = False) -> PaperComparison:
