@@ -37,7 +37,7 @@ def main(argv=None):
     args.no_pin = True  # all cores
     info = cm.start(args, "bench_estimate_e2e: palpate estimate end to end")
     from palpate.estimation import estimate_file
-    from palpate.estimation.batch import STREAM_MIN_BYTES
+    from palpate.estimation.stream import STREAM_MIN_BYTES
     from palpate.io import write_run
 
     n = args.rows or (20_000 if args.quick else 1_000_000)

@@ -1,4 +1,4 @@
-"""estimate_file block by block (estimation/batch.py, io/blocks.py): the same bytes, bounded memory.
+"""estimate_file block by block (estimation/stream.py, io/blocks.py): the same bytes, bounded memory.
 
 The streamed output must be byte for byte the whole-file output (same estimate_run, same
 columns, the header once), for one block and for many; a file that is not plain (a bad
@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from palpate.estimation import batch
+from palpate.estimation import batch, stream
 from palpate.io import blocks
 from palpate.io.errors import RunFileError
 
@@ -39,10 +39,10 @@ def test_streamed_output_is_the_whole_file_output(tmp_path, monkeypatch, tip_fra
     run = _run_file(tmp_path / "run.csv")
     whole = batch.estimate_file(run, tmp_path / "whole.csv", tip_frame=tip_frame)
     seen = []
-    monkeypatch.setattr(batch, "STREAM_MIN_BYTES", 0)
-    monkeypatch.setattr(batch, "BLOCK_BYTES", block_bytes)
-    real = batch.estimate_run
-    monkeypatch.setattr(batch, "estimate_run", lambda run_, *a, **k: seen.append(len(run_.t)) or real(run_, *a, **k))
+    monkeypatch.setattr(stream, "STREAM_MIN_BYTES", 0)
+    monkeypatch.setattr(stream, "BLOCK_BYTES", block_bytes)
+    real = stream.estimate_run
+    monkeypatch.setattr(stream, "estimate_run", lambda run_, *a, **k: seen.append(len(run_.t)) or real(run_, *a, **k))
     streamed = batch.estimate_file(run, tmp_path / "streamed.csv", tip_frame=tip_frame)
     assert seen and sum(seen) == 3000  # it did stream
     if block_bytes < 1 << 20:
@@ -57,8 +57,8 @@ def test_a_bad_cell_reaches_the_exact_reader(tmp_path, monkeypatch, bad):
     run = _run_file(tmp_path / "run.csv", extra_cell=(2500, bad))
     with pytest.raises(RunFileError) as plain:
         batch.estimate_file(run, tmp_path / "a.csv")
-    monkeypatch.setattr(batch, "STREAM_MIN_BYTES", 0)
-    monkeypatch.setattr(batch, "BLOCK_BYTES", 40_000)
+    monkeypatch.setattr(stream, "STREAM_MIN_BYTES", 0)
+    monkeypatch.setattr(stream, "BLOCK_BYTES", 40_000)
     with pytest.raises(RunFileError) as streamed:
         batch.estimate_file(run, tmp_path / "b.csv")
     assert str(streamed.value) == str(plain.value) and "line 2502" in str(plain.value)
@@ -72,8 +72,8 @@ def test_time_going_back_across_blocks_is_not_streamed(tmp_path, monkeypatch):
     cells[0] = "0.0005"  # earlier than rows before it, in a later block
     lines[2800] = ",".join(cells)
     run.write_text("\n".join(lines) + "\n")
-    monkeypatch.setattr(batch, "STREAM_MIN_BYTES", 0)
-    monkeypatch.setattr(batch, "BLOCK_BYTES", 40_000)
+    monkeypatch.setattr(stream, "STREAM_MIN_BYTES", 0)
+    monkeypatch.setattr(stream, "BLOCK_BYTES", 40_000)
     with pytest.raises(RunFileError, match="line 2801"):
         batch.estimate_file(run, tmp_path / "b.csv")
 
