@@ -236,8 +236,9 @@ def coef_map(profiles: list[RunProfile], passes: np.ndarray, grid: np.ndarray, *
         Cr = np.stack([(c.reshape(P, G) - running_median(c.reshape(P, G), bg_cells)).ravel()
                        for c in Cr])
         m = np.isfinite(Cr).sum(0)
-        with np.errstate(invalid="ignore"):
-            mu = np.nanmean(np.where(m >= 2, Cr, np.nan), axis=0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            # nanmean by hand: the same sum and count, without its warning on empty cells
+            mu = np.nansum(np.where(m >= 2, Cr, np.nan), axis=0) / np.where(m >= 2, m, np.nan)
             v = np.nansum((Cr - mu) ** 2, axis=0) / np.maximum(m - 1, 1)  # one repeat's var
             # relative precision of each cell's repeat fits, to compare cells
             vrel = v * np.where(np.isfinite(prec), prec, np.nan)
