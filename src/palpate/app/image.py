@@ -165,7 +165,8 @@ def _image(runs: list[EstimatedRun], man: Manifest, warns: list[str], mpath: Pat
     nod = man.nodule
     true_nod = (nod.x_t, nod.y_t) if nod else None
     if bar:
-        bar.update(description="estimated runs")
+        if bar.has_task:  # estimated here, not handed in: close that line
+            bar.update(description="estimated runs")
         bar.task("imaging", 4)
     core = process_runs(runs, s, surface_height=float(h), true_nodule=true_nod,
                         warnings=warns)

@@ -58,6 +58,11 @@ class ProgressBar:
         self._bar = Progress(*cols, console=console, transient=False)
         self._bar.start()
 
+    @property
+    def has_task(self) -> bool:
+        """True once a task (a line) has been started."""
+        return self._task is not None
+
     def task(self, label: str, total: int) -> None:
         """Start a new task (a new line) of ``total`` steps; later updates move it."""
         if not self._decided:
