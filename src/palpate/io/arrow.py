@@ -273,20 +273,11 @@ def _write_csv_blocks(table, f, options) -> None:
     if threads < 2:
         pcsv.write_csv(table, f, options)
         return
-    from concurrent.futures import ThreadPoolExecutor
+    from .ordered_write import write_blocks_in_order
 
     def block(start: int):
         sink = pa.BufferOutputStream()
         pcsv.write_csv(table.slice(start, CSV_BLOCK_ROWS), sink, options)
         return sink.getvalue()
 
-    with ThreadPoolExecutor(threads) as pool:
-        # at most a few blocks wait in memory: submit ahead by the number of threads
-        starts = iter(range(0, n, CSV_BLOCK_ROWS))
-        pending = [pool.submit(block, s) for _, s in zip(range(2 * threads), starts)]
-        while pending:
-            buf = pending.pop(0).result()
-            nxt = next(starts, None)
-            if nxt is not None:
-                pending.append(pool.submit(block, nxt))
-            f.write(buf)
+    write_blocks_in_order(f, block, range(0, n, CSV_BLOCK_ROWS), threads)

@@ -14,6 +14,7 @@ import numpy as np
 
 from ._jit import kernel, nogil_kernel
 from .floatfmt import MAX_FLOAT_CHARS, _n_digits, _put_digits, format_float
+from .ordered_write import write_blocks_in_order
 
 __all__ = ["write_csv_rows", "plan_rows", "write_plan", "BLOCK_ROWS", "MIN_ROWS"]
 
@@ -146,23 +147,7 @@ def write_plan(f, plan) -> None:
         return memoryview(buf)[:nb]
 
     starts = range(0, n, BLOCK_ROWS)
-    threads = min(os.cpu_count() or 1, len(starts))
-    if threads < 2:
-        for lo in starts:
-            f.write(block(lo))
-        return
-    from concurrent.futures import ThreadPoolExecutor
-
-    with ThreadPoolExecutor(threads) as pool:
-        # at most 2 blocks a thread wait in memory
-        it = iter(starts)
-        pending = [pool.submit(block, lo) for _, lo in zip(range(2 * threads), it)]
-        while pending:
-            buf = pending.pop(0).result()
-            nxt = next(it, None)
-            if nxt is not None:
-                pending.append(pool.submit(block, nxt))
-            f.write(buf)
+    write_blocks_in_order(f, block, starts, min(os.cpu_count() or 1, len(starts)))
 
 
 def write_csv_rows(f, columns: list) -> bool:

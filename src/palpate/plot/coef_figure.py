@@ -10,16 +10,9 @@ from matplotlib.patches import Circle
 
 from ..imaging import ImagingCore
 from ..imaging.types import Source
+from .grid import cell_edges
 
 __all__ = ["fig_coef_map"]
-
-
-def _edges(c: np.ndarray, default: float) -> np.ndarray:
-    c = np.asarray(c, float)
-    if len(c) == 1:
-        return np.array([c[0] - default / 2, c[0] + default / 2])
-    mid = 0.5 * (c[1:] + c[:-1])
-    return np.concatenate([[c[0] - (mid[0] - c[0])], mid, [c[-1] + (c[-1] - mid[-1])]])
 
 
 def fig_coef_map(core: ImagingCore) -> Figure:
@@ -35,8 +28,8 @@ def fig_coef_map(core: ImagingCore) -> Figure:
         ax.set_axis_off()
         return fig
     cm, res = rec.coef, rec.result
-    ye = 1e3 * _edges(cm.y, float(np.median(np.diff(cm.y))) if len(cm.y) > 1 else 1e-3)
-    xe = 1e3 * _edges(cm.x, cm.step)
+    ye = 1e3 * cell_edges(cm.y, float(np.median(np.diff(cm.y))) if len(cm.y) > 1 else 1e-3)
+    xe = 1e3 * cell_edges(cm.x, cm.step)
     rows = [("C", cm.C, "C [N/m$^{1.5}$], F = C (d − e)$^{1.5}$", "viridis", None),
             ("e", 1e3 * cm.e, "e [mm], the same fit's surface (a hump: e < 0)", "cividis", None),
             ("Z", rec.residual, "Z = (C − background) / σ (σ from the repeats)", "RdBu_r", 6.0)]

@@ -21,6 +21,7 @@ from ..io.atomic import atomic_output
 from ..units import ATM
 from .bands import sigma_band, sigma_band_of_mean, sigma_band_of_rows
 from .coef_figure import fig_coef_map
+from .grid import cell_edges
 
 __all__ = ["fig_raw_run", "fig_tip_force", "fig_stiffness", "fig_error_analysis",
            "fig_surface_3d", "fig_maps", "save_figure", "make_figures", "FIGURES"]
@@ -432,14 +433,6 @@ def fig_surface_3d(core: ImagingCore) -> Figure:
 # ---------------------------------------------------------------------------- maps
 
 
-def _edges(c: np.ndarray, default: float) -> np.ndarray:
-    c = np.asarray(c, float)
-    if len(c) == 1:
-        return np.array([c[0] - default / 2, c[0] + default / 2])
-    mid = 0.5 * (c[1:] + c[:-1])
-    return np.concatenate([[c[0] - (mid[0] - c[0])], mid, [c[-1] + (c[-1] - mid[-1])]])
-
-
 #: the columns of the maps figure: (source, colour group, title in words); a group
 #: (a probe's estimates and its truth) shares one colour scale per quantity
 _MAP_COLUMNS = (("B", "continuum", "continuum probe,\nfrom the base sensor (B)"),
@@ -473,8 +466,8 @@ def fig_maps(core: ImagingCore) -> Figure:
         fig.text(0.5, 0.5, "no maps", ha="center")
         return fig
     axs = fig.subplots(len(rows), len(cols), squeeze=False, sharex=True, sharey=True)
-    xe = _mm(_edges(core.maps.x, 4e-3))
-    ye = _mm(_edges(core.maps.y, core.settings.grid_step))
+    xe = _mm(cell_edges(core.maps.x, 4e-3))
+    ye = _mm(cell_edges(core.maps.y, core.settings.grid_step))
     n = core.nodule
     from matplotlib.patches import Rectangle
 
