@@ -10,6 +10,7 @@ import pytest
 from palpate.calibration.fit import CalibrationError, blocks_for
 from palpate.calibration.validation import ValidationResult, error_metrics, nearest_samples, stats, validate_recording
 from palpate.config import robot_from_dict
+from palpate.estimation import estimate_samples
 from palpate.io.errors import RunFileError
 from palpate.io.recording import Recording, read_recording
 
@@ -68,7 +69,7 @@ def test_no_usable_columns():
     with pytest.raises(CalibrationError, match="no usable column set.*p: pressures only"):
         blocks_for([rec])
     with pytest.raises(CalibrationError, match="neither tracker columns"):
-        validate_recording(robot_from_dict(ROBOT), rec)
+        validate_recording(robot_from_dict(ROBOT), rec, estimate=estimate_samples)
 
 
 def test_mismatched_lengths():
@@ -100,4 +101,4 @@ def test_bad_cell_named(tmp_path):
 def test_forward_mode_needs_base():
     rec = Recording(Path("p.csv"), np.arange(3.0), np.zeros((3, 3)), tracker_tip=np.zeros((3, 3)))
     with pytest.raises(CalibrationError, match="forward mode needs the base F/T columns"):
-        validate_recording(robot_from_dict(ROBOT), rec, "forward")
+        validate_recording(robot_from_dict(ROBOT), rec, "forward", estimate=estimate_samples)

@@ -166,6 +166,7 @@ def _cross_validate(final, start, recs, remounts, extra, args, console):
     import numpy as np
 
     from ..calibration.crossval import leave_one_push_out, pooled, push_windows
+    from ..estimation import estimate_samples
     from .cli.errors import UserError
 
     if final.noise is None:
@@ -179,7 +180,7 @@ def _cross_validate(final, start, recs, remounts, extra, args, console):
         def progress(k, n):
             status.update(f"cross-validating: fold {k + 1} of {n} (push {k + 1} left out)")
         cv = leave_one_push_out(start, recs, rec.name, remounts=remounts, extra=extra, windows=windows,
-                                progress=progress, search_pairs=not args.no_pair_search,
+                                progress=progress, estimate=estimate_samples, search_pairs=not args.no_pair_search,
                                 max_evaluations=args.max_evaluations)
     lines = []
     for k, f in enumerate(cv.folds):

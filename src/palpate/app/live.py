@@ -235,11 +235,11 @@ def run(args: argparse.Namespace) -> int:
     if args.replay is not None:
         check_input_file(args.replay, "run file")  # a typo is reported before the kernel loads
     from ..config import load_robot
+    from ..estimation.streaming import sample_estimator
     from ..io.errors import OutputExistsError
     from ..live.pipeline import CsvSink, LivePipeline
     from ..live.sources import NetFTSource, PressureListener, ReplaySource
     from ..live.view import LiveView, ViewUnavailable
-    from ..rod import Estimator
 
     if (args.netft is None) == (args.replay is None):
         raise UserError("give exactly one source: --netft HOST[:PORT] (with --pressure-udp) or --replay RUN")
@@ -257,7 +257,7 @@ def run(args: argparse.Namespace) -> int:
         raise OutputExistsError(out)
     tol = {k: v for k, v in (("rtol", args.rtol), ("atol", args.atol)) if v is not None}
     # load the compiled kernel now, not on the first packet
-    Estimator(robot, **tol).update(0.0, np.zeros(3), np.array([0, 0, 0.4, 0, 0, 0]))
+    sample_estimator(robot, **tol).update(0.0, np.zeros(3), np.array([0, 0, 0.4, 0, 0, 0]))
     view = None
     if args.view or args.save:
         try:
@@ -285,7 +285,8 @@ def run(args: argparse.Namespace) -> int:
     except BaseException:
         source.close()
         raise
-    pipe = LivePipeline(source, Estimator(robot, **tol), sink, duration=args.duration,
+    # the estimation stage one sample at a time: the robot's set-up tables, then the kernel
+    pipe = LivePipeline(source, sample_estimator(robot, **tol), sink, duration=args.duration,
                         max_samples=args.count, idle_timeout=args.idle_timeout,
                         start_timeout=args.start_timeout,
                         on_frame=view.offer if view is not None else None)

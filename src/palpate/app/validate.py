@@ -53,6 +53,7 @@ def run(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     from ..calibration.validation import error_metrics, nearest_samples, validate_recording
     from ..config import load_robot
+    from ..estimation import estimate_samples
     from ..io.recording import read_recording
     from ..plot.validation_report import Targets, summary_text
 
@@ -73,8 +74,8 @@ def _run(args: argparse.Namespace) -> int:
     from rich.console import Console
 
     with Console(stderr=True).status("running the model on every sample …", spinner="dots"):
-        res = validate_recording(robot, rec, args.mode, shape_points=12 if args.out else 0, index=index,
-                                 registration=args.registration)
+        res = validate_recording(robot, rec, args.mode, estimate=estimate_samples,
+                                 shape_points=12 if args.out else 0, index=index, registration=args.registration)
     metrics = error_metrics(res, None if index is None else index)
     metrics["recording"] = str(rec.path)
     if args.registration:

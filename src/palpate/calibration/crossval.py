@@ -20,7 +20,7 @@ from ..io.recording import Recording
 from .coverage import model_error_covariance
 from .fit import CalibrationError
 from .pipeline import calibrate_setup, free_mask
-from .validation import LOADED_FORCE, error_metrics, validate_recording
+from .validation import LOADED_FORCE, SampleEstimator, error_metrics, validate_recording
 
 __all__ = ["push_windows", "Fold", "CrossValidation", "leave_one_push_out", "pooled"]
 
@@ -62,14 +62,16 @@ class CrossValidation:
 def leave_one_push_out(robot: RobotConfig, recordings: Sequence[Recording], scored: str, *,
                        remounts: dict[str, str] | None = None, extra: Sequence[str] = (),
                        windows: list[np.ndarray] | None = None, within: np.ndarray | None = None,
-                       progress: Callable[[int, int], None] | None = None, **kw) -> CrossValidation:
+                       progress: Callable[[int, int], None] | None = None,
+                       estimate: SampleEstimator, **kw) -> CrossValidation:
     """Leave one push of the recording named ``scored`` out at a time (module docstring).
 
     ``robot``: the starting config (each fold calibrates from it); ``windows``: the pushes'
     windows (default :func:`push_windows` with ``robot``, which must then know the tip sensor:
     pass the calibrated config's windows otherwise); ``within``: fit only on these samples of
     ``scored`` (a held-out split keeps its test part out of every fold); ``kw`` go to
-    :func:`calibrate_setup`.
+    :func:`calibrate_setup`; ``estimate`` scores each fold (the estimation stage,
+    :data:`~palpate.calibration.validation.SampleEstimator`).
     """
     import time
 
@@ -88,7 +90,8 @@ def leave_one_push_out(robot: RobotConfig, recordings: Sequence[Recording], scor
         t0 = time.time()
         fit_idx = np.setdiff1d(base, win)
         out = calibrate_setup(robot, recordings, extra=extra, remounts=remounts, index={scored: fit_idx}, **kw)
-        res = validate_recording(out.robot, rec, registration=(remounts or {}).get(scored), index=win)
+        res = validate_recording(out.robot, rec, registration=(remounts or {}).get(scored), index=win,
+                                 estimate=estimate)
         m = error_metrics(res, win)
         resid = res.force_est_base[win] - res.force_meas_base[win]
         folds.append(Fold(win, m, resid, res.loaded[win] & (res.status[win] == 0), time.time() - t0, out.robot))

@@ -10,7 +10,8 @@ import numpy as np
 
 from ..config import RobotConfig, TrackerRegistration
 
-__all__ = ["raw_to_model", "pair_pressures", "base_reading", "tip_reading", "tracked_tip", "model_tracker_point",
+__all__ = ["raw_to_model", "setup_tables", "pair_pressures",
+           "base_reading", "tip_reading", "tracked_tip", "model_tracker_point",
            "rotation_from_vector", "vector_from_rotation", "rotation_angle_deg", "registration_of",
            "tip_cap_weight"]
 
@@ -19,13 +20,21 @@ def raw_to_model(robot: RobotConfig, base_raw: np.ndarray, pressures_raw: np.nda
     """A run's raw channels → (base reading, pair pressures) the rod core takes, by the config's
     set-up tables ``[bias]``, ``[mount]``, ``[pressure]`` (docs/file-formats.md); a config
     without them passes the channels through untouched."""
-    from ..config import BiasConfig, MountConfig, PressureConfig
-
-    if robot.mount != MountConfig() or robot.bias.base != BiasConfig().base:
+    base, pressure = setup_tables(robot)
+    if base:
         base_raw = base_reading(robot, base_raw)
-    if robot.pressure != PressureConfig():
+    if pressure:
         pressures_raw = pair_pressures(robot, pressures_raw)
     return base_raw, pressures_raw
+
+
+def setup_tables(robot: RobotConfig) -> tuple[bool, bool]:
+    """Whether :func:`raw_to_model` maps (the base channels, the pressure channels) of
+    ``robot``: False for a config without set-up tables (the twin's, the paper's)."""
+    from ..config import BiasConfig, MountConfig, PressureConfig
+
+    return (robot.mount != MountConfig() or robot.bias.base != BiasConfig().base,
+            robot.pressure != PressureConfig())
 
 
 def pair_pressures(robot: RobotConfig, raw) -> np.ndarray:

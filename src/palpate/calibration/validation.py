@@ -6,16 +6,17 @@ Pure functions: :func:`validate_recording` runs the model on a recording and
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..config import RobotConfig
 from ..io.recording import Recording
-from ..rod import estimate, solve, tip_sensor_reading, tip_wrench_from_sensor
+from ..rod import estimate as forward_shape
+from ..rod import solve, tip_sensor_reading, tip_wrench_from_sensor
 from .fit import CalibrationError
 from .setup import (
-    base_reading,
     model_tracker_point,
     pair_pressures,
     registration_of,
@@ -25,7 +26,14 @@ from .setup import (
 )
 
 __all__ = ["ValidationResult", "validate_recording", "error_metrics", "stats", "nearest_samples",
-           "LOADED_FORCE"]
+           "LOADED_FORCE", "SampleEstimator"]
+
+#: ``f(robot, base_raw (N,6), pressures_raw (N,3), *, shape_points=0)`` -> an object with
+#: ``contact (N,3)``, ``tip_wrench (N,6)``, ``tip_frame (N,3,3)``, ``status (N,)`` and
+#: ``shape (N,M,3)`` or None: the estimation stage's batch road from the raw channels
+#: (:func:`palpate.estimation.estimate_samples`, which this layer may not import: it is
+#: passed in)
+SampleEstimator = Callable
 
 #: a tip sensor reading above this [N] counts as loaded
 LOADED_FORCE = 0.1
@@ -134,9 +142,14 @@ def error_metrics(res: ValidationResult, index=None) -> dict:
 
 
 def validate_recording(robot: RobotConfig, rec: Recording, mode: str | None = None, *,
-                       shape_points: int = 0, index=None, registration: str | None = None) -> ValidationResult:
+                       estimate: SampleEstimator, shape_points: int = 0, index=None,
+                       registration: str | None = None) -> ValidationResult:
     """Run the model on a recording in ``mode`` (``forward`` when base readings exist, else
     ``shooting``) and pair its outputs with the recording's measurements.
+
+    ``estimate`` is the estimation stage (:data:`SampleEstimator`,
+    :func:`palpate.estimation.estimate_samples`): the forward mode estimates the raw
+    channels through it, as ``palpate estimate`` does.
 
     ``registration``: None scores the tracker against the rig's ``[tracker]``; a name, against
     the remount ``[tracker.recordings.NAME]``. A recording with tracker columns and a config
@@ -160,13 +173,13 @@ def validate_recording(robot: RobotConfig, rec: Recording, mode: str | None = No
         x, mframe = tracked_tip(reg, rec.tracker_tip, rec.tracker_quat)
     n = len(rec)
     idx = np.arange(n) if index is None else np.asarray(index, dtype=int)
-    p = pair_pressures(robot, rec.pressures[idx])
     shape = None
     if mode == "forward":
-        e = estimate(robot, base_reading(robot, rec.base[idx]), p, shape_points=shape_points)
-        contact, frame, wrench, ok = e.contact, e.tip_frame, e.tip_wrench, e.ok
+        e = estimate(robot, rec.base[idx], rec.pressures[idx], shape_points=shape_points)
+        contact, frame, wrench, ok = e.contact, e.tip_frame, e.tip_wrench, np.asarray(e.status) == 0
         shape = e.shape
     else:
+        p = pair_pressures(robot, rec.pressures[idx])
         s = solve(robot, p, np.zeros((len(idx), 6)))
         if rec.tip is not None:
             # the measured force is in the tip frame, which the solve itself moves: a few
@@ -180,8 +193,9 @@ def validate_recording(robot: RobotConfig, rec: Recording, mode: str | None = No
                 s = solve(robot, p, load)
         contact, frame, wrench, ok = s.contact, s.tip_frame, s.tip_wrench, s.converged
         if shape_points:
-            e = estimate(robot, s.base_wrench, p, shape_points=shape_points)
-            shape = e.shape
+            # the backbone of the solved state (its base reading is already in the model's
+            # frame: not a recording's raw channels, so not through the stage)
+            shape = forward_shape(robot, s.base_wrench, p, shape_points=shape_points).shape
     status_sub = np.where(ok, 0, 1)
 
     def full(a):

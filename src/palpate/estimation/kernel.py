@@ -15,7 +15,8 @@ import numpy as np
 from ..config import RobotConfig, load_robot
 from ..io.runs import RunData
 
-__all__ = ["DEFAULT_CHUNK", "EstimateSummary", "RunEstimate", "estimate_run", "load_kernel", "status_name",
+__all__ = ["DEFAULT_CHUNK", "EstimateSummary", "RunEstimate", "estimate_run", "estimate_samples",
+           "load_kernel", "status_name",
            "resolve_robot"]
 
 #: Samples per call of the batch kernel: small enough for a progress bar to move,
@@ -106,6 +107,35 @@ def estimate_run(run: RunData, robot: RobotConfig | str | Path = "stiff-flop", *
         From :func:`palpate.io.read_run`.
     robot
         Config, TOML path or built-in name.
+    rtol, atol, shape_points, chunk_size, progress, warm_up, estimator
+        See :func:`estimate_samples`.
+    """
+    return estimate_samples(robot, run.base_wrench, run.pressures, rows=np.flatnonzero(run.valid),
+                            rtol=rtol, atol=atol, shape_points=shape_points, chunk_size=chunk_size,
+                            progress=progress, warm_up=warm_up, estimator=estimator)
+
+
+def estimate_samples(robot: RobotConfig | str | Path, base_raw: np.ndarray, pressures_raw: np.ndarray, *,
+                     rows: np.ndarray | None = None, rtol: float | None = None, atol: float | None = None,
+                     shape_points: int = 0, chunk_size: int = DEFAULT_CHUNK,
+                     progress: Callable[[int, int], None] | None = None,
+                     warm_up: bool = False, estimator: Callable | None = None) -> RunEstimate:
+    """The one batch road from a rig's raw channels to estimates: the robot's set-up
+    tables (:func:`palpate.calibration.setup.raw_to_model`), then the estimator, chunk by
+    chunk (``palpate estimate``, ``palpate validate``, the imaging's stage).
+
+    Parameters
+    ----------
+    robot
+        Config, TOML path or built-in name.
+    base_raw : (N, 6)
+        Raw base F/T channels [N, N·m] (sensor frame; the model's base frame for a robot
+        without set-up tables).
+    pressures_raw : (N, 3)
+        Raw pressure channels [Pa].
+    rows
+        Indices of the samples to estimate (default: all); the others are NaN with
+        status ``BAD_INPUT``.
     rtol, atol
         Integrator tolerances; ``None`` uses the kernel's defaults.
     shape_points
@@ -126,8 +156,8 @@ def estimate_run(run: RunData, robot: RobotConfig | str | Path = "stiff-flop", *
     robot = resolve_robot(robot)
     if chunk_size < 1:
         raise ValueError(f"chunk_size must be at least 1, got {chunk_size}")
-    n = run.n_samples
-    idx = np.flatnonzero(run.valid)
+    n = len(base_raw)
+    idx = np.arange(n) if rows is None else np.asarray(rows, dtype=int)
     contact = np.full((n, 3), np.nan)
     wrench = np.full((n, 6), np.nan)
     frame = np.full((n, 3, 3), np.nan)
@@ -143,7 +173,7 @@ def estimate_run(run: RunData, robot: RobotConfig | str | Path = "stiff-flop", *
     t_up = time.perf_counter()
     estimate = estimator or rod.estimate
     if warm_up and total:
-        estimate(robot, run.base_wrench[idx[:1]], run.pressures[idx[:1]], **kwargs)
+        estimate(robot, *raw_to_model(robot, base_raw[idx[:1]], pressures_raw[idx[:1]]), **kwargs)
     startup = time.perf_counter() - t_up
     if progress is not None:
         progress(0, total)
@@ -151,7 +181,7 @@ def estimate_run(run: RunData, robot: RobotConfig | str | Path = "stiff-flop", *
     for start in range(0, total, chunk_size):
         sel = idx[start:start + chunk_size]
         # a real rig's set-up tables ([mount], [bias], [pressure]) map the raw channels
-        base_w, press = raw_to_model(robot, run.base_wrench[sel], run.pressures[sel])
+        base_w, press = raw_to_model(robot, base_raw[sel], pressures_raw[sel])
         est = estimate(robot, base_w, press, shape_points=shape_points, **kwargs)
         contact[sel] = est.contact
         wrench[sel] = est.tip_wrench

@@ -1,4 +1,5 @@
-"""The live loop: source → streaming :class:`~palpate.rod.Estimator` → sink, one sample at a time.
+"""The live loop: source → the stage's streaming estimator
+(:func:`palpate.estimation.sample_estimator`) → sink, one sample at a time.
 
 Latency is measured per row from the packet's arrival (kernel receive timestamp where
 available) to two moments: the estimate being ready (the ``latency_us`` column, known
@@ -152,7 +153,9 @@ class LivePipeline:
     source
         A :class:`~palpate.live.sources.Source` (not yet opened).
     estimator
-        A :class:`palpate.rod.Estimator` (``update(t, pressures, base_wrench)``).
+        The estimation stage's streaming estimator (:func:`palpate.estimation.sample_estimator`:
+        the robot's set-up tables, then :class:`palpate.rod.Estimator`), or anything with
+        ``update(t, pressures, base_wrench)``.
     sink
         A :class:`CsvSink` (or anything with ``write(line)``, ``flush()``, ``close()``).
     duration

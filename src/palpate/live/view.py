@@ -215,9 +215,10 @@ def _main() -> None:
             pass
 
     rr = _rerun()
-    from ..rod import Estimator
+    from ..estimation.streaming import sample_estimator
 
-    est = Estimator(cfg["robot"], shape_points=cfg["shape_points"], **cfg["tol"])
+    # the stage's estimator: the raw channels through the robot's set-up tables
+    est = sample_estimator(cfg["robot"], shape_points=cfg["shape_points"], **cfg["tol"])
     rec = rr.RecordingStream("palpate_live")
     sinks = []
     if cfg["window"]:
