@@ -5,6 +5,7 @@ from __future__ import annotations
 import tomllib
 
 import numpy as np
+import pytest
 
 from palpate.app.cli.main import main
 from palpate.calibration.toml_out import robot_toml
@@ -90,3 +91,29 @@ def test_calibrate_and_validate_help_describe_them(capsys):
         for w in words:
             assert w in out, (cmd, w)
         assert "``" not in out
+
+
+def test_calibrate_records_what_it_was_fitted_on(tmp_path):
+    from types import SimpleNamespace
+
+    from palpate.app.calibrate import fitted_on
+    from palpate.config import ConfigError, FittedOn
+    from palpate.io.recording import file_sha256
+
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    a.write_text("t,p1,p2,p3\n0,1,2,3\n")
+    b.write_text("t,p1,p2,p3\n0,1,2,4\n")
+    recs = [SimpleNamespace(path=a), SimpleNamespace(path=b)]
+    f = fitted_on(None, recs, file_sha256)
+    assert f.files == ("a.csv", "b.csv") and f.sha256 == (file_sha256(a), file_sha256(b))
+    assert f.holds("renamed.csv", file_sha256(a)) and not f.holds("a.csv", "0" * 64)
+    # refitted from a config fitted on a: a once, then b
+    assert fitted_on(FittedOn(files=("a.csv",), sha256=(file_sha256(a),)), recs[1:], file_sha256) == f
+    # a start without digests keeps its names, and matching falls back to names
+    g = fitted_on(FittedOn(files=("old.csv",)), recs, file_sha256)
+    assert g.files == ("old.csv", "a.csv", "b.csv") and g.sha256 == () and g.holds("old.csv", file_sha256(a))
+    with pytest.raises(ConfigError, match=r"fitted_on.*sha256"):
+        robot_from_dict({**tomllib.loads(robot_toml(load_robot("stiff-flop"))),
+                         "fitted_on": {"files": ["a.csv"], "sha256": ["xyz"]}}, "r.toml")
+    text = robot_toml(load_robot("stiff-flop").model_copy(update={"fitted_on": f}))
+    assert robot_from_dict(tomllib.loads(text)).fitted_on == f  # written, read back

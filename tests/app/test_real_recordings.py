@@ -89,3 +89,18 @@ def test_parameter_the_data_cannot_see_is_named():
     blocks = blocks_for([rec], shooting_samples=4)
     with pytest.raises(CalibrationError, match="no residual depends on tip_rx.*needs the tip F/T columns"):
         calibrate(robot, [rec], ["tip_rx"], blocks=blocks)
+
+
+def test_a_recording_the_config_was_fitted_on_is_in_sample(tmp_path, capsys):
+    # the shipped config records its recordings by content ([fitted_on]): Load1 under any
+    # name is in-sample; the same rig with one sample fewer is not one of them
+    m = _validate(capsys, str(DATA / "Load1.csv"), "--robot", "tmtdyn-stiff-flop", "--every", "20")
+    assert m["in_sample"] is True and m["fitted_on"] == ["Load1.csv", "NoLoad.csv"]
+    lines = (DATA / "Load1.csv").read_text().splitlines(keepends=True)
+    other = tmp_path / "Load1.csv"
+    other.write_text("".join(lines[:-1]))
+    m = _validate(capsys, str(other), "--robot", "tmtdyn-stiff-flop", "--every", "20")
+    assert m["in_sample"] is False
+    rc = main(["validate", str(DATA / "Load1.csv"), "--robot", "tmtdyn-stiff-flop", "--every", "20"])
+    out = capsys.readouterr().out
+    assert rc == 0 and "In-sample" in out and " met" not in out.replace("claimed as met", "")

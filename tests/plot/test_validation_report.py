@@ -54,3 +54,24 @@ def test_html_answer_first_no_raw_json():
     assert '{"mean"' not in page and "&quot;mean&quot;" not in page
     assert "not met" in page and "≤ 3 mm" in page and "time_series.png" in page
     assert "S.M.Hadi Sadati" in page
+
+
+def test_in_sample_figures_claim_no_target_met():
+    # issue 19: a config validated on a recording it was fitted on reports training errors
+    m = _metrics()
+    m.update(in_sample=True, fitted_on=["rig.csv", "other.csv"])
+    loose = Targets(position_mm=100.0, force_N=10.0)  # every figure would be "met"
+    text = summary_text(m, loose)
+    page = render_validation_html(m, [], targets=loose)
+    for out in (text, page):
+        assert "in-sample, not scored" in out and "rig.csv, other.csv" in out
+        assert " met" not in out.replace("claimed as met", "")
+    assert "class='answer ok'" not in page and "class='l ok'" not in page
+    held_out = dict(m, in_sample=False)
+    assert "met" in summary_text(held_out, loose) and "in-sample" not in summary_text(held_out, loose)
+
+
+def test_a_config_that_does_not_say_what_it_was_fitted_on_is_said():
+    m = dict(_metrics(), in_sample=None, fitted_on=None)
+    assert "does not record what it was fitted on" in summary_text(m)
+    assert "does not record what it was fitted on" in render_validation_html(m, [])

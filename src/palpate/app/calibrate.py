@@ -67,7 +67,7 @@ def _run(args: argparse.Namespace) -> int:
     from ..calibration.toml_out import robot_toml
     from ..config import load_robot, robot_from_dict
     from ..io.atomic import atomic_output, check_writable
-    from ..io.recording import read_recording
+    from ..io.recording import file_sha256, read_recording
     from .cli.errors import UserError, print_warning
 
     out = check_writable(args.out, args.force)
@@ -135,6 +135,9 @@ def _run(args: argparse.Namespace) -> int:
     if args.cross_validate:
         final, cv_summary, cv_text = _cross_validate(final, robot, recs, remounts, extra, args, console)
         header += "\n" + cv_text
+    # what it was fitted on (with the starting config's own), so that palpate validate
+    # on one of these recordings says in-sample rather than "met"
+    final = final.model_copy(update={"fitted_on": fitted_on(robot.fitted_on, recs, file_sha256)})
     text = robot_toml(final, header, fitted)
     robot_from_dict(__import__("tomllib").loads(text), str(out))  # what we write must load
     with atomic_output(out, force=args.force, newline=None) as f:
@@ -158,6 +161,26 @@ def _run(args: argparse.Namespace) -> int:
                 console.print(f"  {s}")
         console.print(f"wrote [bold]{out}[/] in {time.time() - t0:.0f} s")
     return 0
+
+
+def fitted_on(before, recs, digest):
+    """The ``[fitted_on]`` of a config fitted on ``recs`` (their paths' ``digest``) from one
+    fitted on ``before`` (None: on nothing): the starting config's recordings, then these,
+    each once. A starting record without digests keeps the names alone (matched by name:
+    the cautious side)."""
+    from ..config import FittedOn
+
+    if before is not None and not before.sha256:
+        names = list(dict.fromkeys([*before.files, *(r.path.name for r in recs)]))
+        return FittedOn(files=tuple(names))
+    files = list(before.files) if before is not None else []
+    sums = list(before.sha256) if before is not None else []
+    for r in recs:
+        d = digest(r.path)
+        if d not in sums:
+            files.append(r.path.name)
+            sums.append(d)
+    return FittedOn(files=tuple(files), sha256=tuple(sums))
 
 
 def _cross_validate(final, start, recs, remounts, extra, args, console):

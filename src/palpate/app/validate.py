@@ -54,7 +54,7 @@ def _run(args: argparse.Namespace) -> int:
     from ..calibration.validation import error_metrics, nearest_samples, validate_recording
     from ..config import load_robot
     from ..estimation import estimate_samples
-    from ..io.recording import read_recording
+    from ..io.recording import file_sha256, read_recording
     from ..plot.validation_report import Targets, summary_text
 
     if args.out:
@@ -82,6 +82,10 @@ def _run(args: argparse.Namespace) -> int:
         metrics["registration"] = args.registration
     if args.at:
         metrics["at"] = [float(x) for x in args.at]
+    # a figure counts only on data the config was not fitted on: say when it was
+    fit = robot.fitted_on
+    metrics["fitted_on"] = list(fit.files) if fit is not None else None
+    metrics["in_sample"] = fit.holds(rec.path.name, file_sha256(rec.path)) if fit is not None else None
     targets = Targets(args.target_position_mm, args.target_force_n)
     if args.json:
         print(json.dumps(metrics))

@@ -9,7 +9,8 @@ from .params import param
 
 __all__ = ["robot_toml"]
 
-_ORDER = ("module", "chambers", "base", "tip", "environment", "mount", "pressure", "noise", "bias", "tracker")
+_ORDER = ("module", "chambers", "base", "tip", "environment", "mount", "pressure", "noise", "bias", "tracker",
+          "fitted_on")
 
 
 def _val(v) -> str:

@@ -14,6 +14,7 @@ from .base import (
 )
 from .rig import (
     BiasConfig,
+    FittedOn,
     Mat3,
     MountConfig,
     PressureConfig,
@@ -41,7 +42,7 @@ from .robot import (
 __all__ = ["ConfigError", "StrictModel", "validate_config", "format_validation", "builtin_names",
            "builtin_config_path", "builtin_robot_path", "read_config_toml", "MountConfig",
            "PressureConfig", "BiasConfig", "TrackerRegistration", "TrackerConfig",
-           "UncalibratedTrackerError", "is_rotation", "Vec3", "Mat3", "ModuleConfig",
+           "UncalibratedTrackerError", "FittedOn", "is_rotation", "Vec3", "Mat3", "ModuleConfig",
            "ChambersConfig", "BaseConfig", "TipConfig", "EnvironmentConfig", "NoiseConfig",
            "RobotConfig", "chamber_angles", "robot_from_dict", "load_robot", "check_modulus",
            "MAX_WEIGHT_STRAIN"]

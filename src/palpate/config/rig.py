@@ -10,7 +10,7 @@ from pydantic import Field, field_validator, model_validator
 from .base import ConfigError, StrictModel, _KeyProblem
 
 __all__ = ["MountConfig", "PressureConfig", "BiasConfig", "TrackerRegistration", "TrackerConfig",
-           "UncalibratedTrackerError", "is_rotation", "Vec3", "Mat3"]
+           "UncalibratedTrackerError", "FittedOn", "is_rotation", "Vec3", "Mat3"]
 
 _Strict = StrictModel
 
@@ -151,3 +151,32 @@ class TrackerConfig(TrackerRegistration):
 
 class UncalibratedTrackerError(ConfigError):
     """A tracker registration was asked for from a config that has none."""
+
+
+class FittedOn(_Strict):
+    """``[fitted_on]``: the recordings a calibrated config was fitted on (``palpate
+    calibrate`` writes it), so that a validation on one of them is known to be in-sample.
+
+    ``files`` are the recordings' file names, ``sha256`` their contents' SHA-256 (hex), in
+    the same order; a recording is one of them when its digest matches (its name alone
+    when the digests are absent).
+    """
+
+    files: tuple[str, ...]
+    sha256: tuple[str, ...] = ()
+
+    @model_validator(mode="after")
+    def _check(self) -> FittedOn:
+        if self.sha256 and len(self.sha256) != len(self.files):
+            raise _KeyProblem("sha256", f"sha256: one digest per file; got {len(self.sha256)} for "
+                                        f"{len(self.files)} files")
+        for d in self.sha256:
+            if len(d) != 64 or any(c not in "0123456789abcdef" for c in d):
+                raise _KeyProblem("sha256", f"sha256: {d!r} is not a SHA-256 digest (64 lower-case hex digits)")
+        return self
+
+    def holds(self, name: str, sha256: str | None) -> bool:
+        """True when the recording (file name, content digest or None) is one of these."""
+        if self.sha256 and sha256 is not None:
+            return sha256 in self.sha256
+        return name in self.files

@@ -17,7 +17,7 @@ import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from .base import ConfigError, StrictModel, _KeyProblem, read_config_toml, validate_config
-from .rig import BiasConfig, MountConfig, PressureConfig, TrackerConfig
+from .rig import BiasConfig, FittedOn, MountConfig, PressureConfig, TrackerConfig
 
 __all__ = ["ModuleConfig", "ChambersConfig", "BaseConfig", "TipConfig", "EnvironmentConfig",
            "NoiseConfig", "RobotConfig", "chamber_angles", "robot_from_dict", "load_robot",
@@ -220,6 +220,7 @@ class RobotConfig(_Strict):
     pressure: PressureConfig = PressureConfig()
     bias: BiasConfig = BiasConfig()
     tracker: TrackerConfig | None = None
+    fitted_on: FittedOn | None = None
 
     @model_validator(mode="after")
     def _check(self) -> RobotConfig:

@@ -11,6 +11,7 @@ the estimator's :func:`palpate.io.read_run`, which needs the base set, is unchan
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,7 +30,7 @@ from .errors import RowProblem, RunFileError
 from .runs import _check_time
 from .table import missing_column_message, parse_numeric, read_raw_table
 
-__all__ = ["Recording", "read_recording", "TRACKER_TIP_COLUMNS", "TRACKER_QUAT_COLUMNS",
+__all__ = ["Recording", "read_recording", "file_sha256", "TRACKER_TIP_COLUMNS", "TRACKER_QUAT_COLUMNS",
            "TRACKER_BASE_COLUMNS", "quaternion_to_matrix"]
 
 _SETS = {"base": BASE_COLUMNS, "tip": TIP_COLUMNS, "tracker": TRACKER_TIP_COLUMNS,
@@ -137,3 +138,13 @@ def quaternion_to_matrix(q) -> np.ndarray:
         np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
         np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
     ], -2)
+
+
+def file_sha256(path: str | Path) -> str:
+    """SHA-256 of a file's bytes (64 lower-case hex digits): which recording a config was
+    fitted on, whatever its name (:class:`palpate.config.FittedOn`)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 from .report_html import _CSS, fmt
 
-__all__ = ["Targets", "SummaryRow", "summary_rows", "summary_text", "render_validation_html"]
+__all__ = ["Targets", "SummaryRow", "summary_rows", "summary_text", "render_validation_html", "in_sample_note",
+           "IN_SAMPLE"]
 
 
 @dataclass(frozen=True)
@@ -94,9 +95,31 @@ def _target(r: SummaryRow) -> str:
     return f"≤ {fmt(r.target, r.unit)}{on}"
 
 
-def _verdict_word(r: SummaryRow) -> str:
+def _verdict_word(r: SummaryRow, in_sample: bool = False) -> str:
     v = r.verdict()
-    return "" if v is None else ("met" if v else "NOT met")
+    if v is None:
+        return ""
+    if in_sample:
+        return IN_SAMPLE  # training error: never "met"
+    return "met" if v else "NOT met"
+
+
+#: the verdict of a figure on a recording the config was fitted on
+IN_SAMPLE = "in-sample, not scored"
+
+
+def in_sample_note(m: dict) -> str:
+    """One sentence on what the config was fitted on, when it bears on the figures: empty
+    when the recording is held out, a caution when it is in-sample or unknown."""
+    if m.get("in_sample"):
+        return (f"In-sample: the robot config was fitted on this recording (its [fitted_on]: "
+                f"{', '.join(m.get('fitted_on') or [])}). These figures are training errors, not a "
+                "validation, and no target is claimed as met; the held-out figures are the "
+                "calibration's leave-one-push-out folds (docs/validation.md).")
+    if m.get("in_sample") is None and "in_sample" in m:
+        return ("The robot config does not record what it was fitted on (no [fitted_on]): whether "
+                "this recording was held out is not known.")
+    return ""
 
 
 def _header(m: dict) -> str:
@@ -119,17 +142,21 @@ def _scope(m: dict) -> str:
 def summary_text(m: dict, targets: Targets = Targets()) -> str:
     """The terminal summary: header line, then one aligned row per figure."""
     rows = summary_rows(m, targets)
-    lines = [f"{m.get('recording', '')}: {_header(m)}", f"{'':34s} {_scope(m):24s} {'pushed':24s} target"]
+    ins = bool(m.get("in_sample"))
+    lines = [f"{m.get('recording', '')}: {_header(m)}"]
+    if in_sample_note(m):
+        lines.append(in_sample_note(m))
+    lines.append(f"{'':34s} {_scope(m):24s} {'pushed':24s} target")
     for r in rows:
         lines.append(f"{r.what:34s} {_cell(r.whole, r.whole_p95, r.unit):24s} "
-                     f"{_cell(r.pushed, r.pushed_p95, r.unit):24s} {_target(r)} {_verdict_word(r)}".rstrip()
+                     f"{_cell(r.pushed, r.pushed_p95, r.unit):24s} {_target(r)} {_verdict_word(r, ins)}".rstrip()
                      + (f"  ({r.note})" if r.note else ""))
     return "\n".join(lines)
 
 
 def _answer(m: dict, rows: list[SummaryRow]) -> str:
     parts = []
-    ok_all = True
+    ok_all = not m.get("in_sample")
     for r in rows:
         if r.target is None:
             continue
@@ -141,12 +168,17 @@ def _answer(m: dict, rows: list[SummaryRow]) -> str:
         where = "while pushed" if r.target_on == "pushed" else ("at the instants" if m.get("at")
                                                                   else "over the whole run")
         extra = "" if r.target_on != "both" or r.pushed is None else f" ({fmt(r.pushed, r.unit)} while pushed)"
+        if m.get("in_sample"):
+            verdict = f"<b>{IN_SAMPLE}</b>"
+        else:
+            verdict = f"<span class='{'ok' if v else 'bad'}'>{'met' if v else 'not met'}</span>"
         parts.append(f"{html.escape(r.what)}: <b>{fmt(val, r.unit)}</b> mean {where}{extra} — target "
-                     f"{html.escape(_target(r))}: <span class='{'ok' if v else 'bad'}'>{'met' if v else 'not met'}"
-                     "</span>")
+                     f"{html.escape(_target(r))}: {verdict}")
+    note = in_sample_note(m)
+    caution = f"<p class='warn'>{html.escape(note)}</p>" if note else ""
     if not parts:
-        return "<p class='answer'>No measurement in this recording has a target.</p>"
-    return f"<p class='answer{' ok' if ok_all else ''}'>" + "<br>".join(parts) + "</p>"
+        return caution + "<p class='answer'>No measurement in this recording has a target.</p>"
+    return caution + f"<p class='answer{' ok' if ok_all else ''}'>" + "<br>".join(parts) + "</p>"
 
 
 _DETAIL_KEYS = (("tip_position_error_mm", "tip position, all scored samples", "mm"),
@@ -175,13 +207,14 @@ def render_validation_html(m: dict, figures: list[tuple[str, str, str]], *, targ
             "<h2>Answer</h2>", _answer(m, rows), "<h2>Figures against targets</h2>",
             f"<table><tr><th class='l'>error (mean)</th><th>{_scope(m)}</th><th>pushed</th><th>target</th>"
             "<th class='l'>verdict</th><th class='l'>note</th></tr>"]
+    ins = bool(m.get("in_sample"))
     for r in rows:
         v = r.verdict()
-        cls = "" if v is None else ("ok" if v else "bad")
+        cls = "" if v is None or ins else ("ok" if v else "bad")
         body.append(f"<tr><td class='l'>{html.escape(r.what.strip())}</td>"
                     f"<td>{_cell(r.whole, r.whole_p95, r.unit)}</td>"
                     f"<td>{_cell(r.pushed, r.pushed_p95, r.unit)}</td><td>{html.escape(_target(r))}</td>"
-                    f"<td class='l {cls}'>{_verdict_word(r)}</td><td class='l'>{html.escape(r.note)}</td></tr>")
+                    f"<td class='l {cls}'>{_verdict_word(r, ins)}</td><td class='l'>{html.escape(r.note)}</td></tr>")
     body.append("</table>")
     if "loaded_samples" in m:
         body.append("<p>Pushed: samples whose tip-sensor force, with the weight of the sensor's own cap "
