@@ -18,11 +18,12 @@ PKG = SRC / "palpate"
 #: the core and the file layer: no printing, progress bars, plots or commands
 CORE = ("palpate.rod", "palpate.estimation", "palpate.sim", "palpate.imaging", "palpate.study", "palpate.io",
         "palpate.config", "palpate.units", "palpate.live", "palpate.noise", "palpate.filtering",
-        "palpate.calibration")
+        "palpate.calibration", "palpate.notices")
 #: what each layer may import from palpate (besides itself); docs/architecture.md
-_CFG = ("palpate.units", "palpate.config", "palpate.noise")
+_CFG = ("palpate.units", "palpate.config", "palpate.noise", "palpate.notices")
 ALLOWED = {
     "palpate.units": (),
+    "palpate.notices": (),  # the typed warnings every layer returns (notices.py)
     "palpate.config": ("palpate.units",),
     "palpate.noise": ("palpate.units", "palpate.config"),  # built on the [noise] table
     "palpate.io": _CFG,
@@ -31,7 +32,7 @@ ALLOWED = {
     "palpate.calibration": (*_CFG, "palpate.io", "palpate.rod"),
     # the one estimation stage: a rig's set-up tables (calibration.setup) and the rod
     "palpate.estimation": (*_CFG, "palpate.io", "palpate.rod", "palpate.filtering",
-                           "palpate.calibration"),
+                           "palpate.calibration", "palpate.notices"),
     "palpate.sim": (*_CFG, "palpate.io", "palpate.rod", "palpate.filtering"),
     # the imaging takes estimated runs: it never calls the rod itself
     "palpate.imaging": (*_CFG, "palpate.io", "palpate.filtering", "palpate.estimation"),

@@ -25,6 +25,7 @@ from palpate.app.cli.main import main
 from palpate.app.image import image_experiment
 from palpate.config import builtin_robot_path
 from palpate.imaging import ImagingSettings
+from palpate.notices import NoticeKind
 
 ROBOT = tomllib.loads(builtin_robot_path("stiff-flop").read_text())
 L_T, L_S = ROBOT["tip"]["length"], ROBOT["tip"]["sensor_offset"]
@@ -139,14 +140,15 @@ def test_report_and_every_figure_written(imaged):
 def test_missing_run_and_excluded_samples_reported(imaged):
     res, out, runs = imaged
     missing = runs[5].name
-    assert any(missing in w and "not found" in w for w in res.warnings)
+    assert any(missing in str(w) and "not found" in str(w) for w in res.warnings.of(NoticeKind.INPUT))
     html = (out / "index.html").read_text()
     assert missing in html
     ex = res.summary()["excluded_samples"]
     assert ex["sim_status"] == 10
     first = next(p for p in res.core.runs if p.run.name == runs[0].name)
     assert first.n_excluded["sim_status"] == 10
-    assert any("10 of" in w and "sim_status" in w for w in res.warnings)
+    assert any("10 of" in str(w) and "sim_status" in str(w) and w.samples == 10
+               for w in res.warnings.of(NoticeKind.SAMPLES_EXCLUDED))
 
 
 def test_summary_fields_and_accuracy_on_linear_tissue(imaged):
@@ -213,7 +215,7 @@ def test_bad_inputs_give_messages_and_the_rest(tmp_path):
     man = write_experiment(tmp_path / "in", runs)
     res = image_experiment(man, tmp_path / "out", ImagingSettings(tare="none"), progress=False,
                            estimator=fake_estimator, figures=False)
-    text = "\n".join(res.warnings)
+    text = "\n".join(res.warnings.texts())
     assert "pair I-II" in text and "nearly equal" in text
     assert "III-far.csv" in text and "overlap" in text
     assert nan_run.name in text

@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 
 from palpate.estimation.onset import detect_contact, moving_average
 from palpate.imaging.preprocess import common_grid, resample, smooth
+from palpate.notices import NoticeKind
 
 
 def matlab_smooth(x, span):
@@ -132,11 +133,12 @@ def test_common_grid_intersection_union_and_exclusion():
     assert g.grid[0] == pytest.approx(0.025) and g.grid[-1] == pytest.approx(0.09)
     assert not g.excluded
     g = common_grid([(0.02, 0.10), (0.025, 0.11), (0.5, 0.6)], 1e-3, names=["a", "b", "c"])
-    assert g.excluded == (2,) and "c:" in g.notes[0] and "overlap" in g.notes[0]
+    assert g.excluded == (2,) and "c:" in str(g.notes[0]) and "overlap" in str(g.notes[0])
+    assert g.notes[0].kind is NoticeKind.RUN_SKIPPED and g.notes[0].run == "c"
     g = common_grid([(0.02, 0.10), (0.025, 0.11)], 1e-3, mode="union")
     assert g.grid[0] == pytest.approx(0.02) and g.grid[-1] == pytest.approx(0.11)
     g = common_grid([(0.0, 0.01), (0.02, 0.03)], 1e-3, min_overlap=0.005)
-    assert "union" in " ".join(g.notes)   # intersection empty: falls back, says so
+    assert "union" in " ".join(g.notes.texts())   # intersection empty: falls back, says so
 
 
 def test_resample_with_no_samples_gives_nan_of_the_right_shape():

@@ -31,16 +31,16 @@ def _experiment(tmp_path, pressures):
 def test_atm_values_in_a_pa_file_are_flagged(tmp_path):
     man = _experiment(tmp_path, np.tile([0.25, 0.42, 0.5], (40, 1)))
     _, _, warns = estimate_manifest(man, estimator=_estimator(0))
-    assert any("r.csv" in w and "every pressure is below 3.15e+03 Pa" in w for w in warns), warns
+    assert any("r.csv" in w and "every pressure is below 3.15e+03 Pa" in w for w in warns.texts()), warns
 
 
 def test_ballooning_runs_are_flagged(tmp_path):
     man = _experiment(tmp_path, np.tile([0.25, 0.42, 0.5], (40, 1)) * 101325.0 ** 2)
     _, _, warns = estimate_manifest(man, estimator=_estimator(2))  # Status.NO_STRETCH_ROOT
-    assert any("r.csv" in w and "40 of 40 rows came back no_stretch_root" in w for w in warns)
+    assert any("r.csv" in w and "40 of 40 rows came back no_stretch_root" in w for w in warns.texts())
 
 
 def test_plausible_pressures_are_quiet(tmp_path):
     man = _experiment(tmp_path, np.tile([0.25, 0.42, 0.5], (40, 1)) * 101325.0)
     _, _, warns = estimate_manifest(man, estimator=_estimator(0))
-    assert not any("pressure" in w for w in warns), warns
+    assert not any("pressure" in w for w in warns.texts()), warns

@@ -45,3 +45,27 @@ def test_the_core_results_hold_checked_names():
         core.maps.values.get("kz_start_B")
     with pytest.raises(KeyError):
         Maps(np.zeros(1), np.zeros(1), {"kzB": np.zeros((1, 1))})
+
+
+def test_the_core_results_are_frozen_once_built():
+    import dataclasses
+
+    runs = linear_spring_experiment(kz=300.0, repeats=1, t_contact=6.0)
+    core = process_runs(runs, ImagingSettings(tare="none", bootstrap=0))
+    p, pair, maps = core.runs[0], core.pairs[0], core.maps
+    for rec, field in ((p, "used"), (pair, "name"), (maps, "x"), (core, "warnings")):
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            setattr(rec, field, None)
+    for mapping in (p.channels, pair.channels, maps.values):
+        with pytest.raises(TypeError, match="read-only"):
+            mapping["kz_B"] = np.zeros(1)
+        arr = next(iter(mapping.values()))
+        with pytest.raises(ValueError, match="read-only"):
+            arr[0] = 1.0
+    with pytest.raises(ValueError, match="read-only"):
+        maps.x[0] = 1.0
+    # a changed copy is a new record, the built one is untouched
+    q = dataclasses.replace(p, used=False)
+    assert q.used is False and p.used is True and q.channels is p.channels
+    bigger = maps.with_values({"kz_true": np.zeros_like(maps.values["kz_B"])})
+    assert "kz_true" in bigger.values and bigger.values is not maps.values

@@ -6,6 +6,7 @@ import numpy as np
 
 from palpate.imaging import ImagingSettings
 from palpate.imaging.profiles import check_profiles
+from palpate.notices import NoticeKind
 
 
 def _profile(d_mm: float):
@@ -16,10 +17,12 @@ def _profile(d_mm: float):
 
 
 def _warn(d_mm: float, **settings) -> str:
-    out: list[str] = []
-    check_profiles([_profile(d_mm)], ImagingSettings(**settings), out)
-    assert len(out) == 1
-    return out[0]
+    p = _profile(d_mm)
+    profiles, out = check_profiles([p], ImagingSettings(**settings))
+    assert len(out) == 1 and profiles == [p]
+    n = out[0]
+    assert n.kind is NoticeKind.UNDEFINED and n.run == "I-r1-x0.csv"  # typed, with its run
+    return str(n)
 
 
 def test_axis_point_above_plane_names_the_cause_and_the_remedy():
@@ -42,6 +45,5 @@ def test_shallow_indentation_points_at_min_indentation():
 def test_no_warning_when_k_z_is_mostly_defined():
     p = _profile(1.0)
     p.channels["kz_B"] = np.full(20, 200.0)
-    out: list[str] = []
-    check_profiles([p], ImagingSettings(), out)
-    assert out == []
+    _, out = check_profiles([p], ImagingSettings())
+    assert out == ()

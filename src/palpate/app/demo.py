@@ -139,12 +139,12 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
     est, warns = estimate_experiment(Experiment(man, manifest, tuple(r.record for r in exp.runs), ()),
                                      s_default.estimation)
     img = image_estimated(list(est), man, manifest, out, s_default, progress=progress,
-                          warnings=list(warns), figures=figures,
+                          warnings=warns, figures=figures,
                           links=[("the same estimates imaged with the preset paper "
                                   "(docs/model.md §9)", "paper/index.html")])
     m = img.summary()
     mp = image_estimated(list(est), man, manifest, out / "paper", s_paper, progress=False,
-                         warnings=list(warns), figures=figures,
+                         warnings=warns, figures=figures,
                          links=[("the main report (defaults, docs/model.md §9.1)",
                                  "../index.html")]).summary()
     head, head_p = _headline(m), _headline(mp)
@@ -169,7 +169,7 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
                        "invalid_samples": exp.summary.get("invalid_samples")
                        if isinstance(exp.summary, dict) else None},
         "report": str(out / "index.html"),
-        "warnings": list(img.warnings),
+        "warnings": list(img.warnings.texts()),
         "imaging": m,
     }
     write_atomic(out / "summary.json", json.dumps(summary, indent=2, default=str))

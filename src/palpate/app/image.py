@@ -20,6 +20,7 @@ import math
 import sys
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +33,7 @@ from ..imaging.result import jsonable
 from ..imaging.settings import load_settings, parse_overrides
 from ..io.atomic import write_atomic
 from ..io.manifest import Manifest, read_manifest
+from ..notices import NoticeKind, Notices
 from .cli.argtypes import int_at_least
 from .cli.errors import EXIT_INTERRUPTED, EXIT_OK, UserError, print_error, print_warning
 from .cli.progress import ProgressBar
@@ -109,14 +111,14 @@ def image_experiment(manifest_path: str | Path, out_dir: str | Path,
 
         est, man, warns = estimate_manifest(mpath, s.estimation, slider_speed=s.slider_speed,
                                             estimator=estimator, progress=tick)
-        return list(est), man, list(warns)
+        return list(est), man, warns
 
     return _with_report(mpath, Path(out_dir), s, progress, figures, links, t0, job)
 
 
 def image_estimated(runs: list[EstimatedRun], manifest: Manifest, manifest_path: str | Path,
                     out_dir: str | Path, settings: ImagingSettings | None = None,
-                    progress: bool = True, *, warnings: list[str] | None = None,
+                    progress: bool = True, *, warnings: Notices | None = None,
                     figures: bool = True, links: list[tuple[str, str]] | None = None
                     ) -> ImagingResult:
     """Image runs already estimated (:func:`palpate.estimation.estimate_runs`) and write
@@ -125,7 +127,7 @@ def image_estimated(runs: list[EstimatedRun], manifest: Manifest, manifest_path:
     s = settings or ImagingSettings()
     mpath = Path(manifest_path)
     return _with_report(mpath, Path(out_dir), s, progress, figures, links, t0,
-                        lambda bar: (list(runs), manifest, list(warnings or [])))
+                        lambda bar: (list(runs), manifest, Notices(warnings or ())))
 
 
 def _with_report(mpath: Path, out: Path, s: ImagingSettings, progress: bool, figures: bool,
@@ -154,7 +156,7 @@ def _with_report(mpath: Path, out: Path, s: ImagingSettings, progress: bool, fig
             bar.close()
 
 
-def _image(runs: list[EstimatedRun], man: Manifest, warns: list[str], mpath: Path, out: Path,
+def _image(runs: list[EstimatedRun], man: Manifest, warns: Notices, mpath: Path, out: Path,
            s: ImagingSettings, bar, figures: bool, t0: float,
            links: list[tuple[str, str]] | None = None) -> ImagingResult:
     from ..plot.report_html import render_report
@@ -170,11 +172,12 @@ def _image(runs: list[EstimatedRun], man: Manifest, warns: list[str], mpath: Pat
         bar.task("imaging", 4)
     core = process_runs(runs, s, surface_height=float(h), true_nodule=true_nod,
                         warnings=warns)
-    res = ImagingResult(core, out, warnings=list(core.warnings), manifest=man,
-                        manifest_path=mpath, links=list(links or []))
+    res = ImagingResult(core, out, warnings=core.warnings, manifest=man,
+                        manifest_path=mpath, links=tuple(links or ()))
     if bar:
         bar.update(advance=1, description="writing tables")
-    _write_tables(res)
+    files, notes = _write_tables(res)
+    res = replace(res, files=files, warnings=res.warnings + notes)
     if bar:
         bar.update(advance=1, description="drawing figures")
     if figures:
@@ -182,26 +185,24 @@ def _image(runs: list[EstimatedRun], man: Manifest, warns: list[str], mpath: Pat
             from ..plot import make_figures  # matplotlib: only when drawing
 
             figs, fw = make_figures(core, out / "figures", s.figure_formats, s.dpi)
-            res.figures = figs
-            res.warnings.extend(fw)
+            res = replace(res, figures=figs, warnings=res.warnings + Notices.wrap(NoticeKind.FIGURE, fw))
         except Exception as err:  # a broken figure must not lose the report
-            res.warnings.append(f"figures could not be drawn: {type(err).__name__}: {err}")
+            res = replace(res, warnings=res.warnings + Notices.one(
+                NoticeKind.FIGURE, f"figures could not be drawn: {type(err).__name__}: {err}"))
     if bar:
         bar.update(advance=1, description="writing report")
-    res.elapsed_s = time.perf_counter() - t0
-    _guard(res, "imaging", lambda: write_atomic(
+    res = replace(res, elapsed_s=time.perf_counter() - t0)
+    written, notes = _guard("imaging", lambda: write_atomic(
         out / "imaging.json", json.dumps(_result_json(res), indent=2, allow_nan=False)))
-    res.files["report"] = report
+    res = replace(res, files={**res.files, **written, "report": report}, warnings=res.warnings + notes)
     html = render_report(res)
     write_atomic(report, html)
-    res.complete = True
     if bar:
         bar.update(advance=1, description="done")
-    res.elapsed_s = time.perf_counter() - t0
-    return res
+    return replace(res, complete=True, elapsed_s=time.perf_counter() - t0)
 
 
-def _require_usable(mpath: Path, runs, warns: list[str]) -> None:
+def _require_usable(mpath: Path, runs, warns: Notices) -> None:
     """"No nodule" from no data would be a wrong answer: without a single estimated sample
     the imaging stops with an error that says why (the loader's warnings)."""
     from ..imaging import ImagingInputError
@@ -210,25 +211,28 @@ def _require_usable(mpath: Path, runs, warns: list[str]) -> None:
         return
     what = ("none of its runs could be read" if not runs
             else f"none of its {len(runs)} run(s) has a single estimated sample")
-    why = "; ".join(warns[:3]) + (f"; and {len(warns) - 3} more" if len(warns) > 3 else "")
+    why = "; ".join(warns.texts()[:3]) + (f"; and {len(warns) - 3} more" if len(warns) > 3 else "")
     raise ImagingInputError(f"{mpath}: nothing to image: {what}" + (f" ({why})" if why else ""))
 
 
-def _guard(res: ImagingResult, key: str, fn: Callable[[], Path]) -> None:
+def _guard(key: str, fn: Callable[[], Path]) -> tuple[dict[str, Path], Notices]:
+    """({key: the file fn wrote}, no notice), or ({}, the notice that it could not)."""
     try:
-        res.files[key] = fn()
+        return {key: fn()}, Notices()
     except Exception as err:
-        res.warnings.append(f"could not write {key}: {type(err).__name__}: {err}")
+        return {}, Notices.one(NoticeKind.OUTPUT, f"could not write {key}: {type(err).__name__}: {err}")
 
 
-def _write_tables(res: ImagingResult) -> None:
+def _write_tables(res: ImagingResult) -> tuple[dict[str, Path], Notices]:
+    """Write the tables, maps and profiles; returns (name -> file, notices of failures)."""
     from ..plot.report_html import pairs_csv, table1_csv, table1_markdown
     out, core = res.out_dir, res.core
-    _guard(res, "table1_md", lambda: write_atomic(out / "table1.md", table1_markdown(core)))
-    _guard(res, "table1_csv", lambda: write_atomic(out / "table1.csv", table1_csv(core.table)))
-    _guard(res, "pairs_csv", lambda: write_atomic(out / "pairs.csv", pairs_csv(core.pair_table)))
-    _guard(res, "settings", lambda: write_atomic(
-        out / "settings.json", json.dumps(core.settings.to_json_dict(), indent=2)))
+    jobs: list[tuple[str, Callable[[], Path]]] = [
+        ("table1_md", lambda: write_atomic(out / "table1.md", table1_markdown(core))),
+        ("table1_csv", lambda: write_atomic(out / "table1.csv", table1_csv(core.table))),
+        ("pairs_csv", lambda: write_atomic(out / "pairs.csv", pairs_csv(core.pair_table))),
+        ("settings", lambda: write_atomic(out / "settings.json",
+                                          json.dumps(core.settings.to_json_dict(), indent=2)))]
 
     def maps():
         buf = io.BytesIO()
@@ -237,7 +241,7 @@ def _write_tables(res: ImagingResult) -> None:
                             **coef_arrays(core))
         return write_atomic(out / "maps.npz", buf.getvalue())
 
-    _guard(res, "maps", maps)
+    jobs.append(("maps", maps))
     for p in core.runs:
         if not p.channels:
             continue
@@ -245,8 +249,15 @@ def _write_tables(res: ImagingResult) -> None:
         rows = [[float(core.grid[i])] + [float(p.channels[k][i]) for k in names]
                 for i in range(len(core.grid))]
         stem = Path(p.run.name).stem
-        _guard(res, f"profile:{p.run.name}", lambda rows=rows, names=names, stem=stem: write_atomic(
-            out / "profiles" / f"{stem}.csv", _csv_text(["y_t"] + names, rows)))
+        jobs.append((f"profile:{p.run.name}", lambda rows=rows, names=names, stem=stem: write_atomic(
+            out / "profiles" / f"{stem}.csv", _csv_text(["y_t"] + names, rows))))
+    files: dict[str, Path] = {}
+    notes = Notices()
+    for key, fn in jobs:
+        f, n = _guard(key, fn)
+        files.update(f)
+        notes += n
+    return files, notes
 
 
 def _result_json(res: ImagingResult) -> dict[str, Any]:
@@ -275,7 +286,7 @@ def _result_json(res: ImagingResult) -> dict[str, Any]:
         "passes_m": core.passes,
         "runs": runs,
         "matched": matched_json(core),
-        "warnings": res.warnings,
+        "warnings": list(res.warnings.texts()),
         "settings": core.settings.to_json_dict(),
     })
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +20,7 @@ from ..io.estimates import write_estimate, write_shape
 from ..io.plausibility import warn_base_wrench, warn_pressure_units
 from ..io.runs import RunData, read_run
 from ..io.table import check_input_file
+from ..notices import NoticeKind, Notices
 from . import stream
 from .kernel import (
     DEFAULT_CHUNK,
@@ -143,7 +145,7 @@ def estimate_file(run_path: str | Path, out_path: str | Path | None,
     res = estimate_run(run, robot, rtol=rtol, atol=atol,
                        shape_points=shape_points if shape_path is not None else 0,
                        chunk_size=chunk_size, progress=progress, estimator=estimator)
-    res.startup_time += preload
+    res = replace(res, startup_time=res.startup_time + preload)
     extra = run.passthrough() if keep_columns else None
     if uncertainty or smoothing != "none" or covariance_path is not None:
         extra = apply_uncertainty(run, robot, res, extra, uncertainty=uncertainty, smoothing=smoothing,
@@ -162,10 +164,11 @@ def estimate_file(run_path: str | Path, out_path: str | Path | None,
         write_shape(shape_path, res.shape_s, res.shape, t=run.t, status=res.status, force=force)
     row_names = np.array([names[int(c)] for c in codes])[inverse.reshape(-1)]
     valid = run.valid
-    notes = list(run.notes) + warn_pressure_units(
-        run.pressures[valid], row_names[valid], unit=pressure_unit, source=str(run_path), robot=robot)
-    notes += warn_base_wrench(run.base_wrench[valid], robot, source=str(run_path),
-                              rows=np.flatnonzero(valid) + 1, lines=np.asarray(run.lines)[valid])
+    notes = Notices.wrap(NoticeKind.INPUT, run.notes) + Notices.wrap(NoticeKind.PLAUSIBILITY, warn_pressure_units(
+        run.pressures[valid], row_names[valid], unit=pressure_unit, source=str(run_path), robot=robot))
+    notes += Notices.wrap(NoticeKind.PLAUSIBILITY, warn_base_wrench(
+        run.base_wrench[valid], robot, source=str(run_path), rows=np.flatnonzero(valid) + 1,
+        lines=np.asarray(run.lines)[valid]))
     return EstimateSummary(
         n_samples=run.n_samples,
         n_estimated=int(np.count_nonzero(run.valid)),
@@ -174,7 +177,7 @@ def estimate_file(run_path: str | Path, out_path: str | Path | None,
         estimate_time=res.estimate_time,
         output=Path(out_path) if out_path is not None else None,
         shape_output=Path(shape_path) if shape_path is not None else None,
-        problems=[p.describe(run.path) for p in run.problems],
+        problems=tuple(p.describe(run.path) for p in run.problems),
         startup_time=res.startup_time,
         warnings=notes,
     )

@@ -14,6 +14,7 @@ import numpy as np
 
 from ..config import RobotConfig, load_robot
 from ..io.runs import RunData
+from ..notices import Notices
 
 __all__ = ["DEFAULT_CHUNK", "EstimateSummary", "RunEstimate", "estimate_run", "estimate_samples",
            "load_kernel", "status_name",
@@ -24,7 +25,7 @@ __all__ = ["DEFAULT_CHUNK", "EstimateSummary", "RunEstimate", "estimate_run", "e
 DEFAULT_CHUNK = 4000
 
 
-@dataclass
+@dataclass(frozen=True)
 class EstimateSummary:
     """What :func:`estimate_file` did.
 
@@ -48,9 +49,10 @@ class EstimateSummary:
         Time of the warm-up call that loads the compiled kernel [s] (0 without warm-up);
         :func:`estimate_file` reads the run file meanwhile.
     warnings
-        Notes of the reader (empty spreadsheet rows skipped) and plausibility warnings
-        about the input against the robot's working range (a wrong pressure unit, a base
-        reading beyond any load the module carries), the latter also issued as
+        :class:`~palpate.notices.Notices`: the reader's (``INPUT``: empty spreadsheet rows
+        skipped) and plausibility notices about the input against the robot's working range
+        (``PLAUSIBILITY``: a wrong pressure unit, a base reading beyond any load the module
+        carries), the latter also issued as
         :class:`~palpate.io.plausibility.PlausibilityWarning`.
     """
 
@@ -61,16 +63,16 @@ class EstimateSummary:
     estimate_time: float
     output: Path | None
     shape_output: Path | None = None
-    problems: list[str] = field(default_factory=list)
+    problems: tuple[str, ...] = ()
     startup_time: float = 0.0
-    warnings: list[str] = field(default_factory=list)
+    warnings: Notices = field(default_factory=Notices)
 
     @property
     def n_ok(self) -> int:
         return self.status_counts.get("ok", 0)
 
 
-@dataclass
+@dataclass(frozen=True)
 class RunEstimate:
     """Per-sample results of :func:`estimate_run`, aligned with the run rows.
 

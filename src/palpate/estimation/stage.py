@@ -9,7 +9,8 @@ paper's method, "B"), transforms the tip sensor to the base frame with the estim
 tip frame ("T", docs/model.md §7), and propagates the covariance when asked; for a
 rigid-probe run it tares the tip sensor and moves its moment to the contact point.
 
-Nothing here stops at a bad run: what is assumed or skipped becomes a warning.
+Nothing here stops at a bad run: what is assumed or skipped becomes a
+:class:`~palpate.notices.Notice`, returned with the estimates (never printed here).
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from ..io.experiment import Experiment, read_experiment
 from ..io.manifest import Manifest
 from ..io.plausibility import check_pressure_units
 from ..io.runs import RunData
+from ..notices import NoticeKind, Notices
 from ..rod.frames import rigid_probe_load_from_reading, tip_load_from_sensor_reading
 from .free_air import fit_pressure_offsets
 from .settings import EstimationSettings
@@ -37,38 +39,39 @@ __all__ = ["estimate_runs", "estimate_experiment", "estimate_manifest", "experim
 Estimator = Callable
 
 
-def experiment_robot(exp: Experiment, warns: list[str]) -> RobotConfig:
+def experiment_robot(exp: Experiment) -> tuple[RobotConfig, Notices]:
     """The robot of an experiment: its manifest's ``[robot]``, else the built-in
-    stiff-flop config (said in ``warns``)."""
+    stiff-flop config (and a notice that says so)."""
     from ..config import load_robot, robot_from_dict
 
     if exp.manifest.robot:
-        return robot_from_dict(exp.manifest.robot, "manifest [robot]")
-    warns.append("manifest has no [robot]: using the built-in stiff-flop robot config")
-    return load_robot("stiff-flop")
+        return robot_from_dict(exp.manifest.robot, "manifest [robot]"), Notices()
+    return load_robot("stiff-flop"), Notices.one(
+        NoticeKind.ASSUMED, "manifest has no [robot]: using the built-in stiff-flop robot config")
 
 
 def estimate_experiment(exp: Experiment, settings: EstimationSettings | None = None, *,
                         estimator: Estimator | None = None,
                         progress: Callable[[str], None] | None = None
-                        ) -> tuple[tuple[EstimatedRun, ...], tuple[str, ...]]:
+                        ) -> tuple[tuple[EstimatedRun, ...], Notices]:
     """:func:`estimate_runs` on an experiment's runs, with its manifest's robot and rigid
-    probe; returns (estimated runs, the experiment's warnings and the stage's)."""
-    warns = list(exp.warnings)
+    probe; returns (estimated runs, the reader's notices and the stage's)."""
+    notes = Notices.wrap(NoticeKind.INPUT, exp.warnings)
     robot = None
     if any(r.info.probe == "continuum" for r in exp.runs):
-        robot = experiment_robot(exp, warns)
+        robot, more = experiment_robot(exp)
+        notes += more
     est, more = estimate_runs(exp.runs, robot, settings, estimator=estimator, progress=progress,
                               rigid_sensor_offset=exp.manifest.rigid_sensor_offset)
-    return est, tuple(warns) + more
+    return est, notes + more
 
 
 def estimate_manifest(manifest_path, settings: EstimationSettings | None = None, *,
                       slider_speed: float | None = None, estimator: Estimator | None = None,
                       progress: Callable[[str], None] | None = None
-                      ) -> tuple[tuple[EstimatedRun, ...], Manifest, tuple[str, ...]]:
+                      ) -> tuple[tuple[EstimatedRun, ...], Manifest, Notices]:
     """Read an experiment (:func:`palpate.io.read_experiment`) and estimate its runs
-    (:func:`estimate_experiment`); returns (estimated runs, manifest, warnings).
+    (:func:`estimate_experiment`); returns (estimated runs, manifest, notices).
 
     ``progress`` is called with each manifest run's name, read or skipped."""
     exp = read_experiment(manifest_path, slider_speed=slider_speed)
@@ -122,36 +125,36 @@ def run_covariance(robot, base_wrench: np.ndarray, pressures: np.ndarray, ok: np
     return cov
 
 
-def _rigid(run: RunData, s: EstimationSettings, offset: float | None,
-           warns: list[str]) -> EstimatedRun | None:
+def _rigid(run: RunData, s: EstimationSettings, offset: float | None
+           ) -> tuple[EstimatedRun | None, Notices]:
     tip, pc = run.tip_sensor, run.probe_position
     if pc is None or tip is None:
-        warns.append(f"{run.name}: a rigid-probe run needs probe_x, probe_y, probe_z and "
-                     "tip_fx … tip_mz; skipped")
-        return None
+        return None, Notices.one(NoticeKind.RUN_SKIPPED, f"{run.name}: a rigid-probe run needs probe_x, "
+                                 "probe_y, probe_z and tip_fx … tip_mz; skipped", run=run.name)
     # sensor axes = base axes (interfaces.md); the moment moves from the sensor origin
     # (sensor_offset above the contact, z points down) to the contact
     off = float(offset) if offset is not None else 0.0
     note = ""
     if s.tare != "none":
         ok = np.isfinite(tip).all(1) & (run.sim_status == 0 if run.sim_status is not None else True)
-        bias, note = tare(run.t, tip, None, ok, s, None)
+        bias, note, _ = tare(run.t, tip, None, ok, s, None)
         note = "tip sensor " + note
         if bias is not None:
             tip = tip - bias
     return EstimatedRun(run, contact=pc, load_T=rigid_probe_load_from_reading(tip, off),
-                        tare_note=note)
+                        tare_note=note), Notices()
 
 
-def _continuum(run: RunData, robot: RobotConfig, s: EstimationSettings, estimator: Estimator,
-               warns: list[str]) -> EstimatedRun | None:
+def _continuum(run: RunData, robot: RobotConfig, s: EstimationSettings, estimator: Estimator
+               ) -> tuple[EstimatedRun | None, Notices]:
     from ..calibration.setup import raw_to_model
     from ..rod.state import Status
 
     name, t = run.name, run.t
     if run.base_wrench is None or run.pressures is None:
-        warns.append(f"{name}: missing the base reading or the pressures; skipped")
-        return None
+        return None, Notices.one(NoticeKind.RUN_SKIPPED,
+                                 f"{name}: missing the base reading or the pressures; skipped", run=name)
+    found = Notices()
     n = len(t)
     # a real rig's set-up tables ([mount], [bias], [pressure]) map the raw channels
     bw, pr = raw_to_model(robot, run.base_wrench, run.pressures)
@@ -173,8 +176,9 @@ def _continuum(run: RunData, robot: RobotConfig, s: EstimationSettings, estimato
         else:
             bw_f = bw
             if s.tare != "none":
-                fb, fnote = tare(t, bw, pr, ok, s, free_reading(robot, "force", warns, name),
-                                 force_signal=base_force)
+                fb, fnote, more = tare(t, bw, pr, ok, s, free_reading(robot, "force", name),
+                                       force_signal=base_force)
+                found += more
                 if fb is not None:
                     bw_f = bw - fb
             pfit = fit_pressure_offsets(estimator, robot, t, bw_f, pr, free,
@@ -188,14 +192,15 @@ def _continuum(run: RunData, robot: RobotConfig, s: EstimationSettings, estimato
                     bw[:, 3:] -= np.asarray(pfit.moment_bias)
     if s.tare != "none":
         if pfit is None or not pfit.applied:
-            bias, note = tare(t, bw, pr, ok, s, free_reading(robot, s.tare, warns, name),
-                              force_signal=base_force)
+            bias, note, more = tare(t, bw, pr, ok, s, free_reading(robot, s.tare, name),
+                                    force_signal=base_force)
+            found += more
             notes.append("base " + note)
             if bias is not None:
                 bw = bw - bias
         if tip is not None:
             okt = ok & np.isfinite(tip).all(1)
-            tb, tnote = tare(t, tip, pr, okt, s, None, force_signal=base_force)
+            tb, tnote, _ = tare(t, tip, pr, okt, s, None, force_signal=base_force)
             notes.append("tip sensor " + tnote)
             if tb is not None:
                 tip = tip - tb
@@ -213,18 +218,19 @@ def _continuum(run: RunData, robot: RobotConfig, s: EstimationSettings, estimato
     if s.covariance:
         cov = run_covariance(robot, bw, pr, ok & (est_status == 0))
         if cov is None:
-            warns.append(f"{name}: the robot has no [noise] table: no σ, moving average")
+            found += Notices.one(NoticeKind.NO_UNCERTAINTY,
+                                 f"{name}: the robot has no [noise] table: no σ, moving average", run=name)
     # a wrong pressure unit estimates without error, to a wrong answer: say so
     root_fail = est_status[ok] == int(Status.NO_STRETCH_ROOT)
-    warns.extend(check_pressure_units(
-        pr[ok], np.where(root_fail, "no_stretch_root", "other"), unit="Pa", source=name, robot=robot))
+    found += Notices.wrap(NoticeKind.PLAUSIBILITY, check_pressure_units(
+        pr[ok], np.where(root_fail, "no_stretch_root", "other"), unit="Pa", source=name, robot=robot), run=name)
     load_T = None
     if tip is not None:
         load_T = tip_sensor_to_base(tip, frame, robot.tip.length, robot.tip.sensor_offset)
     return EstimatedRun(run, contact=contact, load_B=wrench, load_T=load_T, tip_frame=frame,
                         est_status=est_status, pressures=pr, base_wrench=bw, cov_B=cov,
                         tare_note="; ".join(notes), pressure_fit=pfit,
-                        sphere_radius=float(robot.tip.sphere_radius))
+                        sphere_radius=float(robot.tip.sphere_radius)), found
 
 
 def estimate_runs(runs: Sequence[RunData], robot: RobotConfig | None,
@@ -232,7 +238,7 @@ def estimate_runs(runs: Sequence[RunData], robot: RobotConfig | None,
                   estimator: Estimator | None = None,
                   rigid_sensor_offset: float | None = None,
                   progress: Callable[[str], None] | None = None
-                  ) -> tuple[tuple[EstimatedRun, ...], tuple[str, ...]]:
+                  ) -> tuple[tuple[EstimatedRun, ...], Notices]:
     """Estimate every run (see the module docstring).
 
     Parameters
@@ -248,22 +254,24 @@ def estimate_runs(runs: Sequence[RunData], robot: RobotConfig | None,
 
     Returns
     -------
-    (estimated runs, warnings). A run that cannot be estimated is left out, and said.
+    (estimated runs, :class:`~palpate.notices.Notices`). A run that cannot be estimated
+    is left out, and said.
     """
     s = settings or EstimationSettings()
-    warns: list[str] = []
+    notes = Notices()
     out: list[EstimatedRun] = []
     for run in runs:
         if run.info.probe == "rigid":
-            est = _rigid(run, s, rigid_sensor_offset, warns)
+            est, more = _rigid(run, s, rigid_sensor_offset)
         else:
             if robot is None:
                 raise ValueError("estimate_runs: a continuum run needs the robot config")
             if estimator is None:
                 from ..rod import estimate as estimator
-            est = _continuum(run, robot, s, estimator, warns)
+            est, more = _continuum(run, robot, s, estimator)
+        notes += more
         if est is not None:
             out.append(est)
         if progress:
             progress(run.name)
-    return tuple(out), tuple(warns)
+    return tuple(out), notes

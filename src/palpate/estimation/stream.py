@@ -23,6 +23,7 @@ from ..io.columns import BASE_COLUMNS, PRESSURE_COLUMNS, REQUIRED_COLUMNS, TIME_
 from ..io.estimates import estimate_columns
 from ..io.plausibility import warn_base_wrench, warn_pressure_units
 from ..io.runs import RunData
+from ..notices import NoticeKind, Notices
 from ..units import canonical_pressure_unit, pressure_factor
 from .kernel import EstimateSummary, estimate_run, status_name
 
@@ -96,4 +97,5 @@ def estimate_file_blocks(run_path: str | Path, out_path: str | Path, robot: Robo
         n_samples=n, n_estimated=n,
         status_counts={names[c]: k for c, k in sorted(counts.items())},
         elapsed=time.perf_counter() - t_start, estimate_time=est_time, output=Path(out_path),
-        shape_output=None, problems=[], startup_time=startup, warnings=notes)
+        shape_output=None, problems=(), startup_time=startup,
+        warnings=Notices.wrap(NoticeKind.PLAUSIBILITY, notes))

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from ..notices import NoticeKind, Notices
 from .onset import detect_contact
 from .settings import EstimationSettings
 
@@ -35,41 +36,44 @@ def tare(t, reading, pressures, valid, s: EstimationSettings, predicted=None,
     reading : (N, 6) the sensor's reading [N, N·m]
     pressures : (N, 3) Pa or None
     valid : (N,) bool, samples that may be used
-    predicted : callable(pre-contact mean pressures (3,) or None) -> (6,) reading the
-        sensor should show without contact, with NaN for components it cannot predict
+    predicted : callable(pre-contact mean pressures (3,) or None) -> ((6,) reading the
+        sensor should show without contact, with NaN for components it cannot predict,
+        :class:`~palpate.notices.Notices` of how it was found) (:func:`free_reading`)
     force_signal : (N, 3) the signal whose rise marks contact (default reading[:, :3])
 
     Returns
     -------
-    (bias (6,) or None, note)
+    (bias (6,) or None, note, the prediction's notices)
     """
     pre, onset = free_air(t, reading[:, :3] if force_signal is None else force_signal,
                           pressures, valid, s)
     if pre is None:
-        return None, "no tare: no contact onset found, so no pre-contact samples"
+        return None, "no tare: no contact onset found, so no pre-contact samples", Notices()
     npre = int(pre.sum())
     if npre < s.tare_min_samples:
         return None, (f"no tare: only {npre} pre-contact samples (< {s.tare_min_samples}) before "
-                      f"the onset at t = {onset:.2f} s")
+                      f"the onset at t = {onset:.2f} s"), Notices()
     meas = np.nanmean(reading[pre], axis=0)
     pm = None if pressures is None else np.nanmean(pressures[pre], axis=0)
-    pred = np.asarray(predicted(pm), float) if predicted is not None else np.zeros(6)
+    pred, notes = predicted(pm) if predicted is not None else (np.zeros(6), Notices())
+    pred = np.asarray(pred, float)
     bias = np.where(np.isfinite(pred), meas - pred, 0.0)
     note = (f"tared on {npre} samples before t = {onset:.2f} s: bias F = "
             f"[{', '.join(f'{1e3 * v:.1f}' for v in bias[:3])}] mN, M = "
             f"[{', '.join(f'{1e3 * v:.3f}' for v in bias[3:])}] mN·m")
-    return bias, note
+    return bias, note, notes
 
 
-def free_reading(robot, mode: str, warns: list[str], name: str, solve=None):
-    """Predicted base reading (6,) of the free-hanging appendage (no tip load), as a
-    function of the pressures (3,) [Pa]; ``mode`` ``"force"``: the weight only (moments
-    NaN: not tared). ``solve`` is :func:`palpate.rod.solve` (default)."""
+def free_reading(robot, mode: str, name: str, solve=None):
+    """Predicted base reading of the free-hanging appendage (no tip load), as a function
+    of the pressures (3,) [Pa] returning ((6,) [N, N·m], notices of a fallback); ``mode``
+    ``"force"``: the weight only (moments NaN: not tared). ``name`` is the run's, for the
+    notices. ``solve`` is :func:`palpate.rod.solve` (default)."""
     g = np.asarray(robot.environment.gravity, float)
     weight = robot.total_mass * g  # base force = the whole weight (docs/model.md §6-§7)
 
     def force_only(_p):
-        return np.concatenate([weight, np.full(3, np.nan)])
+        return np.concatenate([weight, np.full(3, np.nan)]), Notices()
 
     if mode == "force":
         return force_only
@@ -80,11 +84,10 @@ def free_reading(robot, mode: str, warns: list[str], name: str, solve=None):
         try:
             res = solve(robot, p, tip_wrench=np.zeros(6))
             if bool(np.asarray(res.converged).ravel()[0]):
-                return np.asarray(res.base_wrench)[0]
+                return np.asarray(res.base_wrench)[0], Notices()
+            why = f"{name}: free-hanging solve did not converge; tared forces only"
         except Exception as err:  # noqa: BLE001 - fall back, and say so
-            warns.append(f"{name}: free-hanging solve failed ({err}); tared forces only")
-            return force_only(p)
-        warns.append(f"{name}: free-hanging solve did not converge; tared forces only")
-        return force_only(p)
+            why = f"{name}: free-hanging solve failed ({err}); tared forces only"
+        return force_only(p)[0], Notices.one(NoticeKind.TARE, why, run=name)
 
     return full

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..estimation.types import EstimatedRun
+from ..notices import NoticeKind, Notices
 from .confidence import sigma_maps
 from .detect import bootstrap_centre, detect_probe
 from .detect_coef import matched_sources
@@ -52,7 +53,9 @@ class ImagingCore:
     """Everything the core computes (see :func:`process_runs`), frozen once built.
 
     Lengths in m, stiffness in N/m. ``grid`` (G,) is the common y_t grid, ``passes``
-    (P,) the x_t of the pass lines; ``warnings`` every stage's messages, in order.
+    (P,) the x_t of the pass lines; ``warnings`` every stage's
+    :class:`~palpate.notices.Notices`, in order. The profiles, pairs and maps are frozen
+    records with read-only arrays.
     """
 
     settings: ImagingSettings
@@ -67,23 +70,20 @@ class ImagingCore:
     nodule: NoduleDetection
     true_nodule: tuple[float, float] | None
     metrics: Metrics
-    warnings: tuple[str, ...]
+    warnings: Notices
     excluded: dict[str, int]
     #: detection_map = matched: per continuum source, the C maps and the matched filter's
     #: decision (:class:`~palpate.imaging.detect_coef.CoefDetection`)
     coef: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        # built: the channels and maps (and their arrays) are read-only from here on
-        for p in (*self.runs, *self.pairs):
-            p.channels.freeze()
-        self.maps.values.freeze()
+        object.__setattr__(self, "warnings", Notices(self.warnings))
 
 
 def process_runs(runs: Sequence[EstimatedRun], settings: ImagingSettings | None = None, *,
                  surface_height: float = 0.089,
                  true_nodule: tuple[float, float] | None = None,
-                 warnings: Sequence[str] = ()) -> ImagingCore:
+                 warnings: Notices | None = None) -> ImagingCore:
     """Run the imaging core on in-memory runs.
 
     Parameters
@@ -92,16 +92,16 @@ def process_runs(runs: Sequence[EstimatedRun], settings: ImagingSettings | None 
     settings : :class:`ImagingSettings` (defaults if None)
     surface_height : m, ``h`` (``settings.surface_height`` wins when set)
     true_nodule : (x_t, y_t) m, the true nodule centre if known
-    warnings : messages from earlier stages, carried into the result
+    warnings : the earlier stages' :class:`~palpate.notices.Notices`, carried into the result
 
     Returns
     -------
-    :class:`ImagingCore`. Never raises for bad data: problems become warnings, and the
+    :class:`ImagingCore`. Never raises for bad data: problems become notices, and the
     affected quantities are NaN or absent.
     """
     s = settings or ImagingSettings()
     h = s.surface_height if s.surface_height is not None else surface_height
-    warns: list[str] = list(warnings)
+    warns = Notices(warnings or ())
     # the contact point the maps use (docs/model.md §9.1: the sphere's lowest point)
     runs = [place_contact(r, s.contact_point, h) for r in runs]
     excluded = {"sim_status": 0, "est_status": 0, "non_finite": 0, "trimmed": 0,
@@ -109,36 +109,38 @@ def process_runs(runs: Sequence[EstimatedRun], settings: ImagingSettings | None 
     prepared = []
     for r in runs:
         prep, notes = prepare_run(r, s, h)
-        warns.extend(notes)
+        warns += notes
         for k in ("sim_status", "est_status", "non_finite", "trimmed"):
             excluded[k] += prep.counts[k]
         excluded["samples"] += len(r.t)
         prepared.append(prep)
     passes, pidx = pass_groups([p.line_key for p in prepared])
-    for p, pi in zip(prepared, pidx, strict=True):
-        p.pass_index = pi
+    prepared = [replace(p, pass_index=pi) for p, pi in zip(prepared, pidx, strict=True)]
     gc = common_grid([p.y_range for p in prepared], s.grid_step, s.grid_range, s.min_overlap,
                      s.y_range, [p.run.name for p in prepared])
-    warns.extend(gc.notes)
+    warns += gc.notes
     grid = gc.grid
     G = len(grid)
     profiles: list[RunProfile] = []
     for i, p in enumerate(prepared):
-        gch = grid_channels(p, grid, s, warns) if G else {}
+        gch, notes = grid_channels(p, grid, s) if G else ({}, Notices())
+        warns += notes
         used = i not in gc.excluded and G > 0
         profiles.append(RunProfile(p.run, p.window, len(p.run.t), p.counts, gch, p.y_range,
-                                   [], used, p.pass_index))
+                                   Notices(), used, p.pass_index))
     if G == 0:
-        warns.append("no run has usable contact samples: nothing to image")
+        warns += Notices.one(NoticeKind.NOTHING, "no run has usable contact samples: nothing to image")
     # NaN estimates after all that: say so
-    check_profiles(profiles, s, warns)
-    pairs = pair_profiles(profiles, s, G, len(passes), passes, warns)
+    profiles, notes = check_profiles(profiles, s)
+    warns += notes
+    pairs, notes = pair_profiles(profiles, s, G, len(passes), passes)
+    warns += notes
     scen = list(dict.fromkeys(sorted({r.scenario for r in runs},
                                      key=lambda x: (len(x), x))))
     table = run_table(profiles, scen, G, len(passes))
     ptable = pair_table(pairs)
     maps = build_maps(profiles, pairs, passes, grid, s)
-    maps.values.update(sigma_maps(profiles, len(passes), G, pairs, s.rigid_scenario))
+    maps = maps.with_values(sigma_maps(profiles, len(passes), G, pairs, s.rigid_scenario))
     # per probe: the continuum probe from its base readings (B, the method), its tip
     # sensor (T, a reference only), the rigid probe (R); the headline is the more
     # confident confirmed detection of B and R (B on a tie)
@@ -173,7 +175,7 @@ def process_runs(runs: Sequence[EstimatedRun], settings: ImagingSettings | None 
     metrics = compute_metrics(profiles, pairs, maps, table, ptable, nod, nod_src, true_nodule,
                               s, probes, excluded)
     return ImagingCore(s, h, grid, passes, tuple(profiles), tuple(pairs), tuple(table),
-                       tuple(ptable), maps, nod, true_nodule, metrics, tuple(warns), excluded, coef)
+                       tuple(ptable), maps, nod, true_nodule, metrics, warns, excluded, coef)
 
 
 def paper_comparison(core: ImagingCore, *, truth: bool = False) -> PaperComparison:

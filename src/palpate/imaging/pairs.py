@@ -9,6 +9,7 @@ import warnings
 
 import numpy as np
 
+from ..notices import NoticeKind, Notices
 from .confidence import star_sigma
 from .estimates import indentation_fit, surface_fit
 from .settings import ImagingSettings
@@ -85,8 +86,11 @@ def _stack_fits(fits: list[dict[str, np.ndarray]], G: int) -> dict[str, np.ndarr
 
 
 def pair_profiles(runs: list[RunProfile], s: ImagingSettings, G: int, n_pass: int,
-                   passes: np.ndarray, warnings: list[str]) -> list[PairProfile]:
+                   passes: np.ndarray) -> tuple[list[PairProfile], Notices]:
+    """``k*`` and ``e`` of every scenario pair, of all continuum scenarios together and of
+    the rigid probe's indentations, per pass; returns (pairs, notices)."""
     out: list[PairProfile] = []
+    found = Notices()
     cont = [r for r in runs if r.used and r.run.probe == "continuum"]
     for (A, B) in s.pairs:
         name = f"{A}-{B}"
@@ -96,12 +100,12 @@ def pair_profiles(runs: list[RunProfile], s: ImagingSettings, G: int, n_pass: in
             if not ra or not rb:
                 if ra or rb:
                     miss = B if ra else A
-                    warnings.append(f"pair {name} at x = {1e3 * passes[pi]:.1f} mm: no usable "
-                                    f"run of scenario {miss}; no k* from this pair")
+                    found += Notices.one(NoticeKind.PAIR, f"pair {name} at x = {1e3 * passes[pi]:.1f} mm: "
+                                         f"no usable run of scenario {miss}; no k* from this pair")
                 continue
             matched = _match_repeats(ra, rb)
             arr = _stack_fits([fit_runs([a, b], s) for a, b in matched], G)
-            notes: list[str] = []
+            notes = Notices()
             fin = np.isfinite(arr["dd"])
             small = fin & (np.abs(arr["dd"]) < s.min_delta_indentation)
             if fin.any() and small.sum() > 0.5 * fin.sum():
@@ -110,10 +114,10 @@ def pair_profiles(runs: list[RunProfile], s: ImagingSettings, G: int, n_pass: in
                        f"indentations are nearly equal (median |d_A − d_B| = {1e3 * med:.3f} mm "
                        f"< {1e3 * s.min_delta_indentation:.3f} mm at {small.sum()} of "
                        f"{fin.sum()} points): k* and e undefined there")
-                warnings.append(msg)
-                notes.append(msg)
+                notes = Notices.one(NoticeKind.UNDEFINED, msg, samples=int(small.sum()))
+                found += notes
             members = [(a.run.name, b.run.name) for a, b in matched]
-            out.append(PairProfile(name, pi, float(passes[pi]), members, arr, notes))
+            out.append(PairProfile(name, pi, float(passes[pi]), tuple(members), arr, notes))
     # all continuum scenarios together: one least-squares fit per repeat
     scen = list(dict.fromkeys(r.run.scenario for r in cont))
     if s.combine_scenarios and len(scen) >= 3:
@@ -126,7 +130,7 @@ def pair_profiles(runs: list[RunProfile], s: ImagingSettings, G: int, n_pass: in
             if groups:
                 arr = _stack_fits([fit_runs(g, s) for g in groups], G)
                 out.append(PairProfile(ALL_SCENARIOS, pi, float(passes[pi]),
-                                       [tuple(r.run.name for r in g) for g in groups], arr, []))
+                                       tuple(tuple(r.run.name for r in g) for g in groups), arr, Notices()))
     # rigid probe: several indentations of the same pass and repeat
     rig = [r for r in runs if r.used and r.run.probe == "rigid"]
     for pi in range(n_pass):
@@ -138,10 +142,10 @@ def pair_profiles(runs: list[RunProfile], s: ImagingSettings, G: int, n_pass: in
             by_rep.setdefault(r.run.repeat, []).append(r)
         groups = [g for _, g in sorted(by_rep.items()) if len(g) >= 2]
         if not groups:
-            warnings.append(f"rigid probe at x = {1e3 * passes[pi]:.1f} mm: fewer than two "
-                            "indentations per repeat; no k* for the rigid probe")
+            found += Notices.one(NoticeKind.PAIR, f"rigid probe at x = {1e3 * passes[pi]:.1f} mm: fewer than "
+                                 "two indentations per repeat; no k* for the rigid probe")
             continue
         arr = _stack_fits([fit_runs(g, s, (Source.T,)) for g in groups], G)
         out.append(PairProfile(s.rigid_scenario, pi, float(passes[pi]),
-                               [tuple(g.run.name for g in grp) for grp in groups], arr, []))
-    return out
+                               tuple(tuple(g.run.name for g in grp) for grp in groups), arr, Notices()))
+    return out, found

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..estimation.onset import moving_average
+from ..notices import Notice, NoticeKind, Notices
 
 __all__ = [
     "smooth",
@@ -105,7 +106,7 @@ class GridChoice:
 
     grid: np.ndarray
     excluded: tuple[int, ...]
-    notes: tuple[str, ...]
+    notes: Notices
 
 
 def common_grid(ranges: list[tuple[float, float]], step: float, mode: str = "intersection",
@@ -126,41 +127,40 @@ def common_grid(ranges: list[tuple[float, float]], step: float, mode: str = "int
     step : m
     """
     names = names or [f"run {i}" for i in range(len(ranges))]
-    notes: list[str] = []
-    excluded: list[int] = []
     r = np.array(ranges, float).reshape(-1, 2)
     ok = np.isfinite(r).all(axis=1) & (r[:, 1] > r[:, 0])
-    for i in np.flatnonzero(~ok):
-        excluded.append(int(i))
-        notes.append(f"{names[i]}: no valid y_t samples after trimming; not used")
+    excluded = [int(i) for i in np.flatnonzero(~ok)]
+    notes = Notices(Notice(NoticeKind.RUN_SKIPPED, f"{names[i]}: no valid y_t samples after trimming; "
+                           "not used", names[i]) for i in excluded)
     if y_range is not None:
         lo, hi = y_range
         grid = np.arange(lo, hi + step / 2, step)
-        return GridChoice(grid, tuple(excluded), tuple(notes + [
-            f"y_t grid set by y_range: {lo * 1e3:.1f}–{hi * 1e3:.1f} mm"]))
+        return GridChoice(grid, tuple(excluded), notes + Notices.one(
+            NoticeKind.GRID, f"y_t grid set by y_range: {lo * 1e3:.1f}–{hi * 1e3:.1f} mm"))
     if not ok.any():
-        return GridChoice(np.zeros(0), tuple(excluded), tuple(notes))
+        return GridChoice(np.zeros(0), tuple(excluded), notes)
     if mode == "intersection":
         core_lo, core_hi = np.median(r[ok, 0]), np.median(r[ok, 1])
         keep = ok.copy()
-        drop_notes: list[str] = []
+        drop_notes = Notices()
         for i in np.flatnonzero(ok):
             ov = min(r[i, 1], core_hi) - max(r[i, 0], core_lo)
             if ov < min_overlap:
                 keep[i] = False
-                drop_notes.append(
+                drop_notes += Notices.one(
+                    NoticeKind.RUN_SKIPPED,
                     f"{names[i]}: y_t range {r[i, 0] * 1e3:.1f}–{r[i, 1] * 1e3:.1f} mm overlaps "
                     f"the other runs ({core_lo * 1e3:.1f}–{core_hi * 1e3:.1f} mm) by less than "
-                    f"{min_overlap * 1e3:.1f} mm; not used")
+                    f"{min_overlap * 1e3:.1f} mm; not used", run=names[i])
         if keep.any():
             lo, hi = r[keep, 0].max(), r[keep, 1].min()
             if hi - lo >= min_overlap:
                 grid = np.arange(np.ceil(lo / step - 1e-9) * step, hi + 1e-12, step)
                 dropped = [int(i) for i in np.flatnonzero(ok & ~keep)]
-                return GridChoice(grid, tuple(excluded + dropped), tuple(notes + drop_notes))
-        notes.append(f"the runs have no common y_t overlap of {min_overlap * 1e3:.1f} mm "
-                     "(intersection empty); used the union of their ranges, NaN where a "
-                     "run has no data")
+                return GridChoice(grid, tuple(excluded + dropped), notes + drop_notes)
+        notes += Notices.one(NoticeKind.GRID, f"the runs have no common y_t overlap of {min_overlap * 1e3:.1f} "
+                             "mm (intersection empty); used the union of their ranges, NaN where a run has "
+                             "no data")
     lo, hi = r[ok, 0].min(), r[ok, 1].max()
     grid = np.arange(np.ceil(lo / step - 1e-9) * step, hi + 1e-12, step)
-    return GridChoice(grid, tuple(excluded), tuple(notes))
+    return GridChoice(grid, tuple(excluded), notes)

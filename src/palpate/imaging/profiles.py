@@ -6,12 +6,13 @@ coordinates, and the run's channels resampled onto the common ``y_t`` grid
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..estimation.onset import ContactWindow, detect_contact
 from ..estimation.types import EstimatedRun
+from ..notices import Notice, NoticeKind, Notices
 from .confidence import add_sigma_k, smooth_run
 from .estimates import flat_stiffness, phantom_coordinates
 from .preprocess import resample, smooth
@@ -31,7 +32,7 @@ _TRUTH_CHANNEL = {"true_fx": "fx_true", "true_fy": "fy_true", "true_fz": "fz_tru
 _TRUTH_NOT_RESAMPLED = ("true_px", "true_py", "true_pz", "true_surface", "true_indentation")
 
 
-@dataclass
+@dataclass(frozen=True)
 class PreparedRun:
     """One run after exclusion, trimming and smoothing, before resampling.
 
@@ -48,7 +49,8 @@ class PreparedRun:
     truth : ``true_*`` column -> (M,) (plus ``d_true``, ``surface_true``)
     y_range : (min, max) of ``y_t`` [m] (NaN when fewer than two finite samples)
     line_key : m, the phantom line x_t the run follows (groups it into a pass)
-    pass_index : index of its pass (set once all runs are grouped)
+    pass_index : index of its pass (given, with :func:`dataclasses.replace`, once all
+        runs are grouped)
     """
 
     run: EstimatedRun
@@ -128,21 +130,21 @@ def _truth_depth(surface: np.ndarray, h: float, mode: str) -> tuple[np.ndarray, 
     return (surface - h, "z") if med > 0.5 * h else (surface, "depth")
 
 
-def prepare_run(run: EstimatedRun, s: ImagingSettings, h: float) -> tuple[PreparedRun, list[str]]:
-    """Exclude, trim, smooth; return the sample-wise channels, their y_t, and notes."""
-    notes: list[str] = []
+def prepare_run(run: EstimatedRun, s: ImagingSettings, h: float) -> tuple[PreparedRun, Notices]:
+    """Exclude, trim, smooth; return the sample-wise channels, their y_t, and notices."""
     valid, counts = _exclusion(run)
     n = len(run.t)
-    for key, label in (("sim_status", "sim_status ≠ 0"), ("est_status", "estimator status ≠ 0"),
-                       ("non_finite", "non-finite values")):
-        if counts[key]:
-            notes.append(f"{run.name}: {counts[key]} of {n} samples excluded ({label})")
+    notes = Notices(
+        Notice(NoticeKind.SAMPLES_EXCLUDED, f"{run.name}: {counts[key]} of {n} samples excluded ({label})",
+               run.name, counts[key])
+        for key, label in (("sim_status", "sim_status ≠ 0"), ("est_status", "estimator status ≠ 0"),
+                           ("non_finite", "non-finite values")) if counts[key])
     win = _window(run, valid, s)
     sl = slice(win.start, win.stop)
     keep = valid[sl]
     counts["trimmed"] = int(n - (win.stop - win.start))
     if win.method == "none":
-        notes.append(f"{run.name}: {win.note}")
+        notes += Notices.one(NoticeKind.CONTACT, f"{run.name}: {win.note}", run=run.name)
     w, meth, order = s.smoothing_window, s.smoothing, s.savgol_order
     if meth in ("kalman", "rts"):
         meth = "moving_average"  # the channels without a covariance
@@ -206,15 +208,17 @@ def _flat(ch: dict[str, np.ndarray], s: ImagingSettings) -> None:
             ch[src.key("ky")], ch[src.key("kz")] = ky, kz
 
 
-def grid_channels(p: PreparedRun, grid: np.ndarray, s: ImagingSettings,
-                  warnings: list[str]) -> dict[str, np.ndarray]:
-    """Resample a prepared run onto the ``y_t`` grid and add its flat-surface k."""
+def grid_channels(p: PreparedRun, grid: np.ndarray, s: ImagingSettings
+                  ) -> tuple[dict[str, np.ndarray], Notices]:
+    """Resample a prepared run onto the ``y_t`` grid and add its flat-surface k; returns
+    (channels, notices)."""
     y_t, ch, tr = p.y_t, p.channels, p.truth
     y_inc = np.diff(y_t[np.isfinite(y_t)])
+    notes = Notices()
     if y_inc.size and (y_inc < 0).mean() > 0.01:
-        warnings.append(f"{p.run.name}: y_t is not monotonic in {100 * (y_inc < 0).mean():.0f} % "
-                        "of the samples (slider stopped or reversed?); resampled after "
-                        "sorting by y_t")
+        notes = Notices.one(NoticeKind.GRID, f"{p.run.name}: y_t is not monotonic in "
+                            f"{100 * (y_inc < 0).mean():.0f} % of the samples (slider stopped or "
+                            "reversed?); resampled after sorting by y_t", run=p.run.name)
     gch: dict[str, np.ndarray] = {}
     names = list(ch)
     if names:
@@ -233,19 +237,23 @@ def grid_channels(p: PreparedRun, grid: np.ndarray, s: ImagingSettings,
         for k in (Source.TRUE.key("kz"), Source.TRUE.key("ky")):
             if k in gch:
                 gch[k] = np.where(low, np.nan, gch[k])
-    return gch
+    return gch, notes
 
 
-def check_profiles(profiles: list[RunProfile], s: ImagingSettings, warnings: list[str]) -> None:
-    """Mark runs whose estimates are all NaN as unused; warn where flat k is mostly
-    undefined."""
+def check_profiles(profiles: list[RunProfile], s: ImagingSettings
+                   ) -> tuple[list[RunProfile], Notices]:
+    """Runs whose estimates are all NaN become unused (a new profile each); notices where
+    flat k is mostly undefined. Returns (profiles, notices)."""
+    out: list[RunProfile] = []
+    notes = Notices()
     for p in profiles:
         src = Source.B if p.run.probe == "continuum" else Source.T
         prim = src.key("fz")
         kzB = Source.B.key("kz")
         if p.used and prim in p.channels and not np.isfinite(p.channels[prim]).any():
-            warnings.append(f"{p.run.name}: every estimate is NaN on the y_t grid; run not used")
-            p.used = False
+            notes += Notices.one(NoticeKind.UNDEFINED, f"{p.run.name}: every estimate is NaN on the y_t grid; "
+                                 "run not used", run=p.run.name)
+            p = replace(p, used=False)
         elif p.used and kzB in p.channels:
             k = p.channels[kzB]
             frac = 1 - np.isfinite(k).mean()
@@ -263,11 +271,13 @@ def check_profiles(profiles: list[RunProfile], s: ImagingSettings, warnings: lis
                 else:
                     why = (" — the probe barely indented; lower min_indentation to use these "
                            "samples")
-                warnings.append(f"{p.run.name}: flat-surface k_z = -F_tz/d undefined at "
-                                f"{100 * frac:.0f} % of the y_t grid: d below "
-                                f"{1e3 * s.min_indentation:.2f} mm (median d = {1e3 * dmed:.2f} mm); "
-                                f"this run adds nothing to the flat k_z (Table I, map), every other "
-                                f"quantity is unaffected{why}")
+                notes += Notices.one(
+                    NoticeKind.UNDEFINED, f"{p.run.name}: flat-surface k_z = -F_tz/d undefined at "
+                    f"{100 * frac:.0f} % of the y_t grid: d below {1e3 * s.min_indentation:.2f} mm "
+                    f"(median d = {1e3 * dmed:.2f} mm); this run adds nothing to the flat k_z (Table I, "
+                    f"map), every other quantity is unaffected{why}", run=p.run.name)
+        out.append(p)
+    return out, notes
 
 
 def pass_groups(line_x: list[float], tol: float = 5e-4) -> tuple[np.ndarray, list[int]]:

@@ -3,22 +3,27 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 
 from ..io.manifest import Manifest
+from ..notices import Notices
 from .core import ImagingCore
 from .settings import ImagingSettings
 
 __all__ = ["ImagingResult", "jsonable"]
 
 
-@dataclass
+@dataclass(frozen=True)
 class ImagingResult:
-    """What :func:`palpate.app.image.image_experiment` produced.
+    """What :func:`palpate.app.image.image_experiment` produced; frozen (the app builds
+    each stage's copy with :func:`dataclasses.replace`), ``files`` and ``figures``
+    read-only mappings.
 
     Attributes
     ----------
@@ -27,7 +32,8 @@ class ImagingResult:
     out_dir : Path
     files : dict name -> Path of every file written (``report``, ``table1_md``, ...)
     figures : dict figure name -> list of Paths (one per format)
-    warnings : every problem met, in order (also in the report)
+    warnings : :class:`~palpate.notices.Notices`, every problem met, in order (also in the
+        report)
     elapsed_s : wall time of the whole imaging [s]
     complete : True when the full report was written
     manifest : the manifest as read (None if it could not be)
@@ -37,14 +43,20 @@ class ImagingResult:
 
     core: ImagingCore
     out_dir: Path
-    files: dict[str, Path] = field(default_factory=dict)
-    figures: dict[str, list[Path]] = field(default_factory=dict)
-    warnings: list[str] = field(default_factory=list)
+    files: Mapping[str, Path] = field(default_factory=dict)
+    figures: Mapping[str, tuple[Path, ...]] = field(default_factory=dict)
+    warnings: Notices = field(default_factory=Notices)
     elapsed_s: float = 0.0
     complete: bool = False
     manifest: Manifest | None = None
     manifest_path: Path | None = None
-    links: list[tuple[str, str]] = field(default_factory=list)
+    links: tuple[tuple[str, str], ...] = ()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "files", MappingProxyType(dict(self.files)))
+        object.__setattr__(self, "figures", MappingProxyType({k: tuple(v) for k, v in self.figures.items()}))
+        object.__setattr__(self, "warnings", Notices(self.warnings))
+        object.__setattr__(self, "links", tuple(tuple(x) for x in self.links))
 
     @property
     def settings(self) -> ImagingSettings:

@@ -10,13 +10,15 @@ a :class:`~palpate.imaging.keys.Channels`, which refuses a name outside the gram
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field
 from enum import StrEnum
 
 import numpy as np
 
 from ..estimation.onset import ContactWindow
 from ..estimation.types import EstimatedRun
+from ..notices import Notices
 from .keys import Channels, is_name
 from .stats import Stat
 
@@ -56,10 +58,19 @@ def sem_key(name: str) -> str:
 ALL_SCENARIOS = "all"
 
 
+def _frozen(obj, name: str) -> None:
+    """Set ``obj.name`` (a frozen record's mapping of arrays) to a read-only checked
+    :class:`~palpate.imaging.keys.Channels`: built once, never changed after."""
+    ch = getattr(obj, name)
+    if not (isinstance(ch, Channels) and ch._frozen):
+        ch = Channels(ch).freeze()  # a wrong name fails loudly; arrays read-only
+    object.__setattr__(obj, name, ch)
 
-@dataclass
+
+@dataclass(frozen=True)
 class RunProfile:
-    """One run after pre-processing, on the common grid.
+    """One run after pre-processing, on the common grid; frozen, its channels and their
+    arrays read-only (:func:`dataclasses.replace` makes a changed copy).
 
     ``channels`` maps names to (G,) arrays: ``x`` (x_t), ``d`` (indentation), ``fx_B``
     ``fy_B fz_B mx_B my_B mz_B``, the same with ``_T``, ``ky_B kz_B ky_T kz_T``,
@@ -70,18 +81,19 @@ class RunProfile:
     run: EstimatedRun
     window: ContactWindow
     n_samples: int
-    n_excluded: dict[str, int]
-    channels: dict[str, np.ndarray]
+    n_excluded: Mapping[str, int]
+    channels: Mapping[str, np.ndarray]
     y_range: tuple[float, float]
-    notes: list[str]
+    notes: Notices = field(default_factory=Notices)
     used: bool = True
     pass_index: int = 0
 
     def __post_init__(self) -> None:
-        self.channels = Channels(self.channels)  # a wrong name fails loudly
+        _frozen(self, "channels")
+        object.__setattr__(self, "notes", Notices(self.notes))
 
 
-@dataclass
+@dataclass(frozen=True)
 class PairProfile:
     """``k*`` and ``e`` from two scenarios (or the rigid probe's indentations).
 
@@ -95,15 +107,17 @@ class PairProfile:
     name: str
     pass_index: int
     pass_x: float
-    members: list[tuple[str, ...]]
-    channels: dict[str, np.ndarray]
-    notes: list[str]
+    members: tuple[tuple[str, ...], ...]
+    channels: Mapping[str, np.ndarray]
+    notes: Notices = field(default_factory=Notices)
 
     def __post_init__(self) -> None:
-        self.channels = Channels(self.channels)
+        _frozen(self, "channels")
+        object.__setattr__(self, "members", tuple(tuple(m) for m in self.members))
+        object.__setattr__(self, "notes", Notices(self.notes))
 
 
-@dataclass
+@dataclass(frozen=True)
 class Maps:
     """Maps over (x_t, y_t): ``values[name]`` is (P, G); ``x`` (P,), ``y`` (G,) in m.
 
@@ -115,17 +129,25 @@ class Maps:
     Scenarios (or rigid indentations) are combined with inverse-variance weights; the
     truth maps use the weights of the estimate they are compared with. A map that
     follows the tip has one row per x_t bin (``x_bins`` centres, ``x_step`` wide; ``x``
-    is the mean x_t of the samples in each); otherwise one row per pass.
+    is the mean x_t of the samples in each); otherwise one row per pass. Frozen once
+    built: ``values`` and every array are read-only (add maps with :meth:`with_values`).
     """
 
     x: np.ndarray
     y: np.ndarray
-    values: dict[str, np.ndarray]
+    values: Mapping[str, np.ndarray]
     x_bins: np.ndarray | None = None
     x_step: float | None = None
 
     def __post_init__(self) -> None:
-        self.values = Channels(self.values)
+        _frozen(self, "values")
+        for a in (self.x, self.y, self.x_bins):
+            if isinstance(a, np.ndarray):
+                a.flags.writeable = False
+
+    def with_values(self, more: Mapping[str, np.ndarray]) -> Maps:
+        """A copy with ``more`` maps added (a name already present is replaced)."""
+        return Maps(self.x, self.y, {**self.values, **more}, self.x_bins, self.x_step)
 
     def rows_of(self, x: np.ndarray) -> np.ndarray | None:
         """Map row of each x_t (-1: outside) when the map follows the tip, else None."""

@@ -433,7 +433,7 @@ def render_report(res: ImagingResult) -> str:
              + f"; imaging took {res.elapsed_s:.1f} s; written "
              f"{time.strftime('%Y-%m-%d %H:%M:%S')}.</p>"]
     if res.warnings:
-        items = "".join(f"<li>{html.escape(w)}</li>" for w in res.warnings)
+        items = "".join(f"<li>{html.escape(w)}</li>" for w in res.warnings.texts())
         parts.append(f"<h2>Warnings ({len(res.warnings)})</h2><details><summary>show the "
                      f"{len(res.warnings)} warnings</summary><div class='warn'><ul>{items}"
                      "</ul></div></details>")

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..imaging.types import Source
+from ..notices import Notices
 from .config import StudyConfig
 from .draw import PhantomDraw, build_phantom, draw_phantom
 from .null_twin import paired_signal
@@ -94,7 +95,9 @@ class Detection:
 
 @dataclass(frozen=True)
 class PhantomResult:
-    """What one phantom gave: its draw, one detection per subset, and the cost."""
+    """What one phantom gave: its draw, one detection per subset, and the cost;
+    ``notices`` are the estimation's and the headline subset's imaging's
+    (:class:`~palpate.notices.Notices`)."""
 
     index: int
     draw: PhantomDraw
@@ -107,6 +110,7 @@ class PhantomResult:
     worker: str
     twin: dict[str, Any] | None = None
     pass_offset_mm: float = math.nan
+    notices: Notices = field(default_factory=Notices)
 
 
 def pass_offset_mm(x_t: float, centre: float, spacing: float, passes: int) -> float:
@@ -200,13 +204,14 @@ def _image_phantom(spec: PhantomSpec, base, draw: PhantomDraw, subsets):
     if null_only:  # a calibration set: no decision, every phantom gets its second look
         imaging["detection_threshold"] = NO_DECISION
     settings = ImagingSettings(**imaging)
-    runs, _ = estimate_runs([r.record for r in sims], robot, settings.estimation,
-                            rigid_sensor_offset=man.rigid_sensor_offset)
+    runs, notes = estimate_runs([r.record for r in sims], robot, settings.estimation,
+                                rigid_sensor_offset=man.rigid_sensor_offset)
     truth = (draw.x_t, draw.y_t) if draw.nodule else None
     dets, cores = {}, {}
     for k, (name, scen) in enumerate(subsets):
         sub = [r for r in runs if r.scenario in scen]
-        core = process_runs(sub, settings, surface_height=su.surface_height, true_nodule=truth)
+        core = process_runs(sub, settings, surface_height=su.surface_height, true_nodule=truth,
+                            warnings=notes)
         det = _detection(core, draw, cfg.experiment.match_radius)
         if k == 0 and cfg.experiment.second_look:
             look = second_look(core, sub, phantom, robot, spec.robot, settings,
@@ -273,10 +278,12 @@ def run_phantom(spec: PhantomSpec) -> PhantomResult:
         tb = traceback.extract_tb(err.__traceback__)[-1]
         status = f"error: {type(err).__name__}: {err} ({os.path.basename(tb.filename)}:{tb.lineno})"
         dets = {name: nan_det for name, _ in subsets}
+    head = cores.get(subsets[0][0])
     return PhantomResult(spec.index, draw, dets, status, time.perf_counter() - t0,
                          time.process_time() - c0, n_runs, n_bad, worker, twin,
                          pass_offset_mm(draw.x_t, base.tissue.centre[0], base.setup.pass_spacing,
-                                        cfg.experiment.passes))
+                                        cfg.experiment.passes),
+                         head.warnings if head is not None else Notices())
 
 
 def result_row(res: PhantomResult) -> dict[str, Any]:
