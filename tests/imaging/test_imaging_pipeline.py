@@ -140,7 +140,8 @@ def test_report_and_every_figure_written(imaged):
 def test_missing_run_and_excluded_samples_reported(imaged):
     res, out, runs = imaged
     missing = runs[5].name
-    assert any(missing in str(w) and "not found" in str(w) for w in res.warnings.of(NoticeKind.INPUT))
+    assert any(missing in str(w) and "not found" in str(w) and w.run == missing
+               for w in res.warnings.of(NoticeKind.RUN_SKIPPED))
     html = (out / "index.html").read_text()
     assert missing in html
     ex = res.summary()["excluded_samples"]

@@ -136,7 +136,7 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
     if s_default.estimation != s_paper.estimation:  # one estimate must serve both
         raise RuntimeError("the demo's two imagings need the same estimation settings")
     # the runs as simulated, in memory: estimated once, imaged twice
-    est, warns = estimate_experiment(Experiment(man, manifest, tuple(r.record for r in exp.runs), ()),
+    est, warns = estimate_experiment(Experiment(man, manifest, tuple(r.record for r in exp.runs)),
                                      s_default.estimation)
     img = image_estimated(list(est), man, manifest, out, s_default, progress=progress,
                           warnings=warns, figures=figures,

@@ -56,7 +56,7 @@ def estimate_experiment(exp: Experiment, settings: EstimationSettings | None = N
                         ) -> tuple[tuple[EstimatedRun, ...], Notices]:
     """:func:`estimate_runs` on an experiment's runs, with its manifest's robot and rigid
     probe; returns (estimated runs, the reader's notices and the stage's)."""
-    notes = Notices.wrap(NoticeKind.INPUT, exp.warnings)
+    notes = exp.warnings
     robot = None
     if any(r.info.probe == "continuum" for r in exp.runs):
         robot, more = experiment_robot(exp)

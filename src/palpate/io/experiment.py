@@ -3,7 +3,8 @@
 :func:`read_experiment` reads the manifest (strictly: an unusable manifest raises) and
 each run file it lists with :func:`~palpate.io.runs.read_run`, with the manifest's facts
 of the run (:class:`~palpate.io.runs.RunInfo`). Nothing here stops at the first bad run:
-a missing file or missing columns become warnings, and the rest is still read.
+a missing file or missing columns become :class:`~palpate.notices.Notices`, and the rest
+is still read.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..notices import NoticeKind, Notices
 from .errors import RunFileError
 from .manifest import Manifest, ManifestRun, read_manifest
 from .runs import RunData, RunInfo, read_run
@@ -29,13 +31,16 @@ class Experiment:
     manifest : the validated manifest
     path : the ``manifest.json`` it was read from (None: built in memory)
     runs : the runs that could be read, in manifest order
-    warnings : what was skipped or assumed, one sentence each
+    warnings : :class:`~palpate.notices.Notices` of what was skipped or assumed
     """
 
     manifest: Manifest
     path: Path | None
     runs: tuple[RunData, ...]
-    warnings: tuple[str, ...]
+    warnings: Notices = Notices()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "warnings", Notices(self.warnings))
 
 
 def run_info(entry: ManifestRun, source: Path | None = None) -> RunInfo:
@@ -45,18 +50,17 @@ def run_info(entry: ManifestRun, source: Path | None = None) -> RunInfo:
                    indentation=entry.indentation, source=source)
 
 
-def with_slider(run: RunData, speed: float | None, warns: list[str]) -> RunData | None:
-    """``run`` with a slider position: its own, else ``s_y = V_y (t - t0)`` (said in
-    ``warns``); None (said) when it has none and no speed is known."""
+def with_slider(run: RunData, speed: float | None) -> tuple[RunData | None, Notices]:
+    """``run`` with a slider position: its own, else ``s_y = V_y (t - t0)`` (and a notice
+    that says so); None (said) when it has none and no speed is known."""
     if run.slider_y is not None:
-        return run
+        return run, Notices()
     if speed is None:
-        warns.append(f"{run.name}: no slider_y column and no slider_speed in the manifest or "
-                     "settings to reconstruct it; skipped")
-        return None
-    warns.append(f"{run.name}: no slider_y column; used s_y = V_y (t - t0) with V_y = "
-                 f"{1e3 * speed:.2f} mm/s")
-    return replace(run, slider_y=speed * (run.t - run.t[0]))
+        return None, Notices.one(NoticeKind.RUN_SKIPPED, f"{run.name}: no slider_y column and no slider_speed "
+                                 "in the manifest or settings to reconstruct it; skipped", run=run.name)
+    return replace(run, slider_y=speed * (run.t - run.t[0])), Notices.one(
+        NoticeKind.ASSUMED, f"{run.name}: no slider_y column; used s_y = V_y (t - t0) with V_y = "
+        f"{1e3 * speed:.2f} mm/s", run=run.name)
 
 
 def read_experiment(manifest_path: str | Path, *, slider_speed: float | None = None,
@@ -84,7 +88,8 @@ def read_experiment(manifest_path: str | Path, *, slider_speed: float | None = N
     mpath = Path(manifest_path)
     if mpath.is_dir():
         mpath = mpath / "manifest.json"
-    man, warns = read_manifest(mpath)
+    man, man_notes = read_manifest(mpath)
+    notes = Notices.wrap(NoticeKind.INPUT, man_notes)
     speed = slider_speed or man.slider_speed
     runs: list[RunData] = []
     for i, entry in enumerate(man.runs):
@@ -92,17 +97,20 @@ def read_experiment(manifest_path: str | Path, *, slider_speed: float | None = N
         try:
             run = read_run(path, skip_bad_rows=True, info=run_info(entry, path))
         except RunFileError as err:
-            warns.append(f"run {entry.file} (manifest runs.{i}): {err}; skipped")
+            notes += Notices.one(NoticeKind.RUN_SKIPPED, f"run {entry.file} (manifest runs.{i}): {err}; skipped",
+                                 run=entry.file)
         else:
-            warns.extend(run.notes)
+            notes += Notices.wrap(NoticeKind.INPUT, run.notes, run=entry.file)
             n_bad = int(np.count_nonzero(run.bad & (run.sim_status == 0 if run.sim_status is not None
                                                     else True)))
             if run.problems:
-                warns.append(f"{entry.file}: {n_bad} row(s) with a bad cell read as NaN (excluded); "
-                             f"first: {run.problems[0].describe(entry.file)}")
-            run = with_slider(run, speed, warns)
+                notes += Notices.one(NoticeKind.SAMPLES_EXCLUDED, f"{entry.file}: {n_bad} row(s) with a bad cell "
+                                     f"read as NaN (excluded); first: {run.problems[0].describe(entry.file)}",
+                                     run=entry.file, samples=n_bad)
+            run, more = with_slider(run, speed)
+            notes += more
             if run is not None:
                 runs.append(run)
         if progress:
             progress(entry.file)
-    return Experiment(man, mpath, tuple(runs), tuple(warns))
+    return Experiment(man, mpath, tuple(runs), notes)
