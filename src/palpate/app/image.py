@@ -185,7 +185,7 @@ def _image(runs: list[EstimatedRun], man: Manifest, warns: Notices, mpath: Path,
             from ..plot import make_figures  # matplotlib: only when drawing
 
             figs, fw = make_figures(core, out / "figures", s.figure_formats, s.dpi)
-            res = replace(res, figures=figs, warnings=res.warnings + Notices.wrap(NoticeKind.FIGURE, fw))
+            res = replace(res, figures=figs, warnings=res.warnings + fw)
         except Exception as err:  # a broken figure must not lose the report
             res = replace(res, warnings=res.warnings + Notices.one(
                 NoticeKind.FIGURE, f"figures could not be drawn: {type(err).__name__}: {err}"))

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from ..io.atomic import write_atomic
+from ..notices import NoticeKind, Notices
 from .cli.argtypes import int_at_least
 from .cli.errors import UserError, print_error
 from .cli.progress import ProgressBar
@@ -232,7 +233,7 @@ def _finish(args, cfg, table, run, workers, new: int, elapsed: float, figures: b
                                                           "localisation_error_mm", "phantoms")},
     }
     figs: dict[str, str] = {}
-    warns: list[str] = []
+    warns = Notices()
     if rows and figures:
         try:
             from ..plot.study import study_figures
@@ -240,9 +241,9 @@ def _finish(args, cfg, table, run, workers, new: int, elapsed: float, figures: b
             paths, warns = study_figures(rows, summary, out / "plot", area=(cfg.area.x, cfg.area.y))
             figs = {k: str(p.relative_to(out)) for k, p in paths.items()}
         except ImportError as err:
-            warns.append(f"figures not drawn: {err}")
+            warns = Notices.one(NoticeKind.FIGURE, f"figures not drawn: {err}")
     study["figures"] = figs
-    study["warnings"] = warns
+    study["warnings"] = list(warns.texts())
     if e.null_only and rows:
         _write(out / "null-calibration.toml", null_calibration_toml(rows, names[0], args.seed, e))
         study["null_calibration"] = str(out / "null-calibration.toml")

@@ -18,6 +18,7 @@ from matplotlib.figure import Figure
 from ..imaging import ImagingCore, RunProfile
 from ..imaging.stats import mstd, nanmean
 from ..io.atomic import atomic_output
+from ..notices import NoticeKind, Notices
 from ..units import ATM
 from .bands import sigma_band, sigma_band_of_mean, sigma_band_of_rows
 from .coef_figure import fig_coef_map
@@ -559,17 +560,17 @@ def save_figure(fig: Figure, stem: Path, formats=("png",), dpi: int = 110) -> li
 
 
 def make_figures(core: ImagingCore, out_dir: Path, formats=("png",), dpi: int = 110
-                 ) -> tuple[dict[str, list[Path]], list[str]]:
-    """Draw and save every figure; a failing figure becomes a warning, not an error.
+                 ) -> tuple[dict[str, list[Path]], Notices]:
+    """Draw and save every figure; a failing figure becomes a notice, not an error.
 
     Returns
     -------
-    (figures, warnings): name -> saved paths; messages for figures that failed.
+    (figures, notices): name -> saved paths; a ``FIGURE`` notice per figure that failed.
     """
     import warnings as _w
 
     figs: dict[str, list[Path]] = {}
-    warns: list[str] = []
+    warns = Notices()
     for name, fn in FIGURES.items():
         try:
             with _w.catch_warnings():
@@ -578,5 +579,5 @@ def make_figures(core: ImagingCore, out_dir: Path, formats=("png",), dpi: int = 
                 fig = fn(core)
                 figs[name] = save_figure(fig, Path(out_dir) / name, formats, dpi)
         except Exception as err:
-            warns.append(f"figure {name} could not be drawn: {type(err).__name__}: {err}")
+            warns += Notices.one(NoticeKind.FIGURE, f"figure {name} could not be drawn: {type(err).__name__}: {err}")
     return figs, warns

@@ -16,6 +16,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
+from ..notices import NoticeKind, Notices
 from .figures import save_figure
 
 __all__ = ["fig_roc", "fig_sensitivity", "fig_localisation", "study_figures"]
@@ -140,15 +141,15 @@ def fig_localisation(rows: list[dict[str, Any]], summary: dict[str, Any],
 
 
 def study_figures(rows: list[dict[str, Any]], summary: dict[str, Any], out_dir: Path,
-                  dpi: int = 110, area=None) -> tuple[dict[str, Path], list[str]]:
-    """Draw and save the study figures as PNG; a failing figure becomes a warning.
-    ``area`` as for :func:`fig_localisation`."""
+                  dpi: int = 110, area=None) -> tuple[dict[str, Path], Notices]:
+    """Draw and save the study figures as PNG; a failing figure becomes a ``FIGURE``
+    notice. ``area`` as for :func:`fig_localisation`."""
     out: dict[str, Path] = {}
-    warns: list[str] = []
+    warns = Notices()
     for name, make in (("roc", lambda: fig_roc(summary)), ("sensitivity", lambda: fig_sensitivity(summary)),
                        ("localisation", lambda: fig_localisation(rows, summary, area))):
         try:
             out[name] = save_figure(make(), Path(out_dir) / name, ("png",), dpi)[0]
         except Exception as err:  # noqa: BLE001 - one figure must not lose the page
-            warns.append(f"figure {name} could not be drawn: {type(err).__name__}: {err}")
+            warns += Notices.one(NoticeKind.FIGURE, f"figure {name} could not be drawn: {type(err).__name__}: {err}")
     return out, warns
