@@ -10,6 +10,7 @@ at the study's default size (2 repeats, 3 passes, 12 s runs).
 from __future__ import annotations
 
 from palpate.config import load_robot
+from palpate.notices import NoticeKind, Notices
 from palpate.sim import load_phantom
 from palpate.study import study_config_from_dict
 from palpate.study.run import PhantomSpec, run_phantom
@@ -32,6 +33,8 @@ def test_drawn_nut_is_found_by_the_continuum_probe():
     assert d.nodule and not d.hump
     assert det.detected and det.found, (d, det)
     assert det.error_mm <= 3.0, (d, det)
+    # what the estimation and the imaging met comes back typed, never printed
+    assert isinstance(res.notices, Notices) and all(isinstance(n.kind, NoticeKind) for n in res.notices)
 
 
 def test_drawn_hump_alone_is_not_a_nodule():
