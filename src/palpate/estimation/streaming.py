@@ -32,19 +32,48 @@ class MappedEstimator:
     """
 
     def __init__(self, robot: RobotConfig, inner) -> None:
-        from ..calibration.setup import base_reading, pair_pressures, setup_tables
+        from ..calibration.setup import setup_tables
 
         self.robot, self.inner = robot, inner
-        base, pressure = setup_tables(robot)
-        ident = lambda _robot, x: x  # noqa: E731
-        self._base = base_reading if base else ident
-        self._pressure = pair_pressures if pressure else ident
+        self._base, self._pressure = setup_tables(robot)
+        # the tables as arrays, once: the per-sample cost is a few small products
+        # (calibration.setup.base_reading, pair_pressures: the same arithmetic)
+        m = robot.mount
+        self._bias = np.asarray(robot.bias.base, dtype=float)
+        self._RKt = (np.asarray(m.rotation, dtype=float) @ np.asarray(m.force_gain, dtype=float)).T.copy()
+        self._Rt = np.asarray(m.rotation, dtype=float).T.copy()
+        self._fs, self._ms = float(m.force_scale), float(m.moment_scale)
+        self._off = np.asarray(m.offset, dtype=float)
+        self._p_off = np.asarray(robot.pressure.offsets, dtype=float)
+        self._order = np.argsort(np.asarray(robot.pressure.pairs) - 1)  # pair j <- channel order[j]
+        self._bias_l = self._bias.tolist()
+        self._RK_l = self._RKt.T.tolist()
+        self._R_l = self._Rt.T.tolist()
+        self._off_l = self._off.tolist()
+        self._w = np.empty(6)
 
     def _map(self, pressures, base_wrench):
-        # (1, k) rows: the same arithmetic as a batch's rows (raw_to_model)
-        p = self._pressure(self.robot, np.asarray(pressures, dtype=float).reshape(1, 3))[0]
-        w = self._base(self.robot, np.asarray(base_wrench, dtype=float).reshape(1, 6))[0]
-        return p, w
+        p = np.asarray(pressures, dtype=float)
+        if self._pressure:
+            p = (p - self._p_off)[self._order]
+        if not self._base:
+            return p, base_wrench
+        # six floats: plain arithmetic beats numpy's per-call overhead at this size
+        b = self._bias_l
+        w0, w1, w2, w3, w4, w5 = (x + y for x, y in zip(np.asarray(base_wrench, dtype=float).tolist(), b))
+        (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = self._RK_l
+        fs, ms = self._fs, self._ms
+        F0 = fs * (w0 * a00 + w1 * a01 + w2 * a02)
+        F1 = fs * (w0 * a10 + w1 * a11 + w2 * a12)
+        F2 = fs * (w0 * a20 + w1 * a21 + w2 * a22)
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = self._R_l
+        o0, o1, o2 = self._off_l
+        out = self._w
+        out[0], out[1], out[2] = F0, F1, F2
+        out[3] = ms * (w3 * r00 + w4 * r01 + w5 * r02) + (o1 * F2 - o2 * F1)
+        out[4] = ms * (w3 * r10 + w4 * r11 + w5 * r12) + (o2 * F0 - o0 * F2)
+        out[5] = ms * (w3 * r20 + w4 * r21 + w5 * r22) + (o0 * F1 - o1 * F0)
+        return p, out
 
     def update(self, t: float, pressures, base_wrench):
         """:meth:`palpate.rod.Estimator.update` on the raw channels (pressures (3,) [Pa],
