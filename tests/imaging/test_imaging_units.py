@@ -7,6 +7,7 @@ import numpy as np
 
 from palpate.estimation import estimate_manifest
 from palpate.io import write_run
+from palpate.notices import NoticeKind
 
 
 def _estimator(status):
@@ -32,6 +33,8 @@ def test_atm_values_in_a_pa_file_are_flagged(tmp_path):
     man = _experiment(tmp_path, np.tile([0.25, 0.42, 0.5], (40, 1)))
     _, _, warns = estimate_manifest(man, estimator=_estimator(0))
     assert any("r.csv" in w and "every pressure is below 3.15e+03 Pa" in w for w in warns.texts()), warns
+    unit = warns.of(NoticeKind.PLAUSIBILITY)  # typed: the kind and the run, not only words
+    assert unit and all(n.run == "r.csv" for n in unit)
 
 
 def test_ballooning_runs_are_flagged(tmp_path):

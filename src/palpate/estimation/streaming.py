@@ -37,7 +37,7 @@ class MappedEstimator:
         self.robot, self.inner = robot, inner
         self._base, self._pressure = setup_tables(robot)
         # the tables as arrays, once: the per-sample cost is a few small products
-        # (calibration.setup.base_reading, pair_pressures: the same arithmetic)
+        # (the formulas of calibration.setup.base_reading and pair_pressures)
         m = robot.mount
         self._bias = np.asarray(robot.bias.base, dtype=float)
         self._RKt = (np.asarray(m.rotation, dtype=float) @ np.asarray(m.force_gain, dtype=float)).T.copy()
