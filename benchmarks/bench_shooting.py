@@ -139,10 +139,10 @@ def main(argv=None):
         t0 = time.perf_counter()
         r = solve(rob, Pw[i], Tw[i], x0=prev)
         secs.append(time.perf_counter() - t0)
-        its.append(int(r.iterations[0]))
-        conv.append(bool(r.converged[0]))
-        X[i] = r.base_wrench[0]
-        prev = r.base_wrench[0] if r.converged[0] else None
+        its.append(r.iterations)
+        conv.append(r.converged)
+        X[i] = r.base_wrench
+        prev = r.base_wrench if r.converged else None
     s_warm = ms_stats(secs)
     conv = np.array(conv)
     print(f"ours warm (x0 = previous solution): {fmt(s_warm)}; {conv.sum()}/{n_warm} converged; "
@@ -162,10 +162,10 @@ def main(argv=None):
         t0 = time.perf_counter()
         r = solve(rob, Pc[i], Tc[i], warm_start=False)
         secs_c.append(time.perf_counter() - t0)
-        conv_c.append(bool(r.converged[0]))
-        hom_c.append(bool(r.homotopy[0]))
-        its_c.append(int(r.iterations[0]))
-        Xc[i] = r.base_wrench[0]
+        conv_c.append(r.converged)
+        hom_c.append(r.homotopy)
+        its_c.append(r.iterations)
+        Xc[i] = r.base_wrench
     conv_c = np.array(conv_c)
     hom_c = np.array(hom_c)
     secs_c = np.array(secs_c)

@@ -156,13 +156,13 @@ def _baseline(robot, ph, n):
     law = ContactLaw.from_phantom(ph, robot.tip.sphere_radius)
     # over the nut (y_t = c_y + s_y near its centre), where every sample changes the solution
     laws = [law.at(slider_y=0.092 + su.slider_speed * k / su.sample_rate) for k in range(n)]
-    x = solve(robot, p, contact_law=laws[0]).base_wrench[0]
+    x = solve(robot, p, contact_law=laws[0]).base_wrench
     ours, X = [], []
     for b in laws:
         t0 = time.perf_counter()
         r = solve(robot, p, contact_law=b, x0=x)
         ours.append(time.perf_counter() - t0)
-        x = r.base_wrench[0]
+        x = r.base_wrench
         X.append(x)
     mdl = ReferenceModel(robot)
     base, n_ok = [], 0

@@ -59,11 +59,11 @@ def fake_rod(monkeypatch):
     def solve(robot, pressures, tip_wrench=None, contact_law=None, x0=None):
         calls.append(dict(pressures=np.array(pressures), tip_wrench=np.array(tip_wrench)))
         ok = tip_wrench[2] < 10  # "fails" for a huge push
+        # one case: scalars, no sample axis (as rod.solve)
         return types.SimpleNamespace(
-            base_wrench=(np.asarray(tip_wrench) + 1.0)[None], contact=np.array([[0, 0, 0.091]]),
-            tip_frame=np.eye(3)[None], tip_wrench=np.asarray(tip_wrench)[None],
-            converged=np.array([ok]), residual=np.array([1e-12 if ok else 1.0]),
-            iterations=np.array([4]), status=np.array([0 if ok else 6]))
+            base_wrench=np.asarray(tip_wrench) + 1.0, contact=np.array([0, 0, 0.091]),
+            tip_frame=np.eye(3), tip_wrench=np.asarray(tip_wrench),
+            converged=bool(ok), residual=1e-12 if ok else 1.0, iterations=4, status=0 if ok else 6)
 
     def tip_sensor_reading(robot, contact, tip_frame, tip_wrench):
         return np.asarray(tip_wrench) * 0.5

@@ -41,11 +41,11 @@ def test_round_trip_solve_then_estimate(stiff_flop, case, tol):
     kw = {} if tol == "default" else TIGHT
     p, tip = CASES[case]
     s = solve(stiff_flop, np.array(p) * ATM, tip, **kw)
-    assert s.converged[0] and s.status[0] == Status.OK
+    assert s.converged and s.status == Status.OK
     e = estimate(stiff_flop, s.base_wrench, np.array(p) * ATM, **kw)
     assert e.status[0] == Status.OK
     assert np.abs(e.tip_wrench[0] - tip).max() <= 1e-9
-    np.testing.assert_array_equal(e.contact[0], s.contact[0])
+    np.testing.assert_array_equal(e.contact[0], s.contact)
 
 
 def test_round_trip_with_contact_law(stiff_flop):
@@ -99,13 +99,13 @@ def test_global_equilibrium(stiff_flop_dict, stiff_flop_variant, section, gravit
     p, tip = CASES[case]
     p = np.array(p) * ATM
     s = solve(robot, p, tip, **TIGHT)
-    assert s.converged[0]
-    Fb, Mb = s.base_wrench[0, :3], s.base_wrench[0, 3:]
+    assert s.converged
+    Fb, Mb = s.base_wrench[:3], s.base_wrench[3:]
     # force balance: n' = -f_sigma is piecewise constant, so this is exact to rounding
     np.testing.assert_allclose(Fb, np.array(tip[:3]) + sec.total_mass() * g, rtol=0, atol=1e-12)
     # the same also with the default tolerances (the force balance does not depend on them)
     sd = solve(robot, p, tip)
-    np.testing.assert_allclose(sd.base_wrench[0, :3], np.array(tip[:3]) + sec.total_mass() * g,
+    np.testing.assert_allclose(sd.base_wrench[:3], np.array(tip[:3]) + sec.total_mass() * g,
                                rtol=0, atol=1e-12)
 
     pieces = [(0.0, sec.l_c, sec.w_cap()), (sec.l_c, sec.l_m - sec.l_c, sec.w_chambered()),

@@ -59,8 +59,8 @@ def test_small_deflection_cantilever(plain_rod, hyperelastic, direction_deg, she
     b = math.radians(direction_deg)
     e = np.array([math.cos(b), math.sin(b), 0.0])
     res = solve(rod, np.zeros(3), np.concatenate([F_A * e, np.zeros(3)]), **TIGHT)
-    assert res.converged[0] and res.status[0] == Status.OK
-    c = res.contact[0]
+    assert res.converged and res.status == Status.OK
+    c = res.contact
     delta_eb = F_A * L_A**3 / (3 * E_A * I_A)
     nonlinear = elastica_tip(ALPHA_A)[0] / (ALPHA_A / 3)
     delta = (delta_eb + F_A * L_A / (G * A_A)) * nonlinear
@@ -70,7 +70,7 @@ def test_small_deflection_cantilever(plain_rod, hyperelastic, direction_deg, she
     assert abs(c @ np.array([-e[1], e[0], 0.0])) <= 1e-12 * L_A
     # tip slope: sin(theta) = d3 . e, theta = F L^2 / (2 E I) (no shear term for an end load)
     theta = F_A * L_A**2 / (2 * E_A * I_A)
-    d3 = res.tip_frame[0][:, 2]
+    d3 = res.tip_frame[:, 2]
     assert abs(math.asin(d3 @ e) - theta) <= 1e-6 * theta
     if shear == "G=E/3":
         # the shear term is really there: Euler-Bernoulli alone is off by 9/4 (r/L)^2
@@ -171,8 +171,8 @@ def model_tip(plain_rod, alpha, eps, hyperelastic=True):
     E = 1.0 / (math.pi * r**4 / 4)
     rod = plain_rod(L, r, E, hyperelastic=hyperelastic)
     res = solve(rod, np.zeros(3), [alpha, 0, 0, 0, 0, 0], **TIGHT)
-    assert res.converged[0], Status.describe(res.status[0])
-    c = res.contact[0]
+    assert res.converged, Status.describe(res.status)
+    c = res.contact
     assert abs(c[1]) <= 1e-12
     return c[0] / L, 1.0 - c[2] / L
 

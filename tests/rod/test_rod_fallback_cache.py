@@ -41,7 +41,7 @@ def test_cached_fallback_is_the_uncached_result(stiff_flop, monkeypatch, name):
     p_atm, tip, used_homotopy, status = CASES[name]
     p3 = np.array(p_atm) * ATM
     plain = solve(stiff_flop, p3, tip, x0=BAD_START)
-    assert plain.homotopy[0] == used_homotopy and plain.status[0] == status
+    assert plain.homotopy == used_homotopy and plain.status == status
 
     calls = []
     newton = shooting._newton
@@ -83,4 +83,4 @@ def test_a_contact_law_without_a_key_is_not_cached(stiff_flop):
     tip = np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0])
     r = solve(stiff_flop, np.zeros(3), contact_law=lambda c, R: tip, x0=BAD_START,
               fallback_cache=cache)
-    assert r.converged[0] and not cache
+    assert r.converged and not cache

@@ -27,10 +27,10 @@ def _pieces(robot, p_atm, tip):
     bp, ch, oi = breakpoints(P)
     p3 = np.array(p_atm) * ATM
     s = solve(robot, p3, tip, rtol=1e-12, atol=1e-15)
-    assert s.converged[0]
+    assert s.converged
     pk = np.empty(3)
     pressure_terms(P, p3, pk)
-    return P, bp, ch, oi, pk, s.base_wrench[0]
+    return P, bp, ch, oi, pk, s.base_wrench
 
 
 def _fixed(P, bp, ch, pk, wb, n):
@@ -150,4 +150,4 @@ def test_solve_batch_equals_single_without_warm_start(stiff_flop):
     assert np.all(batch.converged)
     for i in range(6):
         one = solve(stiff_flop, P[i], T[i])
-        assert np.array_equal(one.base_wrench[0], batch.base_wrench[i])
+        assert np.array_equal(one.base_wrench, batch.base_wrench[i])

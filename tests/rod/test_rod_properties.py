@@ -50,14 +50,14 @@ def _orthonormality(R):
 @given(p=pressures, tip=tip_loads())
 def test_round_trip_and_equilibrium_random(stiff_flop, p, tip):
     s = solve(stiff_flop, p, tip)
-    assert s.converged[0] and s.status[0] == Status.OK
+    assert s.converged and s.status == Status.OK
     e = estimate(stiff_flop, s.base_wrench, p)
     assert e.status[0] == Status.OK
     assert np.abs(e.tip_wrench[0] - tip).max() <= 1e-9
     # force balance (docs/model.md §6–§7): F_b = F_t + m_total g
     g = np.array(stiff_flop.environment.gravity)
     mass = Section(stiff_flop.model_dump()).total_mass()
-    assert np.abs(s.base_wrench[0, :3] - tip[:3] - mass * g).max() <= 1e-9
+    assert np.abs(s.base_wrench[:3] - tip[:3] - mass * g).max() <= 1e-9
     # the tip frame stays a rotation (to the default integration tolerance)
     assert _orthonormality(e.tip_frame) <= 1e-5
     assert abs(np.linalg.det(e.tip_frame[0]) - 1.0) <= 1e-5

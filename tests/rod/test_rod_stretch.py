@@ -151,5 +151,5 @@ def test_solve_reports_ballooning_as_no_stretch_root(stiff_flop_dict, stiff_flop
     p = 1.05 * critical_equal_pressure(sec)
     assert sec.stretch(0.0, 6 * p) is None
     res = solve(stiff_flop_variant(ZERO_G), [p, p, p], np.zeros(6))
-    assert not res.converged[0]
-    assert res.status[0] == Status.NO_STRETCH_ROOT, Status.describe(res.status[0])
+    assert not res.converged
+    assert res.status == Status.NO_STRETCH_ROOT, Status.describe(res.status)

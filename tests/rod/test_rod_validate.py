@@ -85,9 +85,9 @@ def test_solve_with_an_absurd_tip_force_fails_with_a_status_and_no_numpy_warning
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # a leaked RuntimeWarning (overflow) fails the test
         res = solve(stiff_flop, [0.0, 0.0, 0.0], [0.0, 0.0, 1e300, 0.0, 0.0, 0.0])
-    assert not res.converged[0]
-    assert res.status[0] in (Status.NO_STRETCH_ROOT, Status.NOT_CONVERGED)
-    assert np.all(np.isnan(res.base_wrench[0]))
+    assert not res.converged
+    assert res.status in (Status.NO_STRETCH_ROOT, Status.NOT_CONVERGED)
+    assert np.all(np.isnan(res.base_wrench))
 
 
 # ---------------------------------------------------------------- one source of truth

@@ -134,8 +134,8 @@ def test_tip_mass_adds_its_weight_along_gravity(robot):
     tr = true_robot(robot, d)
     assert tr.tip.mass == pytest.approx(robot.tip.mass + m)
     p = np.array([30e3, 0.0, 0.0])  # bent
-    w0 = solve(robot, p, tip_wrench=np.zeros(6)).base_wrench[0]
-    w1 = solve(tr, p, tip_wrench=np.zeros(6)).base_wrench[0]
+    w0 = solve(robot, p, tip_wrench=np.zeros(6)).base_wrench
+    w1 = solve(tr, p, tip_wrench=np.zeros(6)).base_wrench
     np.testing.assert_allclose(w1[:3] - w0[:3], [0.0, 0.0, m * G], atol=1e-9)
 
 
@@ -156,10 +156,10 @@ def test_softer_module_bends_more(robot):
     """E x 0.9: the pressure's bending moment over a 10 % smaller E I: the free tip
     deflects about 1/0.9 as far (gravity and the tip body change it a little)."""
     p = np.array([20e3, 0.0, 0.0])
-    x0 = solve(robot, np.zeros(3), tip_wrench=np.zeros(6)).contact[0]
-    a = solve(robot, p, tip_wrench=np.zeros(6)).contact[0] - x0
+    x0 = solve(robot, np.zeros(3), tip_wrench=np.zeros(6)).contact
+    a = solve(robot, p, tip_wrench=np.zeros(6)).contact - x0
     d = draw_reality(RealityConfig(youngs_modulus_scale=0.9), 0)
-    b = solve(true_robot(robot, d), p, tip_wrench=np.zeros(6)).contact[0] - x0
+    b = solve(true_robot(robot, d), p, tip_wrench=np.zeros(6)).contact - x0
     ratio = np.linalg.norm(b[:2]) / np.linalg.norm(a[:2])
     assert 1.05 < ratio < 1.2
     assert true_robot(robot, d).module.youngs_modulus == pytest.approx(0.9 * robot.module.youngs_modulus)
@@ -169,10 +169,10 @@ def test_stiffening_stretches_less(robot):
     """beta > 0 stiffens the stretched module: all pairs pressurised, the tip (hanging
     along +z) goes down less."""
     p = np.full(3, 30e3)  # the §4 law of the nominal config balloons higher up
-    z0 = solve(robot, np.zeros(3), tip_wrench=np.zeros(6)).contact[0, 2]
-    za = solve(robot, p, tip_wrench=np.zeros(6)).contact[0, 2] - z0
+    z0 = solve(robot, np.zeros(3), tip_wrench=np.zeros(6)).contact[2]
+    za = solve(robot, p, tip_wrench=np.zeros(6)).contact[2] - z0
     tr = true_robot(robot, draw_reality(RealityConfig(stiffening=2.4), 0))
-    zb = solve(tr, p, tip_wrench=np.zeros(6)).contact[0, 2] - z0
+    zb = solve(tr, p, tip_wrench=np.zeros(6)).contact[2] - z0
     assert za > 0 and 0 < zb < za
 
 
@@ -252,7 +252,7 @@ def test_pressure_offset_moves_the_estimate_as_a_pressure_change(robot):
     d, r = _run(RealityConfig(), pressure_offset=np.array([3e3, 0.0, 0.0]))
     pr = pressure_reality(p[None], np.zeros(1), d, r, None)
     e0, e1 = estimate(robot, w, p[None]), estimate(robot, w, pr)
-    c2 = solve(robot, p + [3e3, 0, 0], tip_wrench=np.zeros(6)).contact[0]
+    c2 = solve(robot, p + [3e3, 0, 0], tip_wrench=np.zeros(6)).contact
     c0 = e0.contact[0]
     move = e1.contact[0] - c0
     assert np.dot(move, c2 - c0) > 0  # same direction as the true pressure change

@@ -60,14 +60,9 @@ def run(args: argparse.Namespace) -> int:
 
     from .. import rod
 
-    res = rod.solve(robot, pressures, tip_wrench=tip)
-    base = np.asarray(res.base_wrench, dtype=float).reshape(-1, 6)[0]
-    contact = np.asarray(res.contact, dtype=float).reshape(-1, 3)[0]
-    frame = np.asarray(res.tip_frame, dtype=float).reshape(-1, 3, 3)[0]
-    converged = bool(np.asarray(res.converged).reshape(-1)[0])
-    residual = float(np.asarray(res.residual).reshape(-1)[0])
-    iterations = int(np.asarray(res.iterations).reshape(-1)[0])
-    status = int(np.asarray(res.status).reshape(-1)[0])
+    res = rod.solve(robot, pressures, tip_wrench=tip)  # one case: scalars, no sample axis
+    base, contact, frame = res.base_wrench, res.contact, res.tip_frame
+    converged, residual, iterations, status = res.converged, res.residual, res.iterations, int(res.status)
     status_name = rod.Status.describe(status)
     sensor = np.asarray(rod.tip_sensor_reading(
         robot, contact[None], frame[None], tip[None]), dtype=float).reshape(-1, 6)[0]

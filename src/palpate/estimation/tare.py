@@ -79,8 +79,8 @@ def free_reading(robot, mode: str, warns: list[str], name: str, solve=None):
     def full(p):
         try:
             res = solve(robot, p, tip_wrench=np.zeros(6))
-            if bool(np.asarray(res.converged).ravel()[0]):
-                return np.asarray(res.base_wrench)[0]
+            if res.converged:  # one case: scalars (rod.solve)
+                return np.asarray(res.base_wrench, dtype=float)
         except Exception as err:  # noqa: BLE001 - fall back, and say so
             warns.append(f"{name}: free-hanging solve failed ({err}); tared forces only")
             return force_only(p)

@@ -128,7 +128,13 @@ def _frozen_outputs(P, chambered, p3, x, deltas, mesh_h, mesh_seg, nsteps, wrenc
 
 @dataclass(frozen=True)
 class ShootResult:
-    """Result of :func:`solve` for N cases. Base frame, SI units, sample axis first.
+    """Result of :func:`solve`. Base frame, SI units, sample axis first.
+
+    For N cases every attribute has the sample axis first, as listed. For a single
+    case (``pressures`` of shape (3,), ``tip_wrench`` (6,) or a contact law, ``x0``
+    (6,) or None) the sample axis is dropped: ``base_wrench`` is (6,), ``tip_frame``
+    (3, 3), ``converged`` a ``bool``, ``residual`` a ``float``, ``iterations`` an
+    ``int`` and ``status`` a :class:`Status`.
 
     Attributes
     ----------
@@ -148,12 +154,23 @@ class ShootResult:
     contact: np.ndarray
     tip_frame: np.ndarray
     tip_wrench: np.ndarray
-    converged: np.ndarray
-    residual: np.ndarray
+    converged: np.ndarray | bool
+    residual: np.ndarray | float
     residual_wrench: np.ndarray
-    iterations: np.ndarray
-    homotopy: np.ndarray
-    status: np.ndarray
+    iterations: np.ndarray | int
+    homotopy: np.ndarray | bool
+    status: np.ndarray | Status
+
+    def case(self, i: int) -> ShootResult:
+        """Case ``i`` of an N-case result, as a single-case result (scalars, no sample axis)."""
+        if np.ndim(self.converged) == 0:
+            raise ValueError("case(): this is already a single-case result")
+        return ShootResult(
+            base_wrench=self.base_wrench[i], contact=self.contact[i], tip_frame=self.tip_frame[i],
+            tip_wrench=self.tip_wrench[i], converged=bool(self.converged[i]),
+            residual=float(self.residual[i]), residual_wrench=self.residual_wrench[i],
+            iterations=int(self.iterations[i]), homotopy=bool(self.homotopy[i]),
+            status=Status(int(self.status[i])))
 
 
 class _Problem:
@@ -428,9 +445,22 @@ def solve(robot: RobotConfig, pressures: ArrayLike, tip_wrench: ArrayLike | None
     Returns
     -------
     ShootResult
+        Arrays with the sample axis first for N cases; for a single case (``pressures``
+        (3,), ``tip_wrench`` (6,) or ``contact_law``, ``x0`` (6,) or None) the sample
+        axis is dropped: ``converged`` is a ``bool``, ``residual`` a ``float``,
+        ``status`` a :class:`Status`, ``base_wrench`` (6,), ``tip_frame`` (3, 3).
+
+    Examples
+    --------
+    >>> from palpate import load_robot, solve
+    >>> res = solve(load_robot("stiff-flop"), [0.0, 0.0, 0.0], [0, 0, -0.1, 0, 0, 0])
+    >>> res.converged, res.base_wrench.shape
+    (True, (6,))
     """
     check_tolerances(rtol, atol)
     check_solver_settings(tol_force, tol_moment, max_iter)
+    single = (np.ndim(pressures) == 1 and (tip_wrench is None or np.ndim(tip_wrench) == 1)
+              and (x0 is None or np.ndim(x0) == 1))
     if (tip_wrench is None) == (contact_law is None):
         raise ValueError("give exactly one of tip_wrench and contact_law")
     Pr = as_samples("pressures", pressures, 3)
@@ -498,4 +528,4 @@ def solve(robot: RobotConfig, pressures: ArrayLike, tip_wrench: ArrayLike | None
         raise ShootingError(
             f"{len(bad)} of {n} cases did not converge (first: case {bad[0]}, "
             f"{Status.describe(res.status[bad[0]])}, residual {res.residual[bad[0]]:.3g})")
-    return res
+    return res.case(0) if single else res

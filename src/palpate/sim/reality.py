@@ -217,7 +217,7 @@ def draw_reality(cfg: RealityConfig, seed: int, robot: RobotConfig | None = None
     from ..rod import solve
 
     r = solve(true_robot(robot, d), np.zeros(3), tip_wrench=np.zeros(6))
-    return replace(d, rest=np.asarray(r.base_wrench[0], dtype=float))
+    return replace(d, rest=np.asarray(r.base_wrench, dtype=float))
 
 
 def draw_run_reality(cfg: RealityConfig, draw: RealityDraw, seed: int,

@@ -202,9 +202,9 @@ def _settled_contact(robot: RobotConfig, phantom: PhantomConfig, p_star: np.ndar
     })
     law = ContactLaw.from_phantom(flat, robot.tip.sphere_radius).at(surface_offset=surface_offset)
     r = solve(robot, p_star, contact_law=law, x0=x0)
-    if not r.converged[0]:
-        return solve(robot, p_star, tip_wrench=np.zeros(6)).contact[0]
-    return r.contact[0]
+    if not r.converged:
+        return solve(robot, p_star, tip_wrench=np.zeros(6)).contact
+    return r.contact
 
 
 def simulate_continuum_run(robot: RobotConfig, phantom: PhantomConfig, spec: RunSpec, *,
@@ -253,12 +253,12 @@ def simulate_continuum_run(robot: RobotConfig, phantom: PhantomConfig, spec: Run
     # the free appendage (no contact) and the settled appendage sliding on flat tissue
     # fix where the run lies on the phantom
     free = solve(robot, p0, tip_wrench=np.zeros(6))
-    if not free.converged[0]:
+    if not free.converged:
         raise RuntimeError(
             f"{spec.file}: the free appendage at the scenario {spec.scenario} pressures has "
-            f"no equilibrium ({Status.describe(free.status[0])})")
-    c_free = free.contact[0]
-    c_set = _settled_contact(robot, phantom, ps, var["surface_offset"], free.base_wrench[0])
+            f"no equilibrium ({Status.describe(free.status)})")
+    c_free = free.contact
+    c_set = _settled_contact(robot, phantom, ps, var["surface_offset"], free.base_wrench)
     y_lo = min(c_free[1], c_set[1])
     y_hi = max(c_free[1], c_set[1]) + su.slider_speed * t[-1]
     s0, msg = _slider_start(phantom, spec, y_lo, y_hi, var["slider_start"])
@@ -280,7 +280,7 @@ def simulate_continuum_run(robot: RobotConfig, phantom: PhantomConfig, spec: Run
     delta = np.full(n, np.nan)
     pres = np.empty((n, 3))
     status = np.zeros(n, dtype=np.int64)
-    x_prev = free.base_wrench[0]
+    x_prev = free.base_wrench
     c_prev, t_prev = c_free, 0.0
     t_c = None
     substepped = 0
@@ -300,25 +300,25 @@ def simulate_continuum_run(robot: RobotConfig, phantom: PhantomConfig, spec: Run
 
     for k in range(n):
         p, bound, r = solve_at(t[k], x_prev, c_prev, t_prev)
-        if not r.converged[0] and k > 0:
+        if not r.converged and k > 0:
             # quasi-static time continuation: march to t_k in 2, 4, ... 16 sub-steps
             for m in (2, 4, 8, 16):
                 xs, cs, ts = x_prev, c_prev, t_prev
                 for j in range(1, m + 1):
                     tj = t[k] if j == m else t_prev + (t[k] - t_prev) * j / m
                     p, bound, r = solve_at(tj, xs, cs, ts)
-                    if not r.converged[0]:
+                    if not r.converged:
                         break
-                    xs, cs, ts = r.base_wrench[0], r.contact[0], tj
-                if r.converged[0]:
+                    xs, cs, ts = r.base_wrench, r.contact, tj
+                if r.converged:
                     substepped += 1
                     break
         pres[k] = p
-        if r.converged[0]:
-            base[k] = r.base_wrench[0]
-            contact[k] = r.contact[0]
-            frame[k] = r.tip_frame[0]
-            tipw[k] = r.tip_wrench[0]
+        if r.converged:
+            base[k] = r.base_wrench
+            contact[k] = r.contact
+            frame[k] = r.tip_frame
+            tipw[k] = r.tip_wrench
             ev = bound.evaluate(contact[k], frame[k])
             fnorm[k] = ev.normal_force
             delta[k] = max(ev.indentation, 0.0)
@@ -326,7 +326,7 @@ def simulate_continuum_run(robot: RobotConfig, phantom: PhantomConfig, spec: Run
             if t_c is None and ev.normal_force > 0.0:
                 t_c = t[k]
         else:
-            status[k] = int(r.status[0]) or int(Status.NOT_CONVERGED)
+            status[k] = int(r.status) or int(Status.NOT_CONVERGED)
         if on_sample is not None:
             on_sample(k + 1)
 
