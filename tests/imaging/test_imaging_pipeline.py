@@ -333,14 +333,45 @@ def test_answer_leads_with_the_continuum_probe_and_the_runs_table_shows_the_lane
 def test_fig9_draws_one_ribbon_per_lane_with_a_legend(imaged):
     """Issue 16 item 7: Fig. 9's continuum surfaces were blank over the nodule (tip-following
     bins there hold fewer than map_min_runs runs), its red dot had no legend."""
-    from palpate.plot.figures import _lane_maps, fig_surface_3d
+    from palpate.plot.surface3d import fig_surface_3d, lane_maps
 
     res, _, _ = imaged
     core = res.core
-    lane = _lane_maps(core)
+    lane = lane_maps(core)
     assert lane.values["kz_B"].shape[0] == len(core.passes)
     assert np.isfinite(lane.values["kz_B"]).sum() >= np.isfinite(core.maps.values["kz_B"]).sum()
     fig = fig_surface_3d(core)
     texts = [t.get_text() for leg in fig.legends for t in leg.get_texts()]
     assert any(t.startswith("true nodule centre") for t in texts), texts
     assert all(ax.get_xlabel() == "x_t [mm]" for ax in fig.axes if hasattr(ax, "get_zlabel"))
+
+
+def test_fig9_draws_no_surface_where_a_cell_has_no_value():
+    """Issue 16: a cell without k* or e is a grey floor under the gap, never a coloured quad;
+    the quads join neighbouring cells that both have a value."""
+    from palpate.plot.surface3d import _floor_polys, _lane_polys, _runs_of
+
+    y = np.arange(10.0)
+    z = np.array([0.0, 0.1, np.nan, np.nan, 0.3, np.nan, 0.5, 0.6, 0.7, np.nan])
+    has = np.isfinite(z)
+    assert [(sl.start, sl.stop) for sl in _runs_of(has)] == [(0, 2), (4, 5), (6, 9)]
+    polys, cells = _lane_polys(0.0, 1.0, y, z, has, 1.0)
+    assert cells == [0, 4, 6, 7]  # 0-1, the lone cell 4 as a tile, 6-7, 7-8
+    assert all(np.isfinite(q).all() for q in polys)
+    used_y = {float(v) for q in polys for v in q[:, 1]}
+    assert not used_y & {2.0, 3.0, 5.0, 9.0}  # no quad reaches a cell without a value
+    floors = _floor_polys(0.0, 1.0, y, ~has, -1.0, 1.0)
+    spans = sorted((q[:, 1].min(), q[:, 1].max()) for q in floors)
+    assert spans == [(1.5, 3.5), (4.5, 5.5), (8.5, 9.5)]
+    assert all((q[:, 2] == -1.0).all() for q in floors)
+
+
+def test_tips_apart_marks_where_no_two_scenarios_touch_the_same_point():
+    """The pair stage's own mask (imaging.pairs.far_from_median): with the tips 4 mm apart no
+    two of three runs lie within pair_max_dx / 2 of their median; 0.2 mm apart they do."""
+    from palpate.imaging.pairs import far_from_median
+
+    X = np.array([[0.0, 0.0], [0.0002, 0.004], [-0.0002, -0.004]])
+    close = (~far_from_median(X, 1.5e-3)).sum(0)
+    assert close.tolist() == [3, 1]
+    assert not far_from_median(X, None).any()

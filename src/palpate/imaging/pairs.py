@@ -15,7 +15,18 @@ from .settings import ImagingSettings
 from .stats import nanmean
 from .types import ALL_SCENARIOS, PairProfile, RunProfile, Source
 
-__all__ = ["fit_runs", "pair_profiles"]
+__all__ = ["fit_runs", "pair_profiles", "far_from_median"]
+
+
+def far_from_median(X: np.ndarray, max_dx: float | None) -> np.ndarray:
+    """Runs not compared at a point: ``X`` (K, G) the runs' estimated x_t [m]; True where a
+    run lies more than ``max_dx``/2 from the runs' median x_t there, or x_t is NaN
+    (``max_dx`` None: only the NaN)."""
+    if max_dx is None:
+        return np.zeros(X.shape, bool)
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return ~(np.abs(X - np.nanmedian(X, 0)) <= 0.5 * max_dx)
 
 
 def _match_repeats(a: list[RunProfile], b: list[RunProfile]):
@@ -45,9 +56,7 @@ def fit_runs(group: list[RunProfile], s: ImagingSettings,
     if all("x" in g.channels for g in group):
         X = np.stack([g.channels["x"] for g in group])
         if s.pair_max_dx is not None:
-            with np.errstate(invalid="ignore"), warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)
-                far = ~(np.abs(X - np.nanmedian(X, 0)) <= 0.5 * s.pair_max_dx)
+            far = far_from_median(X, s.pair_max_dx)
         out["x"] = nanmean(np.where(far, np.nan, X), 0)
 
     def stack(name: str) -> np.ndarray:

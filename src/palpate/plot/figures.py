@@ -22,6 +22,7 @@ from ..units import ATM
 from .bands import sigma_band, sigma_band_of_mean, sigma_band_of_rows
 from .coef_figure import fig_coef_map
 from .grid import cell_edges
+from .surface3d import fig_surface_3d
 
 __all__ = ["fig_raw_run", "fig_tip_force", "fig_stiffness", "fig_error_analysis",
            "fig_surface_3d", "fig_maps", "save_figure", "make_figures", "FIGURES"]
@@ -300,133 +301,6 @@ def fig_error_analysis(core: ImagingCore) -> Figure:
         a.set_xlabel("y_t [mm]")
     fig.suptitle(f"Error analysis, pass x = {1e3 * core.maps.x[pi]:.1f} mm"
                  if len(core.maps.x) else "Error analysis", fontsize=10)
-    return fig
-
-
-# ---------------------------------------------------------------------------- Fig. 9
-
-
-def _lane_maps(core: ImagingCore):
-    """The maps with one row per pass lane (not binned by the tip's own x_t): over the
-    nodule the continuum tip slides sideways, so a tip-following bin there holds fewer than
-    ``map_min_runs`` runs and is blank; along its lane every run has a value."""
-    from ..imaging.maps import build_maps
-
-    if not core.settings.map_follow_tip or not len(core.passes):
-        return core.maps
-    keys = {f"{q}_{src}" for q in ("e", "ky_star", "kz_star", "ky", "kz", "d") for src in ("B", "T", "R")}
-    return build_maps(core.runs, core.pairs, core.passes, core.grid,
-                      core.settings.model_copy(update={"map_follow_tip": False}), only=keys)
-
-
-def _surface_sets(core: ImagingCore, maps=None):
-    v = (maps or core.maps).values
-    sets = []
-    for src, lab in (("B", "continuum, base sensor (B)"), ("T", "continuum, tip sensor (T)"),
-                     ("R", "rigid probe (R)")):
-        e = v.get(f"e_{src}")
-        ky, kz = v.get(f"ky_star_{src}"), v.get(f"kz_star_{src}")
-        star = True
-        if e is None or not np.isfinite(e).any():
-            if src == "R":
-                continue
-            d = v.get("d_B")
-            ky, kz = v.get(f"ky_{src}"), v.get(f"kz_{src}")
-            star = False
-            if d is None or kz is None:
-                continue
-            e = d  # no pairs: show the probe's indentation, flat-surface k
-        if kz is None or not np.isfinite(kz).any():
-            continue
-        sets.append((lab, e, ky, kz, star))
-    return sets
-
-
-def fig_surface_3d(core: ImagingCore) -> Figure:
-    """Fig. 9: the surface (height above the plane = −e) coloured by k_y and k_z, one ribbon
-    per pass lane (:func:`_lane_maps`); the true nodule centre as a red dot (legend)."""
-    maps = _lane_maps(core)
-    sets = _surface_sets(core, maps)
-    fig = _new(4.2 * max(1, len(sets)), 7.3)
-    if not sets:
-        fig.text(0.5, 0.5, "no surface/stiffness maps to show", ha="center")
-        return fig
-    from matplotlib import colormaps
-    from matplotlib.cm import ScalarMappable
-    from matplotlib.colors import Normalize
-
-    x, y = maps.x, maps.y
-    if len(x) == 1:  # one pass: draw a 2 mm wide ribbon
-        xs = np.array([x[0] - 1e-3, x[0] + 1e-3])
-        rep = lambda a: np.repeat(a, 2, axis=0)  # noqa: E731
-    else:
-        xs = x
-        rep = lambda a: a  # noqa: E731
-    X, Y = np.meshgrid(_mm(xs), _mm(y), indexing="ij")
-    cmap = colormaps["viridis"]
-    no_value = False
-    for j, (lab, e, ky, kz, star) in enumerate(sets):
-        kinds = (("k*_y", "two-run k*"), ("k*_z", "two-run k*")) if star else (
-            ("k_y", "flat-surface k"), ("k_z", "flat-surface k"))
-        for i, (k, (kname, kword)) in enumerate(zip((ky, kz), kinds, strict=True)):
-            ax = fig.add_subplot(2, len(sets), i * len(sets) + j + 1, projection="3d")
-            if k is None:
-                continue
-            Z = rep(-_mm(e))
-            K = rep(np.asarray(k, float))
-            fin = np.isfinite(K)
-            if not fin.any():
-                continue
-            lo, hi = np.nanpercentile(K[fin], [2, 98])
-            norm = Normalize(lo, hi if hi > lo else lo + 1)
-            col = cmap(norm(np.where(fin, K, lo)))
-            Zp = np.where(np.isfinite(Z), Z, np.nan)
-            ax.plot_surface(X, Y, Zp, facecolors=col, rstride=1, cstride=1, linewidth=0,
-                            antialiased=False, shade=False)
-            zf = Zp[np.isfinite(Zp)]
-            if zf.size:  # at least 1 mm of height range, so mm-sized bumps read as bumps
-                zc, zr = 0.5 * (zf.max() + zf.min()), max(0.5, 0.6 * (zf.max() - zf.min()))
-                ax.set_zlim(zc - zr, zc + zr)
-                # cells without a value (k* undefined where two runs' indentations are nearly
-                # equal) are a grey floor, not a silent blank
-                gap = ~(np.isfinite(Zp) & fin)
-                if gap.any():
-                    ax.plot_surface(X, Y, np.where(gap, zc - zr, np.nan), color="0.75", rstride=1,
-                                    cstride=1, linewidth=0, antialiased=False, shade=False)
-                    no_value = True
-                if core.true_nodule is not None:  # a pin from the floor to above the surface
-                    nx, ny = 1e3 * core.true_nodule[0], 1e3 * core.true_nodule[1]
-                    ax.plot([nx, nx], [ny, ny], [zc - zr, zc + zr], color="r", linewidth=1, zorder=10)
-                    ax.scatter([nx], [ny], [zc + zr], color="r", s=30, marker="o", depthshade=False, zorder=11)
-            ax.set_box_aspect((1.0, 2.5, 0.7), zoom=0.85)  # room for the x_t label
-            from matplotlib.ticker import MaxNLocator
-
-            ax.zaxis.set_major_locator(MaxNLocator(4))
-            ax.xaxis.set_major_locator(MaxNLocator(3))
-            ax.view_init(elev=30, azim=-55)
-            ax.set_xlabel("x_t [mm]", fontsize=7, labelpad=2)
-            ax.set_ylabel("y_t [mm]", fontsize=7)
-            ax.set_zlabel("height [mm]", fontsize=7)
-            ax.tick_params(labelsize=6)
-            ax.set_title(f"{lab}\nheight: −e; colour: {kname} [N/m]", fontsize=8)
-            # horizontal, under the axes: not to be read as the vertical height axis
-            fig.colorbar(ScalarMappable(norm, cmap), ax=ax, orientation="horizontal",
-                         shrink=0.7, pad=0.02, aspect=30,
-                         label=f"colour: {kname} [N/m] ({kword})")
-    fig.suptitle("Surface profile (vertical axis: height above the plane, −e, in mm) "
-                 "coloured by stiffness (colour bars under each panel), one ribbon per pass", fontsize=10)
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch
-
-    handles = []
-    if core.true_nodule is not None:
-        handles.append(Line2D([], [], color="r", marker="o", linestyle="-", linewidth=1, markersize=6,
-                              label="true nodule centre (manifest), a pin through the surface"))
-    if no_value:
-        handles.append(Patch(color="0.75", label="no value there (grey floor): e.g. k* undefined where "
-                             "the two runs' indentations are nearly equal"))
-    if handles:
-        fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=8, frameon=False)
     return fig
 
 
