@@ -104,11 +104,12 @@ def calibrate(phantom_dict: dict, *, passes=1, repeats=1, seed=0, scenarios=("I"
     which its Fig. 9 figures were made). The first window's figures are ``figures``.
     """
     from palpate.app.simulate import simulate_experiment
+    from palpate.config import validate_config
     from palpate.estimation import estimate_manifest
     from palpate.imaging import ImagingSettings, process_runs
-    from palpate.sim import phantom_from_dict
+    from palpate.sim import PhantomConfig
 
-    ph = phantom_from_dict(phantom_dict)
+    ph = validate_config(PhantomConfig, phantom_dict)
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         out = Path(from_dir or keep or Path(tmp) / "exp")
@@ -122,7 +123,7 @@ def calibrate(phantom_dict: dict, *, passes=1, repeats=1, seed=0, scenarios=("I"
         s0 = ImagingSettings(contact_point="sphere", surface_exponent=1.5)
         runs, man, warns = estimate_manifest(out / "manifest.json", s0.estimation)
     if from_dir is not None:
-        ph = phantom_from_dict(man.phantom)
+        ph = validate_config(PhantomConfig, man.phantom)
         invalid = (man.summary or {}).get("invalid_samples")
     res = {"sim_seconds": t_sim, "invalid_samples": invalid, "by_window": {}}
     for w in windows:

@@ -23,9 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
-from palpate.config import robot_from_dict
+from palpate.config import robot_from_dict, validate_config
 from palpate.rod.uncertainty import OUTPUT_NAMES, UncertaintyFlag, estimate_uncertainty
-from palpate.sim.phantom import phantom_from_dict
+from palpate.sim.phantom import PhantomConfig
 from palpate.sim.sensors import ft_sensor, noise_from_sensors, pressure_transmitter
 
 TRUE = [f"true_{n}" for n in ("px", "py", "pz", "fx", "fy", "fz", "mx", "my", "mz")]
@@ -41,7 +41,7 @@ def main(sim_dir: str, redraw: int = 0, every: int = 1) -> None:
     d = Path(sim_dir)
     man = json.loads((d / "manifest.json").read_text())
     robot = robot_from_dict(man["robot"], "manifest [robot]")
-    sensors = phantom_from_dict(man["phantom"], "manifest [phantom]").sensors
+    sensors = validate_config(PhantomConfig, man["phantom"], "manifest [phantom]").sensors
     if redraw:
         if man["noise"]:
             raise SystemExit("--redraw needs a directory simulated with --no-noise")

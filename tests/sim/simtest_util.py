@@ -2,7 +2,8 @@
 
 import copy
 
-from palpate.sim.phantom import phantom_from_dict
+from palpate.config import validate_config
+from palpate.sim.phantom import PhantomConfig
 
 
 def modified(phantom, **changes):
@@ -14,4 +15,4 @@ def modified(phantom, **changes):
         for k in keys[:-1]:
             node = node.setdefault(k, {})
         node[keys[-1]] = value
-    return phantom_from_dict(d)
+    return validate_config(PhantomConfig, d)

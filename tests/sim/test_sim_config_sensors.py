@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from simtest_util import modified
 
-from palpate.config import ConfigError
+from palpate.config import ConfigError, validate_config
 from palpate.sim.contact import normal_force
 from palpate.sim.experiment import plan_runs
-from palpate.sim.phantom import load_phantom, phantom_from_dict
+from palpate.sim.phantom import PhantomConfig, load_phantom
 from palpate.sim.runs import RunSpec, simulate_rigid_run
 from palpate.sim.sensors import ft_sensor, pressure_transmitter, quantise
 from palpate.sim.truth import probe_maps, secant_stiffness
@@ -92,7 +92,7 @@ def test_phantom_file_errors_name_the_file(tmp_path):
 
 
 def test_phantom_round_trips_through_its_dict():
-    assert phantom_from_dict(PH.to_dict()) == PH
+    assert validate_config(PhantomConfig, PH.to_dict()) == PH
 
 
 # ---------------------------------------------------------------- sensors

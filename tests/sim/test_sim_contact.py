@@ -7,6 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from palpate.config import validate_config
 from palpate.sim.contact import (
     ContactLaw,
     nodule_weight,
@@ -15,7 +16,7 @@ from palpate.sim.contact import (
     normal_stiffness,
     surface_height_map,
 )
-from palpate.sim.phantom import load_phantom, phantom_from_dict
+from palpate.sim.phantom import PhantomConfig, load_phantom
 
 PH = load_phantom()
 H = PH.setup.surface_height
@@ -27,7 +28,7 @@ def _phantom(**changes):
     for dotted, value in changes.items():
         table, key = dotted.split("__")
         d[table][key] = value
-    return phantom_from_dict(d)
+    return validate_config(PhantomConfig, d)
 
 
 FRICTIONLESS = _phantom(contact__friction=0.0)
@@ -184,7 +185,7 @@ def test_surface_map_has_the_hump_before_the_nodule():
 def test_slope_and_stiffness_gradient_push_the_probe_back():
     # frictionless: on the rising flank of the hump and just before the nut edge the
     # tangential force on the probe points along -y (against its motion over the tissue)
-    no_nut = phantom_from_dict({**FRICTIONLESS.to_dict(), "nodule": {"enabled": False}})
+    no_nut = validate_config(PhantomConfig, {**FRICTIONLESS.to_dict(), "nodule": {"enabled": False}})
     law = ContactLaw.from_phantom(no_nut, RS)
     b = PH.surface.bumps[0]
     c = np.array([0.0, 0.0, H + 1e-3])
@@ -193,7 +194,7 @@ def test_slope_and_stiffness_gradient_push_the_probe_back():
     w = law.at(slider_y=b.y_t + b.width)(c, np.eye(3))
     assert w[1] > 0
     edge = PH.nodule.centre[1] - PH.nodule.circumradius
-    no_bump = phantom_from_dict({**FRICTIONLESS.to_dict(), "surface": {"bumps": []}})
+    no_bump = validate_config(PhantomConfig, {**FRICTIONLESS.to_dict(), "surface": {"bumps": []}})
     law = ContactLaw.from_phantom(no_bump, RS)
     w = law.at(slider_y=edge - 1e-3)(c, np.eye(3))
     assert w[1] < 0

@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
+from palpate.config import validate_config
 from palpate.sim.contact import DIMITRIADIS_BONDED, DIMITRIADIS_SLIP, ContactLaw, normal_force
 from palpate.sim.nodule import embedded_nut_batch, equivalent_radius, hexagon_weight, support_stiffness
-from palpate.sim.phantom import load_phantom, phantom_from_dict
+from palpate.sim.phantom import PhantomConfig, load_phantom
 from palpate.sim.truth import probe_maps
 
 PH = load_phantom()
@@ -24,7 +25,7 @@ def _phantom(**nodule):
     d = PH.to_dict()
     d["nodule"].update(nodule)
     d["contact"]["friction"] = 0.0
-    return phantom_from_dict(d)
+    return validate_config(PhantomConfig, d)
 
 
 def _nut(delta, qy, *, kh, kz, t_nut=0.002, coeffs=DIMITRIADIS_BONDED, qx=0.0):
@@ -102,7 +103,7 @@ def test_deep_nodule_changes_nothing():
         d["nodule"].update(nodule)
         d["contact"]["friction"] = 0.0
         d["tissue"]["size"] = [0.08, 0.14, 0.3]
-        return phantom_from_dict(d)
+        return validate_config(PhantomConfig, d)
 
     plain = _over_nut(ph(enabled=False), 1.5e-3)
     excess = []
@@ -176,7 +177,7 @@ def test_nodule_elsewhere_is_found_where_it_is(centre, depth, rotation):
     d["nodule"].update(centre=list(centre), depth=depth, rotation=rotation)
     d["surface"]["bumps"] = []
     d["rigid_probe"]["indentations"] = [0.0008]
-    ph = phantom_from_dict(d)
+    ph = validate_config(PhantomConfig, d)
     y = centre[1] + np.linspace(-0.03, 0.03, 241)
     m = probe_maps(ph, np.full_like(y, centre[0]), y, 0.0008)
     kz = m["kz"]
@@ -196,7 +197,7 @@ def test_nodule_model_keys_are_validated():
         d = PH.to_dict()
         d["nodule"][key] = bad
         with pytest.raises(ConfigError, match=f"nodule.{key}"):
-            phantom_from_dict(d, "ph.toml")
+            validate_config(PhantomConfig, d, "ph.toml")
     assert PH.nodule.model == "embedded"
 
 
@@ -223,6 +224,6 @@ def test_rigid_probe_rises_as_in_the_paper(tmp_path):
     pc = rises(PH, "embedded")
     assert 70.0 <= pc.rigid_kz_rise_pct <= 130.0
     assert 70.0 <= pc.rigid_ky_rise_pct <= 130.0
-    fixed = phantom_from_dict({**PH.to_dict(), "nodule": {**PH.to_dict()["nodule"],
+    fixed = validate_config(PhantomConfig, {**PH.to_dict(), "nodule": {**PH.to_dict()["nodule"],
                                                           "model": "rigid_floor"}})
     assert rises(fixed, "fixed").rigid_kz_rise_pct > 200.0

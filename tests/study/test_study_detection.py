@@ -9,16 +9,16 @@ at the study's default size (2 repeats, 3 passes, 12 s runs).
 
 from __future__ import annotations
 
-from palpate.config import load_robot
+from palpate.config import load_robot, validate_config
 from palpate.sim import load_phantom
-from palpate.study import study_config_from_dict
+from palpate.study import StudyConfig
 from palpate.study.run import PhantomSpec, run_phantom
 
 SEED = 7  # drawn once, not chosen by outcome
 
 
 def _spec(nodule_rate: float, hump_rate: float, index: int = 0) -> PhantomSpec:
-    cfg = study_config_from_dict({"nodule": {"rate": nodule_rate, "depth": [0.001, 0.003]},
+    cfg = validate_config(StudyConfig, {"nodule": {"rate": nodule_rate, "depth": [0.001, 0.003]},
                                   "hump": {"rate": hump_rate}}, "test study")
     base, robot = load_phantom(cfg.phantom), load_robot(cfg.robot)
     return PhantomSpec(index, SEED, cfg, base.to_dict(),

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from palpate.config import ConfigError
+from palpate.config import ConfigError, validate_config
 from palpate.io.study_results import StudyResults, StudySettingsMismatch, settings_hash
 from palpate.sim import load_phantom
 from palpate.study import (
@@ -17,7 +17,6 @@ from palpate.study import (
     draw_phantom,
     load_study_config,
     roc_curve,
-    study_config_from_dict,
     summarise,
     wilson,
 )
@@ -65,10 +64,10 @@ def test_draws_cover_the_configured_ranges(cfg):
 def test_rate_zero_and_one(cfg):
     data = cfg.model_dump(mode="json")
     data["nodule"]["rate"] = 0.0
-    none = study_config_from_dict(data)
+    none = validate_config(StudyConfig, data)
     assert not any(draw_phantom(none, 0, i, E0).nodule for i in range(50))
     data["nodule"]["rate"] = 1.0
-    assert all(draw_phantom(study_config_from_dict(data), 0, i, E0).nodule for i in range(50))
+    assert all(draw_phantom(validate_config(StudyConfig, data), 0, i, E0).nodule for i in range(50))
 
 
 def test_bad_seed_or_index(cfg):
@@ -119,7 +118,7 @@ def test_build_phantom_applies_the_draw(cfg, base):
 ])
 def test_config_errors_name_the_key(patch, key):
     with pytest.raises(ConfigError) as ei:
-        study_config_from_dict(patch, "s.toml")
+        validate_config(StudyConfig, patch, "s.toml")
     assert key in str(ei.value) and "s.toml" in str(ei.value)
 
 
@@ -133,7 +132,7 @@ def test_config_file_errors(tmp_path):
 
 
 def test_area_outside_the_block(base):
-    cfg = study_config_from_dict({"area": {"x": [-0.04, 0.0]}})
+    cfg = validate_config(StudyConfig, {"area": {"x": [-0.04, 0.0]}})
     with pytest.raises(ValueError, match=r"area\.x"):
         check_area(cfg, base)
 

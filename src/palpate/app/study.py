@@ -73,7 +73,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def load_config(args: argparse.Namespace):
     """The study config with the command-line overrides (validated again)."""
-    from ..study import load_study_config, study_config_from_dict
+    from ..config import validate_config
+    from ..study import StudyConfig, load_study_config
 
     cfg = load_study_config(args.config)
     data = cfg.model_dump(mode="json")
@@ -88,7 +89,7 @@ def load_config(args: argparse.Namespace):
     for key in ("null_twins", "null_only"):
         if getattr(args, key, False):
             e[key] = True
-    return study_config_from_dict(data, f"{args.config} (with the command-line options)")
+    return validate_config(StudyConfig, data, f"{args.config} (with the command-line options)")
 
 
 def study_settings(cfg, seed: int, phantom, robot) -> dict[str, Any]:

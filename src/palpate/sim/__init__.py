@@ -26,7 +26,7 @@ from .experiment import (
                       plan_runs,
                       run_experiment,
 )
-from .phantom import RIGID_SCENARIO, PhantomConfig, builtin_phantom_path, load_phantom, phantom_from_dict
+from .phantom import RIGID_SCENARIO, PhantomConfig, builtin_phantom_path, load_phantom
 from .runs import OFF_PHANTOM, RunResult, RunSpec, SimulationWarning, simulate_continuum_run, simulate_rigid_run
 from .sensors import ft_sensor, pressure_transmitter
 from .truth import probe_maps, secant_stiffness
@@ -34,7 +34,7 @@ from .truth import probe_maps, secant_stiffness
 __all__ = [
     "run_experiment", "ExperimentRuns", "plan_runs",
     "SimulationInputError", "SimulationWarning",
-    "PhantomConfig", "load_phantom", "phantom_from_dict", "builtin_phantom_path",
+    "PhantomConfig", "load_phantom", "builtin_phantom_path",
     "RIGID_SCENARIO",
     "ContactLaw", "BoundContactLaw", "ContactSample", "DIMITRIADIS_BONDED",
     "normal_force", "normal_energy", "normal_stiffness", "nodule_weight",

@@ -39,7 +39,6 @@ __all__ = [
     "VariationConfig",
     "PhantomConfig",
     "load_phantom",
-    "phantom_from_dict",
     "builtin_phantom_path",
     "RIGID_SCENARIO",
     "check_rigid_probe_clearance",
@@ -368,11 +367,6 @@ def check_rigid_probe_clearance(phantom: PhantomConfig, source: str = "phantom")
         )
 
 
-def phantom_from_dict(data: dict[str, Any], source: str = "<dict>") -> PhantomConfig:
-    """Validate a parsed TOML mapping; raise :class:`ConfigError` naming ``source`` and key."""
-    return validate_config(PhantomConfig, data, source)
-
-
 def builtin_phantom_path(name: str = "phantom") -> Path:
     """Path of a phantom config shipped with the package (``phantom``)."""
     return builtin_config_path(name, "phantom", "phantom*.toml")
@@ -395,4 +389,4 @@ def load_phantom(path: str | Path = "phantom") -> PhantomConfig:
         the message names the file and the key.
     """
     data, p = read_config_toml(path, "phantom")
-    return phantom_from_dict(data, str(p))
+    return validate_config(PhantomConfig, data, str(p))

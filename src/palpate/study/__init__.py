@@ -6,14 +6,14 @@
 specificity, localisation error and the ROC curve. See docs/study.md.
 """
 
-from .config import NUTS, StudyConfig, load_study_config, study_config_from_dict
+from .config import NUTS, StudyConfig, load_study_config
 from .draw import PhantomDraw, build_phantom, check_area, draw_phantom
 from .engine import SCHEDULER_ENV, StudyRun, open_client, run_study
 from .run import DETECTION_FIELDS, Detection, PhantomResult, PhantomSpec, result_row, run_phantom, twin_seed
 from .summary import auc, roc_curve, summarise, wilson
 
 __all__ = [
-    "NUTS", "StudyConfig", "load_study_config", "study_config_from_dict",
+    "NUTS", "StudyConfig", "load_study_config",
     "PhantomDraw", "draw_phantom", "build_phantom", "check_area",
     "PhantomSpec", "PhantomResult", "Detection", "run_phantom", "result_row", "twin_seed",
     "DETECTION_FIELDS",

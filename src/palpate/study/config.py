@@ -9,7 +9,6 @@ angles in degrees.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -25,7 +24,6 @@ __all__ = [
     "ExperimentSize",
     "StudyConfig",
     "load_study_config",
-    "study_config_from_dict",
 ]
 
 Range = tuple[float, float]
@@ -187,11 +185,6 @@ class StudyConfig(StrictModel):
         return self
 
 
-def study_config_from_dict(data: dict[str, Any], source: str = "<dict>") -> StudyConfig:
-    """Validate a parsed TOML mapping; raise :class:`ConfigError` naming ``source`` and key."""
-    return validate_config(StudyConfig, data, source)
-
-
 def load_study_config(path: str | Path = "study") -> StudyConfig:
     """Load and validate a study TOML file (a path, or ``"study"`` for the shipped one).
 
@@ -205,4 +198,4 @@ def load_study_config(path: str | Path = "study") -> StudyConfig:
     if str(path) == "study":
         path = builtin_config_path("study", "study", "study*.toml")
     data, p = read_config_toml(path, "study")
-    return study_config_from_dict(data, str(p))
+    return validate_config(StudyConfig, data, str(p))

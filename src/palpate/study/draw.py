@@ -12,7 +12,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ..sim import PhantomConfig, phantom_from_dict
+from ..config import validate_config
+from ..sim import PhantomConfig
 from .config import NUTS, StudyConfig
 
 __all__ = ["PhantomDraw", "draw_phantom", "build_phantom", "check_area"]
@@ -105,7 +106,7 @@ def build_phantom(base: PhantomConfig, d: PhantomDraw, duration: float | None = 
         data["rigid_probe"]["indentations"] = ind or [0.5 * d.depth]
     if duration is not None:
         data["setup"]["duration"] = float(duration)
-    return phantom_from_dict(data, f"study phantom {d.index}")
+    return validate_config(PhantomConfig, data, f"study phantom {d.index}")
 
 
 def check_area(cfg: StudyConfig, base: PhantomConfig) -> None:

@@ -242,13 +242,14 @@ def run_phantom(spec: PhantomSpec) -> PhantomResult:
     Never raises for a phantom that cannot be simulated or imaged: the result then has
     ``status`` = ``"error: ..."`` and NaN detections, and the study carries on.
     """
-    from ..sim import phantom_from_dict
+    from ..config import validate_config
+    from ..sim import PhantomConfig
 
     t0, c0 = time.perf_counter(), time.process_time()
     if spec.delay_s > 0:
         time.sleep(spec.delay_s)
     cfg = spec.config
-    base = phantom_from_dict(spec.phantom, "study base phantom")
+    base = validate_config(PhantomConfig, spec.phantom, "study base phantom")
     draw = draw_phantom(cfg, spec.seed, spec.index, base.tissue.youngs_modulus)
     worker = f"{socket.gethostname()}:{os.getpid()}"
     # a calibration set needs the headline subset only (its statistic); the others are NaN
