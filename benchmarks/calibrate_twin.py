@@ -120,14 +120,14 @@ def calibrate(phantom_dict: dict, *, passes=1, repeats=1, seed=0, scenarios=("I"
                                       noise=noise, force=keep is not None)
             invalid = exp.summary.get("invalid_samples")
         t_sim = time.perf_counter() - t0
-        s0 = ImagingSettings(contact_point="sphere", surface_exponent=1.5)
-        runs, man, warns = estimate_manifest(out / "manifest.json", s0.estimation)
+        s0 = ImagingSettings(stiffness={"contact_point": "sphere", "surface_exponent": 1.5})
+        runs, man, warns = estimate_manifest(out / "manifest.json", s0.for_estimation)
     if from_dir is not None:
         ph = validate_config(PhantomConfig, man.phantom)
         invalid = (man.summary or {}).get("invalid_samples")
     res = {"sim_seconds": t_sim, "invalid_samples": invalid, "by_window": {}}
     for w in windows:
-        s = ImagingSettings(contact_point="sphere", surface_exponent=1.5, smoothing_window=w)
+        s = ImagingSettings(stiffness={"contact_point": "sphere", "surface_exponent": 1.5}, smoothing={"window": w})
         core = process_runs(runs, s, surface_height=ph.setup.surface_height,
                             true_nodule=tuple(ph.nodule.centre) if ph.nodule.enabled else None,
                             warnings=warns)

@@ -27,9 +27,9 @@ def main(sim_dir: str, methods: list[str]) -> None:
           "median [N/m] | k*_z truth within 1σ / 2σ | time [s] |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for meth in methods:
-        s = ImagingSettings(smoothing=meth, confidence=True)
+        s = ImagingSettings(confidence=True, smoothing={"method": meth})
         t0 = time.perf_counter()
-        runs, _, _ = estimate_manifest(f"{sim_dir}/manifest.json", s.estimation)
+        runs, _, _ = estimate_manifest(f"{sim_dir}/manifest.json", s.for_estimation)
         core = process_runs(runs, s)
         dt = time.perf_counter() - t0
         m = core.metrics.to_dict()

@@ -1,5 +1,7 @@
 """One strict base for every config: unknown keys, inf and nan are errors that name the key."""
 
+import re
+
 import pytest
 from pydantic import BaseModel
 
@@ -24,11 +26,14 @@ def test_every_config_model_derives_from_the_one_strict_base():
         assert cfg["extra"] == "forbid" and cfg["frozen"] and cfg["allow_inf_nan"] is False, m.__name__
 
 
-@pytest.mark.parametrize("key, value", [("min_indentation", float("inf")), ("surface_exponent", float("nan")),
-                                        ("smoothing_windwo", 3)])
+@pytest.mark.parametrize("key, value", [("stiffness.min_indentation", float("inf")),
+                                        ("stiffness.surface_exponent", float("nan")),
+                                        ("smoothing.windwo", 3), ("smoothing_windwo", 3)])
 def test_imaging_settings_refuse_inf_nan_and_unknown_keys_naming_the_key(key, value):
-    with pytest.raises(ImagingSettingsError, match=rf"^cli: \[{key}\] "):
-        settings_from_mapping({key: value}, "cli")
+    group, _, field = key.rpartition(".")
+    data = {group: {field: value}} if group else {field: value}
+    with pytest.raises(ImagingSettingsError, match=rf"^cli: \[{re.escape(key)}\] "):
+        settings_from_mapping(data, "cli")
 
 
 def test_robot_refuses_inf_naming_the_key():

@@ -453,16 +453,16 @@ def test_image_help_gives_the_window_default(capsys):
 
     rc, out, _ = run_cli(capsys, "image", "--help")
     text = " ".join(out.split())
-    assert f"--window N smoothing window in samples (default {ImagingSettings().smoothing_window};" in text
+    assert f"--window N smoothing window in samples (default {ImagingSettings().smoothing.window};" in text
 
 
 def test_set_takes_a_bare_word_for_a_text_setting():
-    """The README's ``--set smoothing=rts`` needs no JSON quotes."""
+    """The README's ``--set smoothing.method=rts`` needs no JSON quotes."""
     from palpate.imaging.settings import parse_overrides
 
-    assert parse_overrides(["smoothing=rts"]).smoothing == "rts"
-    assert parse_overrides(['smoothing="kalman"']).smoothing == "kalman"
-    assert parse_overrides(["smoothing_window=50"]).smoothing_window == 50
+    assert parse_overrides(["smoothing.method=rts"]).smoothing.method == "rts"
+    assert parse_overrides(['smoothing.method="kalman"']).smoothing.method == "kalman"
+    assert parse_overrides(["smoothing.window=50"]).smoothing.window == 50
 
 
 def test_pressures_in_kpa_read_as_pa_warn(tmp_path, capsys):

@@ -33,4 +33,6 @@ def test_demo_estimates_once_and_images_twice(tmp_path, monkeypatch):
     s = json.loads((out / "summary.json").read_text())
     assert "refined" not in s and s["paper"]["settings"] == PAPER_PRESET
     paper = json.loads((out / "paper" / "settings.json").read_text())
-    assert paper["contact_point"] == "axis" and paper["surface_exponent"] == 1.0
+    # settings.json is grouped as a settings file (issue 16)
+    assert paper["stiffness"]["contact_point"] == "axis" and paper["stiffness"]["surface_exponent"] == 1.0
+    assert paper["preset"] == "paper" and paper["estimation"]["pressure_offsets"] is True

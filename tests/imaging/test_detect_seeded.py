@@ -38,7 +38,7 @@ def test_nodule_found_where_the_seed_put_it(seed):
     ky = gaussian_nodule(90.0, 1.2 * rise, x0, y0 - 0.004, 0.7 * width)
     runs = linear_spring_experiment(kz=kz, ky=ky, passes=PASSES, repeats=3, seed=seed,
                                     t_contact=12.0, **NOISE)
-    n = process_runs(runs, ImagingSettings(bootstrap=10, detection_map="paper"),
+    n = process_runs(runs, ImagingSettings(detection={"bootstrap": 10, "map": "paper"}),
                      true_nodule=(x0, y0)).nodule
     assert n.detected, (x0, y0, depth, n.reason)
     assert abs(n.centre[1] - y0) < 2e-3, (y0, n.centre)
@@ -54,12 +54,12 @@ def test_no_nodule_and_hump_only_give_no_detection(seed):
     y0 = float(rng.uniform(0.045, 0.075))
     none = linear_spring_experiment(kz=300.0, passes=PASSES, repeats=3, seed=seed,
                                     t_contact=12.0, **NOISE)
-    assert not process_runs(none, ImagingSettings(detection_map="paper")).nodule.detected
+    assert not process_runs(none, ImagingSettings(detection={"map": "paper"})).nodule.detected
     height = float(rng.uniform(0.2e-3, 0.5e-3))
     hump = lambda x, y: -height * np.exp(-((y - y0) / 0.004) ** 2)  # noqa: E731
     humped = linear_spring_experiment(kz=300.0, surface=hump, passes=PASSES, repeats=3,
                                       seed=seed, t_contact=12.0, **NOISE)
-    n = process_runs(humped, ImagingSettings(detection_map="paper")).nodule
+    n = process_runs(humped, ImagingSettings(detection={"map": "paper"})).nodule
     assert not n.detected, n.reason
 
 
@@ -85,8 +85,8 @@ def _pushed_experiment(push: float):
 
 def test_maps_and_pairs_follow_the_tip():
     runs = _pushed_experiment(5e-3)
-    follow = process_runs(runs, ImagingSettings(bootstrap=0))
-    fixed = process_runs(runs, ImagingSettings(bootstrap=0, map_follow_tip=False))
+    follow = process_runs(runs, ImagingSettings(detection={"bootstrap": 0}))
+    fixed = process_runs(runs, ImagingSettings(detection={"bootstrap": 0}, maps={"follow_tip": False}))
     # the map that follows the tip puts III's soft-tissue samples at x_t = +5 mm, so its
     # middle row over the nodule is the nodule's; the pass-line map mixes them in
     row_f = int(np.argmin(np.abs(follow.maps.x)))

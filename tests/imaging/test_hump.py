@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from synthetic import gaussian_nodule, linear_spring_experiment
 
-from palpate.imaging import ImagingSettings, detect_nodule, process_runs
+from palpate.imaging import ImagingSettings, detect_nodule, process_runs, settings_from_mapping
 from palpate.imaging.detect import _detect_one
 from palpate.imaging.hump import depth_test
 from palpate.imaging.types import Source
@@ -37,7 +37,7 @@ def _plateau(height: float, y0: float = Y0, half: float = 0.006):
 def _core(kz=300.0, surface=0.0, seed=0, ky=None, **settings):
     runs = linear_spring_experiment(kz=kz, ky=ky, surface=surface, passes=PASSES, repeats=3,
                                     indentations=DEPTHS, seed=seed, t_contact=12.0, **NOISE)
-    s = ImagingSettings(**{"detection_map": "paper", **settings})  # the paper policy's test
+    s = settings_from_mapping({"detection": {"map": "paper"}, **settings})  # the paper policy's test
     return process_runs(runs, s), s
 
 
@@ -69,14 +69,14 @@ def test_policy_uses_the_depth_test_where_kstar_has_no_pairs():
     value; the depth test then decides, both ways."""
     kz = gaussian_nodule(300.0, 0.5, 0.0, Y0, 0.004)
     ky = gaussian_nodule(90.0, 0.6, 0.0, Y0 - 0.004, 0.003)  # k_y just before (paper §III)
-    nod, _ = _core(kz=kz, ky=ky, pair_max_dx=1e-9)
+    nod, _ = _core(kz=kz, ky=ky, stiffness={"pair_max_dx": 1e-9})
     assert nod.nodule.detected, nod.nodule.reason
     assert "holds at depth" in nod.nodule.reason
-    hump, _ = _core(surface=_plateau(0.3e-3), pair_max_dx=1e-9)
+    hump, _ = _core(surface=_plateau(0.3e-3), stiffness={"pair_max_dx": 1e-9})
     assert not hump.nodule.detected
     assert "fades with depth" in hump.nodule.reason
     # the k*-only rule cannot decide there, and declines
-    kstar, _ = _core(kz=kz, ky=ky, pair_max_dx=1e-9, hump_test="kstar")
+    kstar, _ = _core(kz=kz, ky=ky, stiffness={"pair_max_dx": 1e-9}, hump={"test": "kstar"})
     assert not kstar.nodule.detected and "no k*_z map" in kstar.nodule.reason
 
 
@@ -85,7 +85,7 @@ def test_one_depth_only_is_inconclusive():
                                     passes=PASSES, repeats=3, seed=1, t_contact=12.0,
                                     indentations={"I": 1.2e-3, "II": 1.2e-3, "III": 1.2e-3},
                                     **NOISE)
-    s = ImagingSettings(pair_max_dx=1e-9, detection_map="paper")
+    s = ImagingSettings(stiffness={"pair_max_dx": 1e-9}, detection={"map": "paper"})
     core = process_runs(runs, s)
     a = _detect_one(False, Source.B, core.runs, core.pairs, core.maps, s)
     dt = depth_test(core.runs, core.maps, Source.B, a, s)

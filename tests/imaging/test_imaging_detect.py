@@ -18,7 +18,7 @@ NOISE = dict(noise_force=0.01, noise_T=0.003, noise_pressure=300.0, noise_contac
 def _image(kz, ky=None, surface=0.0, seed=0, **kw):
     runs = linear_spring_experiment(kz=kz, ky=ky, passes=PASSES, repeats=3, surface=surface,
                                     seed=seed, t_contact=12.0, **NOISE, **kw)
-    return process_runs(runs, ImagingSettings(detection_map="paper"))
+    return process_runs(runs, ImagingSettings(detection={"map": "paper"}))
 
 
 def test_nodule_detected_localised_and_ky_leads():
@@ -43,9 +43,9 @@ def test_ky_after_kz_is_reported_as_not_the_papers_finding():
     ky = gaussian_nodule(90.0, 0.5, 0.0, 0.066, 0.003)
     runs = linear_spring_experiment(kz=kz, ky=ky, passes=PASSES, repeats=3, seed=0,
                                     t_contact=12.0, **NOISE)
-    n = process_runs(runs, ImagingSettings(detection_map="paper")).nodule
+    n = process_runs(runs, ImagingSettings(detection={"map": "paper"})).nodule
     assert not n.detected and "k_y" in n.reason
-    n = process_runs(runs, ImagingSettings(detection_map="both")).nodule
+    n = process_runs(runs, ImagingSettings(detection={"map": "both"})).nodule
     assert n.detected and n.ky_precedes is False and n.ky_lead < 0
 
 
@@ -63,12 +63,12 @@ def test_surface_hump_without_nodule_no_detection():
     hump = lambda x, y: -0.4e-3 * np.exp(-((y - 0.06) / 0.004) ** 2)  # noqa: E731
     runs = linear_spring_experiment(kz=300.0, passes=PASSES, repeats=3, surface=hump,
                                     t_contact=12.0, **NOISE)
-    core = process_runs(runs, ImagingSettings(detection_map="paper"))
+    core = process_runs(runs, ImagingSettings(detection={"map": "paper"}))
     assert not core.nodule.detected, core.nodule.reason
     assert "hump" in core.nodule.reason
-    both = process_runs(runs, ImagingSettings(detection_map="both")).nodule
+    both = process_runs(runs, ImagingSettings(detection={"map": "both"})).nodule
     assert not both.detected and both.map_name == "kz_B+kz_star_B" and "hump" in both.reason
-    flat_only = process_runs(runs, ImagingSettings(detection_map="kz")).nodule
+    flat_only = process_runs(runs, ImagingSettings(detection={"map": "kz"})).nodule
     assert flat_only.detected and abs(flat_only.centre[1] - 0.06) < 2e-3
 
 

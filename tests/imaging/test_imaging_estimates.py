@@ -63,7 +63,7 @@ def test_pair_k_star_and_surface_exact_on_uneven_linear_tissue():
         np.testing.assert_allclose(_fin(p.channels[f"kz_star_{src}"]), 250.0, rtol=1e-9)
         np.testing.assert_allclose(_fin(p.channels[f"ky_star_{src}"]), 75.0, rtol=1e-9)
     # without smoothing the surface e is exact too (up to resampling a curved hump)
-    core = process_runs(runs, ImagingSettings(smoothing="none", surface_exponent=1.0))
+    core = process_runs(runs, ImagingSettings(smoothing={"method": "none"}, stiffness={"surface_exponent": 1.0}))
     for p in core.pairs:
         src = "T" if p.name == "IV" else "B"
         e, et = p.channels[f"e_{src}"], p.channels["surface_true"]

@@ -111,7 +111,8 @@ def imaged(tmp_path_factory):
     out = root / "out"
     # tare off: the test double's base columns are not real base readings;
     # surface_exponent 1: the tissue is a linear spring, not Hertzian
-    st = ImagingSettings(tare="none", surface_exponent=1.0)  # PNG only: svg and pdf in tests/plot
+    # PNG only: svg and pdf in tests/plot
+    st = ImagingSettings(estimation={"tare": "none"}, stiffness={"surface_exponent": 1.0})
     res = image_experiment(man, out, st, progress=False, estimator=fake_estimator)
     return res, out, runs
 
@@ -134,6 +135,14 @@ def test_report_and_every_figure_written(imaged):
               "maps.npz"):
         assert (out / f).stat().st_size > 0, f
     assert not list(out.rglob("*.tmp")), "temporary files left behind"
+    # settings.json and imaging.json's settings block: grouped, and a valid settings file
+    from palpate.imaging.settings import GROUPS, load_settings
+
+    written = json.loads((out / "settings.json").read_text())
+    assert set(written) == {"preset", "confidence", *GROUPS}
+    assert written["estimation"]["tare"] == "none" and written["stiffness"]["surface_exponent"] == 1.0
+    assert json.loads((out / "imaging.json").read_text())["settings"] == written
+    assert load_settings(out / "settings.json") == res.core.settings
 
 
 def test_missing_run_and_excluded_samples_reported(imaged):
@@ -193,8 +202,11 @@ def test_cli_refuses_non_empty_dir_and_names_bad_setting(imaged, tmp_path, capsy
     before = (out / "index.html").stat().st_mtime_ns
     assert "--force" in _image_cli(capsys, man, "-o", out, "--no-progress")
     assert (out / "index.html").stat().st_mtime_ns == before
-    assert "smoothing_window" in _image_cli(capsys, man, "-o", tmp_path / "o", "--set",
-                                            "smoothing_window=0")
+    assert "smoothing.window" in _image_cli(capsys, man, "-o", tmp_path / "o", "--set",
+                                            "smoothing.window=0")
+    # a flat key of before the grouping names its new dotted key
+    assert "smoothing.window" in _image_cli(capsys, man, "-o", tmp_path / "o", "--set",
+                                            "smoothing_window=5")
     assert "no_such_key" in _image_cli(capsys, man, "-o", tmp_path / "o", "--set", "no_such_key=1")
     assert "manifest not found" in _image_cli(capsys, tmp_path / "nope.json", "-o", tmp_path / "o")
 
@@ -211,7 +223,7 @@ def test_bad_inputs_give_messages_and_the_rest(tmp_path):
     # a run whose estimates are all NaN
     nan_run = runs[0] = dataclasses.replace(runs[0], load_B=np.full_like(runs[0].load_B, np.nan))
     man = write_experiment(tmp_path / "in", runs)
-    res = image_experiment(man, tmp_path / "out", ImagingSettings(tare="none"), progress=False,
+    res = image_experiment(man, tmp_path / "out", ImagingSettings(estimation={"tare": "none"}), progress=False,
                            estimator=fake_estimator, figures=False)
     text = "\n".join(res.warnings)
     assert "pair I-II" in text and "nearly equal" in text
@@ -297,13 +309,13 @@ def test_cli_preset_paper_gives_the_model_md_section_9_definitions():
     ap = argparse.ArgumentParser()
     app_image.configure(ap)
     s = app_image._settings(ap.parse_args(["m.json", "-o", "out", "--preset", "paper"]))
-    assert (s.preset, s.contact_point, s.surface_exponent, s.pressure_offsets) == (
+    assert (s.preset, s.stiffness.contact_point, s.stiffness.surface_exponent, s.estimation.pressure_offsets) == (
         "paper", "axis", 1.0, False)
     s = app_image._settings(ap.parse_args(["m.json", "-o", "out", "--preset", "paper",
-                                           "--set", "surface_exponent=1.5"]))
-    assert s.contact_point == "axis" and s.surface_exponent == 1.5  # --set wins
+                                           "--set", "stiffness.surface_exponent=1.5"]))
+    assert s.stiffness.contact_point == "axis" and s.stiffness.surface_exponent == 1.5  # --set wins
     d = app_image._settings(ap.parse_args(["m.json", "-o", "out"]))
-    assert (d.preset, d.contact_point, d.surface_exponent, d.pressure_offsets) == (
+    assert (d.preset, d.stiffness.contact_point, d.stiffness.surface_exponent, d.estimation.pressure_offsets) == (
         "default", "sphere", 1.5, True)
 
 

@@ -34,7 +34,7 @@ def _simulate(root: Path, phantom=None, seed=0):
     return root / "manifest.json"
 
 
-REFINED = ImagingSettings(contact_point="sphere", surface_exponent=1.5)
+REFINED = ImagingSettings(stiffness={"contact_point": "sphere", "surface_exponent": 1.5})
 
 
 @pytest.fixture(scope="module")
@@ -66,8 +66,8 @@ def test_flat_kz_map_within_10_percent_and_rigid_probe_better(twin):
 
 def test_model_definitions_are_the_default_and_their_bias_shows(twin_both):
     model, refined = (twin_both[k].summary() for k in ("model", "refined"))
-    assert twin_both["model"].settings.contact_point == "axis"
-    assert twin_both["model"].settings.surface_exponent == 1.0
+    assert twin_both["model"].settings.stiffness.contact_point == "axis"
+    assert twin_both["model"].settings.stiffness.surface_exponent == 1.0
     # the axis point of a tilted tip sits above where the sphere touches: larger errors
     assert model["kz_error_pct"]["map"] > refined["kz_error_pct"]["map"]
     assert model["surface_error_mm"]["map"] > refined["surface_error_mm"]["map"]

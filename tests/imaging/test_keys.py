@@ -38,7 +38,7 @@ def test_source_key_checks_the_quantity():
 
 def test_the_core_results_hold_checked_names():
     runs = linear_spring_experiment(kz=300.0, repeats=1, t_contact=6.0)
-    core = process_runs(runs, ImagingSettings(tare="none", bootstrap=0))
+    core = process_runs(runs, ImagingSettings(estimation={"tare": "none"}, detection={"bootstrap": 0}))
     assert isinstance(core.maps.values, Channels) and "kz_B" in core.maps.values
     assert all(isinstance(p.channels, Channels) for p in (*core.runs, *core.pairs))
     with pytest.raises(KeyError):

@@ -26,17 +26,17 @@ def test_axis_point_above_plane_names_the_cause_and_the_remedy():
     w = _warn(-0.5, preset="paper")
     assert "100 % of the y_t grid" in w and "median d = -0.50 mm" in w
     assert "adds nothing to the flat k_z" in w and "every other quantity is unaffected" in w
-    assert 'contact_point = "sphere"' in w
+    assert 'stiffness.contact_point = "sphere"' in w
 
 
 def test_with_the_sphere_point_the_advice_changes():
     w = _warn(-0.5)  # the default contact point is already the sphere's lowest point
-    assert 'contact_point = "sphere"' not in w and "surface_height" in w
+    assert 'contact_point = "sphere"' not in w and "experiment.surface_height" in w
 
 
 def test_shallow_indentation_points_at_min_indentation():
-    w = _warn(0.001, min_indentation=1e-4)
-    assert "min_indentation" in w
+    w = _warn(0.001, stiffness={"min_indentation": 1e-4})
+    assert "stiffness.min_indentation" in w
 
 
 def test_no_warning_when_k_z_is_mostly_defined():

@@ -26,7 +26,7 @@ def core():
     runs = linear_spring_experiment(kz=kz, ky=ky, passes=(-0.004, 0.0, 0.004), repeats=2,
                                     seed=0, t_contact=12.0, noise_force=0.01, noise_T=0.003,
                                     noise_pressure=300.0, noise_contact=2e-5)
-    return process_runs(runs, ImagingSettings(detection_map="paper"), true_nodule=(0.0, 0.058))
+    return process_runs(runs, ImagingSettings(detection={"map": "paper"}), true_nodule=(0.0, 0.058))
 
 
 def test_metrics_is_frozen_and_its_dict_has_the_summary_keys(core):

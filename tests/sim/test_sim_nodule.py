@@ -211,12 +211,12 @@ def test_rigid_probe_rises_as_in_the_paper(tmp_path):
     from palpate.estimation import estimate_manifest
     from palpate.imaging import ImagingSettings, paper_comparison, process_runs
 
-    s = ImagingSettings(contact_point="sphere", surface_exponent=1.5)
+    s = ImagingSettings(stiffness={"contact_point": "sphere", "surface_exponent": 1.5})
 
     def rises(ph, name):
         simulate_experiment(tmp_path / name, scenarios=("IV",), repeats=1, passes=1, seed=0,
                             phantom=ph, progress=False, noise=False)
-        runs, _, warns = estimate_manifest(tmp_path / name / "manifest.json", s.estimation)
+        runs, _, warns = estimate_manifest(tmp_path / name / "manifest.json", s.for_estimation)
         core = process_runs(runs, s, surface_height=H, true_nodule=tuple(ph.nodule.centre),
                             warnings=warns)
         return paper_comparison(core)

@@ -41,7 +41,7 @@ TARGETS = {
 #: the second imaging the demo reports: docs/model.md §9's imaging as the paper defines
 #: it, on the same estimates as the first (so with the pressure offsets fitted: the
 #: demo estimates each sample once; ``palpate image --preset paper`` reads them raw)
-PAPER_PRESET = {"preset": "paper", "pressure_offsets": True}
+PAPER_PRESET = {"preset": "paper", "estimation": {"pressure_offsets": True}}
 
 
 def _num(x) -> float | None:
@@ -133,11 +133,11 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
     manifest = exp_dir / "manifest.json"
     man = manifest_from_dict(exp.manifest, str(manifest))
     s_default, s_paper = ImagingSettings(), ImagingSettings(**PAPER_PRESET)
-    if s_default.estimation != s_paper.estimation:  # one estimate must serve both
+    if s_default.for_estimation != s_paper.for_estimation:  # one estimate must serve both
         raise RuntimeError("the demo's two imagings need the same estimation settings")
     # the runs as simulated, in memory: estimated once, imaged twice
     est, warns = estimate_experiment(Experiment(man, manifest, tuple(r.record for r in exp.runs), ()),
-                                     s_default.estimation)
+                                     s_default.for_estimation)
     img = image_estimated(list(est), man, manifest, out, s_default, progress=progress,
                           warnings=list(warns), figures=figures,
                           links=[("the same estimates imaged with the preset paper "

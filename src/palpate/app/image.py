@@ -30,6 +30,7 @@ from ..imaging import ImagingResult, ImagingSettings, process_runs
 from ..imaging.next_lane import coef_arrays, matched_json
 from ..imaging.result import jsonable
 from ..imaging.settings import load_settings, parse_overrides
+from ..imaging.settings_groups import SmoothingSettings
 from ..io.atomic import write_atomic
 from ..io.manifest import Manifest, read_manifest
 from .cli.argtypes import int_at_least
@@ -107,7 +108,7 @@ def image_experiment(manifest_path: str | Path, out_dir: str | Path,
             if bar:
                 bar.update(advance=1, description=f"estimating {name}")
 
-        est, man, warns = estimate_manifest(mpath, s.estimation, slider_speed=s.slider_speed,
+        est, man, warns = estimate_manifest(mpath, s.for_estimation, slider_speed=s.experiment.slider_speed,
                                             estimator=estimator, progress=tick)
         return list(est), man, list(warns)
 
@@ -161,7 +162,7 @@ def _image(runs: list[EstimatedRun], man: Manifest, warns: list[str], mpath: Pat
 
     report = out / "index.html"
     _require_usable(mpath, runs, warns)
-    h = s.surface_height or man.surface_height
+    h = s.experiment.surface_height or man.surface_height
     nod = man.nodule
     true_nod = (nod.x_t, nod.y_t) if nod else None
     if bar:
@@ -181,7 +182,7 @@ def _image(runs: list[EstimatedRun], man: Manifest, warns: list[str], mpath: Pat
         try:
             from ..plot import make_figures  # matplotlib: only when drawing
 
-            figs, fw = make_figures(core, out / "figures", s.figure_formats, s.dpi)
+            figs, fw = make_figures(core, out / "figures", s.output.formats, s.output.dpi)
             res.figures = figs
             res.warnings.extend(fw)
         except Exception as err:  # a broken figure must not lose the report
@@ -289,17 +290,18 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--force", action="store_true",
                    help="write into DIR even if it already holds files (replaces ours)")
     p.add_argument("--settings", type=Path, metavar="FILE",
-                   help="imaging settings, TOML or JSON (keys of ImagingSettings)")
+                   help="imaging settings, TOML or JSON: one table per group ([smoothing], [detection], "
+                   "...; docs/imaging.md), as the settings.json palpate image writes")
     p.add_argument("--preset", choices=["default", "paper"], default=None,
                    help="named definitions: default = docs/model.md §9.1 (sphere contact point, "
                    "Hertz surface, pressure offsets from free air); paper = §9 as the paper "
                    "defines them (--set still wins)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="override one setting, e.g. --set smoothing_window=50 or --set smoothing=rts "
-                   "(VALUE read as JSON, else as text); repeatable")
+                   help="override one setting by its dotted key, e.g. --set smoothing.window=50 or "
+                   "--set smoothing.method=rts (VALUE read as JSON, else as text); repeatable")
     p.add_argument("--window", type=int_at_least(1), metavar="N",
                    help="smoothing window in samples (default "
-                   f"{ImagingSettings.model_fields['smoothing_window'].default}; the paper used 100)")
+                   f"{SmoothingSettings.model_fields['window'].default}; the paper used 100)")
     p.add_argument("--format", dest="formats", nargs="+", choices=["png", "svg", "pdf"],
                    help="figure formats (default png)")
     p.add_argument("--no-figures", action="store_true", help="tables and report only")
@@ -312,9 +314,9 @@ def _settings(args: argparse.Namespace) -> ImagingSettings:
     if getattr(args, "preset", None):
         extra.insert(0, f"preset={args.preset}")
     if args.window is not None:
-        extra.append(f"smoothing_window={args.window}")
+        extra.append(f"smoothing.window={args.window}")
     if args.formats:
-        extra.append("figure_formats=" + "[" + ",".join(f'"{f}"' for f in args.formats) + "]")
+        extra.append("output.formats=" + json.dumps(list(args.formats)))
     return parse_overrides(extra, s) if extra else s
 
 

@@ -61,7 +61,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         "paired signal, the detectable flag and the binned sensitivity")
     parser.add_argument("--null-only", action="store_true",
                         help="every phantom with its nut off: a null-phantom calibration set; "
-                        "writes DIR/null-calibration.toml for detection_calibration")
+                        "writes DIR/null-calibration.toml for the setting detection.calibration")
     parser.add_argument("--cache", metavar="DIR",
                         help="cache of the simulated runs (reused by any study with the same "
                         "phantoms; re-imaging then costs no simulation)")
@@ -259,7 +259,7 @@ def _finish(args, cfg, table, run, workers, new: int, elapsed: float, figures: b
 
 
 def null_calibration_toml(rows: list[dict[str, Any]], subset: str, seed: int, e) -> str:
-    """The null-phantom calibration (``detection_calibration``) of a ``--null-only`` study:
+    """The null-phantom calibration (the setting ``detection.calibration``) of a ``--null-only`` study:
     each phantom's best matched-filter T after its second look, with its provenance."""
     t = [float(r[f"{subset}:t_final"]) for r in rows if r["status"] == "ok"]
     t = [v if math.isfinite(v) else -1e300 for v in t]

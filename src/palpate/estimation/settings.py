@@ -1,8 +1,8 @@
 """Settings of the estimation stage: the tare and the pressure offsets (docs/model.md §9.1).
 
-The imaging's :class:`~palpate.imaging.ImagingSettings` carries these keys too (its
-``estimation`` property builds this model from them), so a settings file or ``--set``
-names them as before.
+The imaging's :class:`~palpate.imaging.ImagingSettings` holds this model as its
+``estimation`` group (a ``[estimation]`` table in a settings file, ``--set
+estimation.tare=none``); its ``for_estimation`` adds the covariance its smoothing needs.
 """
 
 from __future__ import annotations

@@ -61,7 +61,7 @@ def smooth_run(run: EstimatedRun, sl: slice, keep: np.ndarray, s: ImagingSetting
     cov = np.array(run.cov_B[sl, 0], float, copy=True)
     cov[~keep] = np.nan
     bias = np.array(run.cov_B[sl, 1], float, copy=True)
-    if s.smoothing in ("kalman", "rts"):
+    if s.smoothing.method in ("kalman", "rts"):
         from types import SimpleNamespace
 
         from ..filtering.estimates import smooth_estimates
@@ -69,14 +69,14 @@ def smooth_run(run: EstimatedRun, sl: slice, keep: np.ndarray, s: ImagingSetting
         vals = np.concatenate([run.contact[sl], run.load_B[sl]], axis=1)
         vals[~keep] = np.nan
         u = SimpleNamespace(values=vals, cov=cov + bias, cov_white=cov)  # what the smoother reads
-        x, P = smooth_estimates(np.asarray(run.t, float)[sl], u, s.smoothing, lag=(s.smoothing_window - 1) / 2)
+        x, P = smooth_estimates(np.asarray(run.t, float)[sl], u, s.smoothing.method, lag=(s.smoothing.window - 1) / 2)
         P = P - bias  # smooth_estimates adds the bias part back; added once below
         x[~keep] = np.nan
         contact, load = x[:, :3], x[:, 3:]
     else:
         contact, load = sm(run.contact), sm(run.load_B)
         # a moving average of w white samples: the window's mean variance / w
-        w = 1 if s.smoothing == "none" else max(1, s.smoothing_window - (1 - s.smoothing_window % 2))
+        w = 1 if s.smoothing.method == "none" else max(1, s.smoothing.window - (1 - s.smoothing.window % 2))
         full = np.asarray(run.cov_B[:, 0], float)
         P = sm(full.reshape(full.shape[0], -1)).reshape(cov.shape) / w  # sm slices to the window
     # the offset is shared by the run's samples: no average reduces it

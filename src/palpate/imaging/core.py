@@ -69,7 +69,7 @@ class ImagingCore:
     metrics: Metrics
     warnings: tuple[str, ...]
     excluded: dict[str, int]
-    #: detection_map = matched: per continuum source, the C maps and the matched filter's
+    #: detection.map = matched: per continuum source, the C maps and the matched filter's
     #: decision (:class:`~palpate.imaging.detect_coef.CoefDetection`)
     coef: dict = field(default_factory=dict)
 
@@ -90,7 +90,7 @@ def process_runs(runs: Sequence[EstimatedRun], settings: ImagingSettings | None 
     ----------
     runs : the estimated runs (:func:`palpate.estimation.estimate_runs`)
     settings : :class:`ImagingSettings` (defaults if None)
-    surface_height : m, ``h`` (``settings.surface_height`` wins when set)
+    surface_height : m, ``h`` (``settings.experiment.surface_height`` wins when set)
     true_nodule : (x_t, y_t) m, the true nodule centre if known
     warnings : messages from earlier stages, carried into the result
 
@@ -100,10 +100,10 @@ def process_runs(runs: Sequence[EstimatedRun], settings: ImagingSettings | None 
     affected quantities are NaN or absent.
     """
     s = settings or ImagingSettings()
-    h = s.surface_height if s.surface_height is not None else surface_height
+    h = s.experiment.surface_height if s.experiment.surface_height is not None else surface_height
     warns: list[str] = list(warnings)
     # the contact point the maps use (docs/model.md §9.1: the sphere's lowest point)
-    runs = [place_contact(r, s.contact_point, h) for r in runs]
+    runs = [place_contact(r, s.stiffness.contact_point, h) for r in runs]
     excluded = {"sim_status": 0, "est_status": 0, "non_finite": 0, "trimmed": 0,
                 "samples": 0}
     prepared = []
@@ -117,8 +117,8 @@ def process_runs(runs: Sequence[EstimatedRun], settings: ImagingSettings | None 
     passes, pidx = pass_groups([p.line_key for p in prepared])
     for p, pi in zip(prepared, pidx, strict=True):
         p.pass_index = pi
-    gc = common_grid([p.y_range for p in prepared], s.grid_step, s.grid_range, s.min_overlap,
-                     s.y_range, [p.run.name for p in prepared])
+    gc = common_grid([p.y_range for p in prepared], s.grid.step, s.grid.range, s.grid.min_overlap,
+                     s.grid.y_range, [p.run.name for p in prepared])
     warns.extend(gc.notes)
     grid = gc.grid
     G = len(grid)
@@ -138,14 +138,14 @@ def process_runs(runs: Sequence[EstimatedRun], settings: ImagingSettings | None 
     table = run_table(profiles, scen, G, len(passes))
     ptable = pair_table(pairs)
     maps = build_maps(profiles, pairs, passes, grid, s)
-    maps.values.update(sigma_maps(profiles, len(passes), G, pairs, s.rigid_scenario))
+    maps.values.update(sigma_maps(profiles, len(passes), G, pairs, s.experiment.rigid_scenario))
     # per probe: the continuum probe from its base readings (B, the method), its tip
     # sensor (T, a reference only), the rigid probe (R); the headline is the more
     # confident confirmed detection of B and R (B on a tie)
     by_src = {src: detect_probe(profiles, pairs, maps, s, src)
               for src in (Source.B, Source.T, Source.R)
               if src.key("kz") in maps.values or src.key("kz_star") in maps.values}
-    # detection_map = matched: the continuum probe's C map and matched filter (issue 17)
+    # detection.map = matched: the continuum probe's C map and matched filter (issue 17)
     coef = matched_sources(profiles, maps, s, by_src)
     found = [by_src[k] for k in (Source.B, Source.R) if k in by_src and by_src[k][0].detected]
     head = max(found, key=lambda n: n[0].confidence) if found else None
@@ -158,8 +158,8 @@ def process_runs(runs: Sequence[EstimatedRun], settings: ImagingSettings | None 
                     None) or detect_probe(profiles, pairs, maps, s)
     # the centre's uncertainty: a bootstrap over the repeats, for each detection
     for src, (n, used_src) in list(by_src.items()):
-        if n.detected and used_src is not None and s.bootstrap and n.centre_sigma is None:
-            sig, rate, how = bootstrap_centre(profiles, passes, grid, s, used_src, s.bootstrap)
+        if n.detected and used_src is not None and s.detection.bootstrap and n.centre_sigma is None:
+            sig, rate, how = bootstrap_centre(profiles, passes, grid, s, used_src, s.detection.bootstrap)
             by_src[src] = (replace(n, centre_sigma=sig, centre_sigma_method=how,
                                    bootstrap_rate=rate), used_src)
             if head[0] is n:

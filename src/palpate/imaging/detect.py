@@ -177,11 +177,11 @@ def _detect_one(star: bool, src: Source, profiles: list[RunProfile],
     ky_name = src.key("ky_star" if star else "ky")
     if star:
         if src is Source.R:
-            use = [p for p in pairs if p.name == s.rigid_scenario]
+            use = [p for p in pairs if p.name == s.experiment.rigid_scenario]
             chn = Source.T.key("kz_star")
         else:
             use = ([p for p in pairs if p.name == ALL_SCENARIOS]
-                   or [p for p in pairs if p.name != s.rigid_scenario])
+                   or [p for p in pairs if p.name != s.experiment.rigid_scenario])
             chn = mname
         rp = [(_rows(maps, p, i), row) for p in use if chn in p.channels
               for i, row in enumerate(p.channels[chn])]
@@ -190,8 +190,8 @@ def _detect_one(star: bool, src: Source, profiles: list[RunProfile],
         rp = [(_rows(maps, r), r.channels[chn]) for r in profiles
               if r.used and r.run.probe == probe and chn in r.channels]
     return detect_nodule(maps.values[mname], maps.x, maps.y, maps.values.get(ky_name), rp,
-                         detection_scatter(maps.values, mname), sigma=s.detection_sigma,
-                         min_rel=s.detection_min_rel, ky_lead_max=s.ky_lead_max,
+                         detection_scatter(maps.values, mname), sigma=s.detection.sigma,
+                         min_rel=s.detection.min_rel, ky_lead_max=s.detection.ky_lead_max,
                          map_name=mname)
 
 
@@ -200,7 +200,7 @@ def detect_probe(profiles: list[RunProfile], pairs: list[PairProfile], maps: Map
                  ) -> tuple[NoduleDetection, Source | None]:
     """Nodule detection on the k_z maps of the best source (B, else T, else R).
 
-    ``detection_map = both`` (default): a stiffer inclusion raises the flat-surface
+    ``detection.map = both`` (default): a stiffer inclusion raises the flat-surface
     ``k_z`` and, where the scenarios' indentations differ enough, the two-run ``k*_z``;
     a surface hump raises only the flat ``k_z`` (less indentation below the plane is
     needed for the same force) and shows in the surface map. So:
@@ -233,7 +233,7 @@ def _policy(src: Source, flat: str, star: str, has, profiles, pairs, maps: Maps,
     """:func:`detect_probe` once the source is chosen."""
     # matched (imaging/detect_coef.py) needs the continuum runs' C map; here, on the maps
     # alone (the rigid probe, the ideal-sensor maps), the paper's policy stands in
-    mode = "paper" if s.detection_map == "matched" else s.detection_map
+    mode = "paper" if s.detection.map == "matched" else s.detection.map
     ename = src.key("e")
     if mode == "paper":
         return _paper_policy(src, flat, star, has, profiles, pairs, maps, s)
@@ -255,12 +255,12 @@ def _policy(src: Source, flat: str, star: str, has, profiles, pairs, maps: Maps,
         # k_z as (1 + η/δ)^1.5 but k* only as (1 + η/δ)^0.5: compare log contrasts
         ratio = (math.log1p(max(b.contrast, 0.0)) / math.log1p(a.contrast)
                  if a.contrast > 0 else 0.0)
-        if abs(dy) <= tol and ratio < s.confirm_ratio:
+        if abs(dy) <= tol and ratio < s.hump.confirm_ratio:
             return replace(a, detected=False, centre=None, extent=None, map_name=name,
                            confidence=min(a.confidence, b.confidence),
                            reason=f"flat k_z rises {100 * a.contrast:.0f} % at y_t = "
                            f"{1e3 * a.centre[1]:.1f} mm but k*_z only {100 * b.contrast:.0f} % "
-                           f"(log-contrast ratio {ratio:.2f} < {s.confirm_ratio:g}): what a "
+                           f"(log-contrast ratio {ratio:.2f} < {s.hump.confirm_ratio:g}): what a "
                            "surface hump on Hertzian tissue does (flat k ~ (1+η/δ)^1.5, "
                            "k* ~ (1+η/δ)^0.5), not stiffer tissue (both alike); no nodule")
         if abs(dy) <= tol:
@@ -300,7 +300,7 @@ def _ky_before(maps: Maps, ky_name: str, a: NoduleDetection, s: ImagingSettings)
     cells = region_cells(maps, a)
     rows = np.flatnonzero(cells.any(1))
     y = np.asarray(maps.y, float)
-    win = (y >= a.centre[1] - s.ky_lead_max) & (y < a.centre[1])
+    win = (y >= a.centre[1] - s.detection.ky_lead_max) & (y < a.centre[1])
     best = None
     for r in rows:
         m = win & np.isfinite(Y[r])
@@ -367,17 +367,17 @@ def _paper_policy(src: Source, flat: str, star: str, has, profiles, pairs, maps:
     a = replace(a, map_name=name)
     if not a.detected:
         return a
-    if a.extent[1] < s.detection_min_extent:
+    if a.extent[1] < s.detection.min_extent:
         return replace(a, detected=False, centre=None, extent=None,
                        confidence=0.5 * a.confidence,
                        reason=a.reason + f"; but the region is {1e3 * a.extent[1]:.1f} mm wide "
-                       f"(< {1e3 * s.detection_min_extent:g} mm, narrower than the smoothing "
+                       f"(< {1e3 * s.detection.min_extent:g} mm, narrower than the smoothing "
                        "makes any real feature): a spike, no nodule")
     # a surface hump or stiffer tissue? k*_z decides where it can; the continuum
-    # probe's scenario depths where it cannot (hump_test = depth)
+    # probe's scenario depths where it cannot (hump.test = depth)
     verdict, text = _kstar_verdict(a, src, flat, star, maps, s) if has(star) else (
         "inconclusive", "there is no k*_z map")
-    if verdict == "inconclusive" and src is not Source.R and s.hump_test == "depth":
+    if verdict == "inconclusive" and src is not Source.R and s.hump.test == "depth":
         dt = depth_test(profiles, maps, src, a, s)
         verdict, text = dt.verdict, f"{text}; {dt.text}"
     if verdict != "stiff":
@@ -393,10 +393,10 @@ def _paper_policy(src: Source, flat: str, star: str, has, profiles, pairs, maps:
                        reason=a.reason + "; no k_y map to confirm it (the paper's k_y peak "
                        "just before the nodule): no nodule")
     z_ky, lead = kyz
-    if z_ky < s.ky_sigma:
+    if z_ky < s.detection.ky_sigma:
         return replace(a, detected=False, centre=None, extent=None, confidence=0.5 * a.confidence,
-                       reason=a.reason + f"; but k_y shows no peak in the {1e3 * s.ky_lead_max:.0f}"
-                       " mm before it (" + (f"{z_ky:.1f} σ < {s.ky_sigma:g} σ" if math.isfinite(z_ky)
+                       reason=a.reason + f"; but k_y shows no peak in the {1e3 * s.detection.ky_lead_max:.0f}"
+                       " mm before it (" + (f"{z_ky:.1f} σ < {s.detection.ky_sigma:g} σ" if math.isfinite(z_ky)
                                             else "still rising into it")
                        + "): not the paper's signature of a nodule (k_y just before, k_z on "
                        "top); no nodule")
@@ -436,8 +436,8 @@ def bootstrap_centre(profiles: list[RunProfile], passes: np.ndarray, grid: np.nd
             continue
         n = detect_nodule(m.values[name], m.x, m.y, None,
                           [(_rows(m, r), r.channels[chn]) for r in sel if chn in r.channels],
-                          m.values.get(sem_key(name)), sigma=s.detection_sigma,
-                          min_rel=s.detection_min_rel, ky_lead_max=s.ky_lead_max,
+                          m.values.get(sem_key(name)), sigma=s.detection.sigma,
+                          min_rel=s.detection.min_rel, ky_lead_max=s.detection.ky_lead_max,
                           map_name=name)
         if n.detected:
             cs.append(n.centre)

@@ -1,5 +1,5 @@
 """The continuum probe's nodule detection on the contact-coefficient map (issue 17):
-``detection_map = "matched"``.
+``detection.map = "matched"``.
 
 :func:`.contact_coef.coef_map` gives the Hertz coefficient ``C`` over (x_t, y_t), with
 its standard error from the repeats; :mod:`.matched_filter` tests its rise against disc
@@ -61,14 +61,14 @@ def resolve_threshold(s: ImagingSettings, mask: np.ndarray | None = None, x_rows
                       radii=None, window: int | None = None) -> tuple[float, str]:
     """The decision threshold on T and a sentence on its source.
 
-    In order: ``detection_threshold`` given explicitly; the null-phantom calibration
-    ``detection_calibration`` (None: the shipped one) at ``false_alarm_rate``; else the
+    In order: ``detection.threshold`` given explicitly; the null-phantom calibration
+    ``detection.calibration`` (None: the shipped one) at ``detection.false_alarm_rate``; else the
     noise model's own Monte Carlo on this map's geometry.
     """
-    a = s.false_alarm_rate
-    if s.detection_threshold is not None:
-        return float(s.detection_threshold), "the setting detection_threshold"
-    path = Path(s.detection_calibration) if s.detection_calibration else SHIPPED_CALIBRATION
+    a = s.detection.false_alarm_rate
+    if s.detection.threshold is not None:
+        return float(s.detection.threshold), "the setting detection.threshold"
+    path = Path(s.detection.calibration) if s.detection.calibration else SHIPPED_CALIBRATION
     if path.is_file():
         cal = load_null_calibration(path)
         thr = threshold_from_nulls(cal["t_null"], a)
@@ -78,8 +78,8 @@ def resolve_threshold(s: ImagingSettings, mask: np.ndarray | None = None, x_rows
     if mask is None:
         return math.inf, "no calibration and no map"
     draws = 200
-    thr = noise_threshold(mask, x_rows, y, radii, s.noise_corr_length, a, draws=draws,
-                          window=window, edge=s.coef_edge, min_coverage=s.coef_min_coverage)
+    thr = noise_threshold(mask, x_rows, y, radii, s.coef.noise_corr_length, a, draws=draws,
+                          window=window, edge=s.coef.edge, min_coverage=s.coef.min_coverage)
     return thr, (f"noise model: the {100 * (1 - a):g} % quantile of the best T on {draws} "
                  "correlated-noise maps of this geometry (no null-phantom calibration found)")
 
@@ -89,21 +89,21 @@ def detect_matched(profiles: list[RunProfile], maps: Maps, s: ImagingSettings,
     """The matched detection on the C map of ``src`` (B or T) and the record behind it."""
     name = src.key("C")
     passes = maps.x_bins if maps.x_bins is not None else maps.x
-    cm = coef_map(profiles, passes, maps.y, src=src, x_step=s.coef_x_step,
-                  min_spread=s.min_delta_indentation, scenarios=s.coef_scenarios,
-                  background=s.coef_background, max_dx=s.coef_max_dx)
-    radii = {k: 0.5 * v for k, v in s.nut_templates.items()}
+    cm = coef_map(profiles, passes, maps.y, src=src, x_step=s.coef.x_step,
+                  min_spread=s.stiffness.min_delta_indentation, scenarios=s.coef.scenarios,
+                  background=s.coef.background, max_dx=s.coef.max_dx)
+    radii = {k: 0.5 * v for k, v in s.coef.nut_templates.items()}
     if cm is None or not np.isfinite(cm.C).any() or not np.isfinite(cm.sigma).any():
         thr, how = resolve_threshold(s)
-        res = MatchedResult(False, None, (), thr, how, s.false_alarm_rate, -math.inf)
+        res = MatchedResult(False, None, (), thr, how, s.detection.false_alarm_rate, -math.inf)
         why = ("no contact-coefficient map (needs two scenarios of different depths and two "
                "repeats at the same place)")
         return _none(name, why), CoefDetection(cm, res, None, None)
-    win = max(3, int(round(s.coef_background / float(np.median(np.diff(cm.y))))))
+    win = max(3, int(round(s.coef.background / float(np.median(np.diff(cm.y))))))
     Z, b = residual_map(cm.C, cm.sigma, win)
     thr, how = resolve_threshold(s, np.isfinite(Z), cm.x, cm.y, radii, win)
-    res = matched_detect(Z, cm.x, cm.y, radii, s.noise_corr_length, thr, how, s.false_alarm_rate,
-                         edge=s.coef_edge, min_coverage=s.coef_min_coverage)
+    res = matched_detect(Z, cm.x, cm.y, radii, s.coef.noise_corr_length, thr, how, s.detection.false_alarm_rate,
+                         edge=s.coef.edge, min_coverage=s.coef.min_coverage)
     rec = CoefDetection(cm, res, Z, b)
     c = res.best
     if c is None:
@@ -126,7 +126,7 @@ def detect_matched(profiles: list[RunProfile], maps: Maps, s: ImagingSettings,
         return NoduleDetection(False, None, None, conf, reason=text + ": below it, no nodule",
                                **common), rec
     centre, where = c.centre, ""
-    if s.localise == "deflection":
+    if s.detection.localise == "deflection":
         dfl = deflection_centre(profiles, maps.y, c.centre)
         if dfl is not None:
             centre = (dfl.x if dfl.x is not None else c.centre[0], dfl.y)
@@ -146,11 +146,11 @@ def _none(name: str, reason: str) -> NoduleDetection:
 
 def matched_sources(profiles: list[RunProfile], maps: Maps, s: ImagingSettings,
                     by_src: dict) -> dict:
-    """With ``detection_map = matched``: replace the continuum sources' (B, T) entries of
+    """With ``detection.map = matched``: replace the continuum sources' (B, T) entries of
     ``by_src`` (source -> (NoduleDetection, source)) by the matched detection, in place,
     the rigid probe (R) keeps the paper's policy (:func:`.detect.detect_probe` reads
     ``matched`` as ``paper`` without the continuum runs). Returns {source: CoefDetection}; empty otherwise."""
-    if s.detection_map != "matched":
+    if s.detection.map != "matched":
         return {}
     out = {}
     for src in (Source.B, Source.T):

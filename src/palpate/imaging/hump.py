@@ -152,12 +152,12 @@ def depth_test(profiles: list[RunProfile], maps: Maps, src: Source, det: NoduleD
     names = "+".join(shallow)
     what = (f"along the pass there, scenario {dp} (d = {1e3 * d_d:.2f} mm) sees a "
             f"{100 * c_d:+.0f} % rise where {names} (d = {1e3 * d_s:.2f} mm) see "
-            f"{100 * c_s:+.0f} % (log ratio {ratio:.2f}, {s.depth_ratio_min:g} needed: stiffer "
+            f"{100 * c_s:+.0f} % (log ratio {ratio:.2f}, {s.hump.depth_ratio_min:g} needed: stiffer "
             "tissue gives about 1, a surface hump less, its rise fading with depth)")
     if z_d < 2.0:
         return DepthTest("inconclusive", ratio, rises,
                          what + f": the deep rise is within its noise ({z_d:.1f} σ)")
-    if ratio >= s.depth_ratio_min:
+    if ratio >= s.hump.depth_ratio_min:
         return DepthTest("stiff", ratio, rises, what + ": the rise holds at depth, not a hump")
     return DepthTest("hump", ratio, rises, what + ": it fades with depth, as a surface hump's does")
 
@@ -176,7 +176,7 @@ def surface_hump_at(maps: Maps, ename: str, y0: float, s: ImagingSettings) -> st
         return None
     j = int(np.nanargmin(prof))
     height = base - float(prof[j])
-    if height < max(s.hump_min_height, 3.0 * noise):
+    if height < max(s.hump.min_height, 3.0 * noise):
         return None
     inside = prof <= base - 0.5 * height
     # contiguous half-height region around the dip
@@ -186,7 +186,7 @@ def surface_hump_at(maps: Maps, ename: str, y0: float, s: ImagingSettings) -> st
     hi = j
     while hi < len(prof) - 1 and inside[hi + 1]:
         hi += 1
-    half_width = 0.5 * (maps.y[hi] - maps.y[lo]) + s.grid_step
+    half_width = 0.5 * (maps.y[hi] - maps.y[lo]) + s.grid.step
     if abs(maps.y[j] - y0) > max(2e-3, half_width):
         return None
     return (f"the surface map shows a {1e3 * height:.2f} mm hump at y_t = {1e3 * maps.y[j]:.1f} mm")

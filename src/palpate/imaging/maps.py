@@ -135,7 +135,7 @@ def build_maps(runs: list[RunProfile], pairs: list[PairProfile], passes: np.ndar
                grid: np.ndarray, s: ImagingSettings, only: set[str] | None = None) -> Maps:
     """Maps over (x_t, y_t) of the runs' and pairs' channels (see :class:`Maps`).
 
-    With ``settings.map_follow_tip`` each grid point lands in the x_t bin of its own
+    With ``settings.maps.follow_tip`` each grid point lands in the x_t bin of its own
     estimated contact point (the pairs: the mean of their runs'), so a tip pushed
     sideways maps where it went; otherwise each profile is one row, its pass.
     A bin that no sample reached is a row of NaN. ``only``: build just these maps.
@@ -145,10 +145,10 @@ def build_maps(runs: list[RunProfile], pairs: list[PairProfile], passes: np.ndar
     cont = [r for r in runs if r.used and r.run.probe == "continuum"]
     rig = [r for r in runs if r.used and r.run.probe == "rigid"]
     wts: dict[str, dict] = {}
-    follow = s.map_follow_tip and any("x" in r.channels for r in runs if r.used)
+    follow = s.maps.follow_tip and any("x" in r.channels for r in runs if r.used)
     if follow:
         centres, step = x_bins(passes, [r.channels["x"] for r in runs
-                                        if r.used and "x" in r.channels], s.map_x_step)
+                                        if r.used and "x" in r.channels], s.maps.x_step)
         P = len(centres)
 
         def row_of(prof, x_name="x"):
@@ -164,7 +164,7 @@ def build_maps(runs: list[RunProfile], pairs: list[PairProfile], passes: np.ndar
             return
         if items:
             m, se, w = combine_profiles(items, P, G, wts.get(like) if like else None,
-                                        s.map_min_runs if follow else 1)
+                                        s.maps.min_runs if follow else 1)
             vals[name], vals[sem_key(name)] = m, se
             wts[name] = w
 
@@ -187,11 +187,11 @@ def build_maps(runs: list[RunProfile], pairs: list[PairProfile], passes: np.ndar
                           (TRUE.key("ky"), _rigid_truth("ky"), Source.R.key("ky")),
                           ("surface_true", _rigid_truth("surface"), Source.R.key("kz"))):
         put(nm, ritems(rig, chn), like=like)
-    cpairs = [p for p in pairs if p.name not in (s.rigid_scenario, ALL_SCENARIOS)]
+    cpairs = [p for p in pairs if p.name not in (s.experiment.rigid_scenario, ALL_SCENARIOS)]
     allfit = [p for p in pairs if p.name == ALL_SCENARIOS]
     if allfit:  # the fit over all scenarios weighs each by its indentation spread
         cpairs = allfit
-    rpairs = [p for p in pairs if p.name == s.rigid_scenario]
+    rpairs = [p for p in pairs if p.name == s.experiment.rigid_scenario]
 
     def pitems(pp, chn):
         return [(row_of(p) if "x" in p.channels or not follow else -1, p.name, p.channels[chn])

@@ -208,12 +208,12 @@ def _surface(pairs: list[PairProfile], maps: Maps, s: ImagingSettings) -> Surfac
             t = np.concatenate([p.channels["surface_true"] for p in pp])
             surf[p_name] = 1e3 * mean_abs_error(e, t)[0]
         ppR = [p for p in pairs if p.name == p_name and "e_T" in p.channels
-               and "surface_true" in p.channels and p.name == s.rigid_scenario]
+               and "surface_true" in p.channels and p.name == s.experiment.rigid_scenario]
         if ppR:
             e = np.concatenate([p.channels["e_T"] for p in ppR])
             t = np.concatenate([p.channels["surface_true"] for p in ppR])
             surf[p_name] = 1e3 * mean_abs_error(e, t)[0]
-    cont_surf = [v for k, v in surf.items() if k not in (s.rigid_scenario, ALL_SCENARIOS)
+    cont_surf = [v for k, v in surf.items() if k not in (s.experiment.rigid_scenario, ALL_SCENARIOS)
                  and math.isfinite(v)]
     v = maps.values
     return SurfaceError(

@@ -53,16 +53,16 @@ def needs_second_look(core: ImagingCore, s: ImagingSettings) -> tuple[bool, str]
     """Whether the continuum probe's matched detection calls for a second look, and why."""
     rec, c = _best(core)
     if rec is None:
-        return False, "no contact-coefficient map (detection_map is not matched)"
+        return False, "no contact-coefficient map (detection.map is not matched)"
     if c is None:
         return False, "no candidate to look at"
     thr = rec.result.threshold
     if c.T < thr:
         return True, f"the best candidate's T = {c.T:.1f} is below the threshold {thr:.2f}"
     sig = max(c.sigma)
-    if sig > s.second_look_sigma:
+    if sig > s.detection.second_look_sigma:
         return True, (f"the centre's σ = {1e3 * sig:.1f} mm exceeds "
-                      f"{1e3 * s.second_look_sigma:g} mm")
+                      f"{1e3 * s.detection.second_look_sigma:g} mm")
     return False, f"decided (T = {c.T:.1f} ≥ {thr:.2f}, centre σ {1e3 * sig:.1f} mm)"
 
 
@@ -79,7 +79,7 @@ def plan_lanes(core: ImagingCore, s: ImagingSettings, lanes: int = 2) -> list[La
     if rec.deflection is not None:
         d = rec.deflection
         target = (d.x if d.x is not None else c.centre[0], d.y)
-    fit = s.coef_scenarios
+    fit = s.coef.scenarios
     cont = [r for r in core.runs if r.used and r.run.probe == "continuum" and "x" in r.channels
             and (fit is None or r.run.scenario in fit)]
     y = np.asarray(core.grid, float)

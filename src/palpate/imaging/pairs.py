@@ -44,7 +44,7 @@ def fit_runs(group: list[RunProfile], s: ImagingSettings,
 
     For K = 2 this is docs/model.md §9's pair formula exactly (:func:`indentation_fit`);
     for more runs the least-squares line through all of them. The truth gets the same
-    fit applied to the true loads and contact points. With ``settings.pair_max_dx`` a
+    fit applied to the true loads and contact points. With ``settings.stiffness.pair_max_dx`` a
     run whose estimated x_t lies more than half of it from the group's median x_t is
     left out at that point (two runs: compared only where |Δx_t| <= pair_max_dx);
     ``x`` is the mean x_t of the runs compared at each point.
@@ -55,8 +55,8 @@ def fit_runs(group: list[RunProfile], s: ImagingSettings,
     far = np.zeros((len(group), len(group[0].channels["d"])), bool)
     if all("x" in g.channels for g in group):
         X = np.stack([g.channels["x"] for g in group])
-        if s.pair_max_dx is not None:
-            far = far_from_median(X, s.pair_max_dx)
+        if s.stiffness.pair_max_dx is not None:
+            far = far_from_median(X, s.stiffness.pair_max_dx)
         out["x"] = nanmean(np.where(far, np.nan, X), 0)
 
     def stack(name: str) -> np.ndarray:
@@ -70,19 +70,19 @@ def fit_runs(group: list[RunProfile], s: ImagingSettings,
         if not all(src.key("fz") in g.channels for g in group):
             continue
         F = np.stack([stack(src.key("fx")), stack(src.key("fy")), stack(src.key("fz"))], -1)
-        ky, kz, _ = indentation_fit(F, D, s.min_delta_indentation)
+        ky, kz, _ = indentation_fit(F, D, s.stiffness.min_delta_indentation)
         out[src.key("ky_star")], out[src.key("kz_star")] = ky, kz
-        out[src.key("e")] = surface_fit(F[..., 2], D, s.surface_exponent, s.min_delta_indentation)
-    out.update(star_sigma(group, out, s.surface_exponent))
+        out[src.key("e")] = surface_fit(F[..., 2], D, s.stiffness.surface_exponent, s.stiffness.min_delta_indentation)
+    out.update(star_sigma(group, out, s.stiffness.surface_exponent))
     # truth of k*: the same fit on the true loads and contact points (the twin's
     # true_kz is the flat-surface secant -F/d, not a two-run k*)
     if all(k in g.channels for g in group for k in ("fy_true", "fz_true", "d_true")):
         Ft = np.stack([stack("fx_true"), stack("fy_true"), stack("fz_true")], -1)
         Dt = stack("d_true")
-        out["ky_true"], out["kz_true"], _ = indentation_fit(Ft, Dt, s.min_delta_indentation)
+        out["ky_true"], out["kz_true"], _ = indentation_fit(Ft, Dt, s.stiffness.min_delta_indentation)
         # the method's floor: e from ideal sensors (true loads and contact points)
-        out["e_ideal"] = surface_fit(Ft[..., 2], Dt, s.surface_exponent,
-                                     s.min_delta_indentation)
+        out["e_ideal"] = surface_fit(Ft[..., 2], Dt, s.stiffness.surface_exponent,
+                                     s.stiffness.min_delta_indentation)
     if all("surface_true" in g.channels for g in group):
         out["surface_true"] = nanmean(stack("surface_true"), 0)
     return out
@@ -97,7 +97,7 @@ def pair_profiles(runs: list[RunProfile], s: ImagingSettings, G: int, n_pass: in
                    passes: np.ndarray, warnings: list[str]) -> list[PairProfile]:
     out: list[PairProfile] = []
     cont = [r for r in runs if r.used and r.run.probe == "continuum"]
-    for (A, B) in s.pairs:
+    for (A, B) in s.stiffness.pairs:
         name = f"{A}-{B}"
         for pi in range(n_pass):
             ra = [r for r in cont if r.run.scenario == A and r.pass_index == pi]
@@ -112,12 +112,12 @@ def pair_profiles(runs: list[RunProfile], s: ImagingSettings, G: int, n_pass: in
             arr = _stack_fits([fit_runs([a, b], s) for a, b in matched], G)
             notes: list[str] = []
             fin = np.isfinite(arr["dd"])
-            small = fin & (np.abs(arr["dd"]) < s.min_delta_indentation)
+            small = fin & (np.abs(arr["dd"]) < s.stiffness.min_delta_indentation)
             if fin.any() and small.sum() > 0.5 * fin.sum():
                 med = float(np.nanmedian(np.abs(arr["dd"])))
                 msg = (f"pair {name} at x = {1e3 * passes[pi]:.1f} mm: the two scenarios' "
                        f"indentations are nearly equal (median |d_A − d_B| = {1e3 * med:.3f} mm "
-                       f"< {1e3 * s.min_delta_indentation:.3f} mm at {small.sum()} of "
+                       f"< {1e3 * s.stiffness.min_delta_indentation:.3f} mm at {small.sum()} of "
                        f"{fin.sum()} points): k* and e undefined there")
                 warnings.append(msg)
                 notes.append(msg)
@@ -125,7 +125,7 @@ def pair_profiles(runs: list[RunProfile], s: ImagingSettings, G: int, n_pass: in
             out.append(PairProfile(name, pi, float(passes[pi]), members, arr, notes))
     # all continuum scenarios together: one least-squares fit per repeat
     scen = list(dict.fromkeys(r.run.scenario for r in cont))
-    if s.combine_scenarios and len(scen) >= 3:
+    if s.stiffness.combine_scenarios and len(scen) >= 3:
         for pi in range(n_pass):
             by_rep: dict[int, dict[str, RunProfile]] = {}
             for r in cont:
@@ -151,6 +151,6 @@ def pair_profiles(runs: list[RunProfile], s: ImagingSettings, G: int, n_pass: in
                             "indentations per repeat; no k* for the rigid probe")
             continue
         arr = _stack_fits([fit_runs(g, s, (Source.T,)) for g in groups], G)
-        out.append(PairProfile(s.rigid_scenario, pi, float(passes[pi]),
+        out.append(PairProfile(s.experiment.rigid_scenario, pi, float(passes[pi]),
                                [tuple(g.run.name for g in grp) for grp in groups], arr, []))
     return out

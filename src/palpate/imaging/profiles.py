@@ -97,25 +97,25 @@ def _masked(a: np.ndarray | None, valid: np.ndarray) -> np.ndarray | None:
 def _window(run: EstimatedRun, valid: np.ndarray, s: ImagingSettings) -> ContactWindow:
     t = np.asarray(run.t, float)
     n = len(t)
-    if run.name in s.manual_trim:
-        a, b = s.manual_trim[run.name]
+    if run.name in s.trim.manual:
+        a, b = s.trim.manual[run.name]
         i0 = int(np.searchsorted(t, a))
         i1 = int(np.searchsorted(t, b, side="right"))
         return ContactWindow(None, i0, i0, i1, "manual",
-                             f"manual trim t = {a:g}–{b:g} s (settings.manual_trim)")
-    if not s.contact_detection:
+                             f"manual trim t = {a:g}–{b:g} s (settings.trim.manual)")
+    if not s.trim.detect:
         return ContactWindow(None, 0, 0, n, "none", "contact detection off: whole run used")
     prim = run.primary
     force = (_masked(prim[:, :3], valid) if prim is not None
              else np.zeros((n, 3)))
     p = _masked(run.pressures, valid) if run.probe == "continuum" else None
     return detect_contact(
-        t, force, p, baseline_s=s.baseline_s, sigma=s.onset_sigma,
-        force_floor=s.onset_force_floor, pressure_floor=s.onset_pressure_floor,
-        persist_s=s.onset_persist_s, settle_window_s=s.settle_window_s,
-        settle_pressure_tol=s.settle_pressure_tol, settle_force_tol=s.settle_force_tol,
-        transient_min_s=s.transient_min_s, transient_extra_s=s.transient_extra_s,
-        trim_end_s=s.trim_end_s)
+        t, force, p, baseline_s=s.estimation.baseline_s, sigma=s.estimation.onset_sigma,
+        force_floor=s.estimation.onset_force_floor, pressure_floor=s.estimation.onset_pressure_floor,
+        persist_s=s.estimation.onset_persist_s, settle_window_s=s.trim.settle_window_s,
+        settle_pressure_tol=s.trim.settle_pressure_tol, settle_force_tol=s.trim.settle_force_tol,
+        transient_min_s=s.trim.transient_min_s, transient_extra_s=s.trim.transient_extra_s,
+        trim_end_s=s.trim.end_s)
 
 
 def _truth_depth(surface: np.ndarray, h: float, mode: str) -> tuple[np.ndarray, str]:
@@ -143,7 +143,7 @@ def prepare_run(run: EstimatedRun, s: ImagingSettings, h: float) -> tuple[Prepar
     counts["trimmed"] = int(n - (win.stop - win.start))
     if win.method == "none":
         notes.append(f"{run.name}: {win.note}")
-    w, meth, order = s.smoothing_window, s.smoothing, s.savgol_order
+    w, meth, order = s.smoothing.window, s.smoothing.method, s.smoothing.savgol_order
     if meth in ("kalman", "rts"):
         meth = "moving_average"  # the channels without a covariance
 
@@ -182,13 +182,13 @@ def prepare_run(run: EstimatedRun, s: ImagingSettings, h: float) -> tuple[Prepar
         tkeep = keep if run.sim_status is None else (np.asarray(run.sim_status)[sl] == 0)
         for k in tr:
             tr[k][~tkeep] = np.nan
-            if s.smooth_truth:
+            if s.smoothing.truth:
                 tr[k] = smooth(tr[k], w, meth, order)
         y_true = (tr["true_py"] + sy) if "true_py" in tr else y_t
         if "true_pz" in tr:
             tr["d_true"] = tr["true_pz"] - h
         if "true_surface" in tr:
-            tr["surface_true"], _how = _truth_depth(tr["true_surface"], h, s.truth_surface)
+            tr["surface_true"], _how = _truth_depth(tr["true_surface"], h, s.experiment.truth_surface)
     fin = np.isfinite(y_t)
     rng = (float(y_t[fin].min()), float(y_t[fin].max())) if fin.sum() >= 2 else (math.nan,) * 2
     # the phantom line this run follows: the manifest's line_x, else its median x_t
@@ -202,7 +202,7 @@ def _flat(ch: dict[str, np.ndarray], s: ImagingSettings) -> None:
     for src in (Source.B, Source.T):
         if src.key("fz") in ch:
             f = np.stack([ch[src.key("fx")], ch[src.key("fy")], ch[src.key("fz")]], axis=-1)
-            ky, kz = flat_stiffness(f, ch["d"], s.min_indentation)
+            ky, kz = flat_stiffness(f, ch["d"], s.stiffness.min_indentation)
             ch[src.key("ky")], ch[src.key("kz")] = ky, kz
 
 
@@ -218,18 +218,18 @@ def grid_channels(p: PreparedRun, grid: np.ndarray, s: ImagingSettings,
     gch: dict[str, np.ndarray] = {}
     names = list(ch)
     if names:
-        res = resample(y_t, np.stack([ch[k] for k in names], 1), grid, s.max_gap)
+        res = resample(y_t, np.stack([ch[k] for k in names], 1), grid, s.grid.max_gap)
         gch = {k: res[:, j] for j, k in enumerate(names)}
     tnames = [k for k in tr if k not in _TRUTH_NOT_RESAMPLED]
     if tnames:
-        res = resample(p.y_true, np.stack([tr[k] for k in tnames], 1), grid, s.max_gap)
+        res = resample(p.y_true, np.stack([tr[k] for k in tnames], 1), grid, s.grid.max_gap)
         for j, k in enumerate(tnames):
             gch[_TRUTH_CHANNEL.get(k, k)] = res[:, j]
     _flat(gch, s)
     add_sigma_k(gch, s)
     # judge the flat-surface k like with like: the truth gets the same d mask
     if "d_true" in gch:
-        low = ~(gch["d_true"] >= s.min_indentation)
+        low = ~(gch["d_true"] >= s.stiffness.min_indentation)
         for k in (Source.TRUE.key("kz"), Source.TRUE.key("ky")):
             if k in gch:
                 gch[k] = np.where(low, np.nan, gch[k])
@@ -254,18 +254,18 @@ def check_profiles(profiles: list[RunProfile], s: ImagingSettings, warnings: lis
                     else math.nan
                 # Say what it costs and what to do: a tilted tip's axis point sits above the
                 # plane (expected with contact_point="axis"); otherwise the probe barely pressed.
-                if dmed < 0 and s.contact_point == "axis":
-                    why = (" — expected for a tilted tip with contact_point = \"axis\": the axis "
+                if dmed < 0 and s.stiffness.contact_point == "axis":
+                    why = (" — expected for a tilted tip with stiffness.contact_point = \"axis\": the axis "
                            "point (docs/model.md §7) lies above the plane; use the sphere's lowest "
-                           "point (contact_point = \"sphere\", the default, docs/model.md §9.1)")
+                           "point (stiffness.contact_point = \"sphere\", the default, docs/model.md §9.1)")
                 elif dmed < 0:
-                    why = " — the estimated contact lies above the nominal plane (check surface_height)"
+                    why = " — the estimated contact lies above the nominal plane (check experiment.surface_height)"
                 else:
-                    why = (" — the probe barely indented; lower min_indentation to use these "
+                    why = (" — the probe barely indented; lower stiffness.min_indentation to use these "
                            "samples")
                 warnings.append(f"{p.run.name}: flat-surface k_z = -F_tz/d undefined at "
                                 f"{100 * frac:.0f} % of the y_t grid: d below "
-                                f"{1e3 * s.min_indentation:.2f} mm (median d = {1e3 * dmed:.2f} mm); "
+                                f"{1e3 * s.stiffness.min_indentation:.2f} mm (median d = {1e3 * dmed:.2f} mm); "
                                 f"this run adds nothing to the flat k_z (Table I, map), every other "
                                 f"quantity is unaffected{why}")
 

@@ -23,7 +23,7 @@ def fig_coef_map(core: ImagingCore) -> Figure:
     fig = Figure(figsize=(11, 7.5), layout="constrained")
     if rec is None or rec.coef is None:
         ax = fig.add_subplot()
-        ax.text(0.5, 0.5, "no contact-coefficient map (detection_map is not 'matched', or no "
+        ax.text(0.5, 0.5, "no contact-coefficient map (detection.map is not 'matched', or no "
                 "two scenarios of different depth)", ha="center", va="center")
         ax.set_axis_off()
         return fig

@@ -42,7 +42,7 @@ def _color(name: str, i: int = 0) -> str:
 
 
 def _example_runs(core: ImagingCore, probe: str = "continuum") -> list[RunProfile]:
-    sc = core.settings.example_scenario
+    sc = core.settings.output.example_scenario
     pi = _focus_pass(core)
     cands = [p for p in core.runs if p.used and p.run.probe == probe]
     for filt in (lambda p: p.run.scenario == sc and p.pass_index == pi,
@@ -252,7 +252,7 @@ def fig_error_analysis(core: ImagingCore) -> Figure:
             sigma_band_of_mean(axs[0, 1], y, pr, "kz_B", c)
     axs[0, 0].set_ylabel("indentation d [mm]")
     axs[0, 1].set_ylabel("flat k_z [N/m]")
-    pairs = [p for p in core.pairs if p.pass_index == pi and p.name != core.settings.rigid_scenario]
+    pairs = [p for p in core.pairs if p.pass_index == pi and p.name != core.settings.experiment.rigid_scenario]
     for i, p in enumerate(pairs):
         c = _color(p.name, i)
         if "kz_star_B" in p.channels:
@@ -277,7 +277,7 @@ def fig_error_analysis(core: ImagingCore) -> Figure:
             axs[2, 0].plot(y, p.channels["kz_T"], lw=0.6, color=f"C{i % 10}", alpha=0.6,
                            label=f"k_zR d={1e3 * (p.run.indentation or math.nan):.2g} mm"
                            if p.run.repeat == 1 else None)
-    rp = [p for p in core.pairs if p.pass_index == pi and p.name == core.settings.rigid_scenario]
+    rp = [p for p in core.pairs if p.pass_index == pi and p.name == core.settings.experiment.rigid_scenario]
     for p in rp:
         if "kz_star_T" in p.channels:
             R = p.channels["kz_star_T"]
@@ -341,7 +341,7 @@ def fig_maps(core: ImagingCore) -> Figure:
         return fig
     axs = fig.subplots(len(rows), len(cols), squeeze=False, sharex=True, sharey=True)
     xe = _mm(cell_edges(core.maps.x, 4e-3))
-    ye = _mm(cell_edges(core.maps.y, core.settings.grid_step))
+    ye = _mm(cell_edges(core.maps.y, core.settings.grid.step))
     n = core.nodule
     from matplotlib.patches import Rectangle
 

@@ -403,7 +403,7 @@ def _answer_html(res: ImagingResult) -> str:
     fig = ""
     if maps:
         try:
-            fig = _figure_html("fig_maps", maps, res.out_dir, core.settings.embed_figures)
+            fig = _figure_html("fig_maps", maps, res.out_dir, core.settings.output.embed)
         except OSError:
             fig = ""
     return head + _kv(rows) + fig
@@ -428,7 +428,7 @@ def render_report(res: ImagingResult) -> str:
              f"<code>{html.escape(str(res.manifest_path or '') or 'manifest')}</code>; "
              f"{len(core.runs)} runs, {len(core.passes)} pass(es); surface plane h = "
              f"{fmt(core.surface_height, 'm')}; y_t grid "
-             + (f"{fmt(core.grid[0], 'm')} – {fmt(core.grid[-1], 'm')} in {fmt(s.grid_step, 'm')} steps"
+             + (f"{fmt(core.grid[0], 'm')} – {fmt(core.grid[-1], 'm')} in {fmt(s.grid.step, 'm')} steps"
                 if len(core.grid) else "empty")
              + f"; imaging took {res.elapsed_s:.1f} s; written "
              f"{time.strftime('%Y-%m-%d %H:%M:%S')}.</p>"]
@@ -461,14 +461,14 @@ def render_report(res: ImagingResult) -> str:
             if name == "fig_maps":
                 continue  # shown with the answer
             try:
-                parts.append(_figure_html(name, paths, res.out_dir, s.embed_figures))
+                parts.append(_figure_html(name, paths, res.out_dir, s.output.embed))
             except OSError as err:
                 parts.append(f"<p class='warn'>figure {html.escape(name)} unreadable: "
                              f"{html.escape(str(err))}</p>")
     parts += ["<h2>Pre-processing per run</h2>",
-              f"<p>Smoothing: {html.escape(s.smoothing)}, window {s.smoothing_window} samples "
+              f"<p>Smoothing: {html.escape(s.smoothing.method)}, window {s.smoothing.window} samples "
               f"(centred, shrinking at the ends as Matlab <code>smooth</code>); resampled "
-              f"linearly onto the y_t grid ({html.escape(s.grid_range)} of the runs' ranges). "
+              f"linearly onto the y_t grid ({html.escape(s.grid.range)} of the runs' ranges). "
               "Contact onset from the pressure jump or force rise, transient until the "
               "pressures settle.</p>", _runs_html(res)]
     files = "".join(f"<li><a href='{html.escape(str(p.relative_to(res.out_dir)))}'>"

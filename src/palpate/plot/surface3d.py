@@ -4,7 +4,7 @@ One ribbon per pass lane, each drawn only where it has a value: a cell without a
 is a grey floor, never a colour, and the legend says why it has none. Over the nodule
 the continuum tips of the scenarios are pushed sideways by different amounts (2.5–5 mm
 apart in x_t on the demo twin), so no two runs touched the same tissue there and k* and
-e are undefined (``pairing.max_dx``, :func:`palpate.imaging.pairs.far_from_median`):
+e are undefined (``stiffness.pair_max_dx``, :func:`palpate.imaging.pairs.far_from_median`):
 that is missing data, not a value to draw.
 """
 
@@ -35,20 +35,20 @@ def lane_maps(core: ImagingCore):
     from ..imaging.maps import build_maps
 
     s = core.settings
-    if not s.map_follow_tip or not len(core.passes):
+    if not s.maps.follow_tip or not len(core.passes):
         return core.maps
     keys = {f"{q}_{src}" for q in ("e", "ky_star", "kz_star", "ky", "kz", "d") for src in ("B", "T", "R")}
-    flat = s.model_copy(update={"map_follow_tip": False})
+    flat = s.model_copy(update={"maps": s.maps.model_copy(update={"follow_tip": False})})
     return build_maps(core.runs, core.pairs, core.passes, core.grid, flat, only=keys)
 
 
 def tips_apart(core: ImagingCore) -> np.ndarray:
     """(P, G) bool, per pass lane and y_t cell: True where, in every repeat, fewer than two
-    continuum scenarios' tips lie within ``pairing.max_dx``/2 of their median x_t, so the
+    continuum scenarios' tips lie within ``stiffness.pair_max_dx``/2 of their median x_t, so the
     pair stage has no same-point comparison there (its mask, not a lack of samples)."""
     P, G = len(core.passes), len(core.grid)
     out = np.zeros((P, G), bool)
-    max_dx = core.settings.pair_max_dx
+    max_dx = core.settings.stiffness.pair_max_dx
     if max_dx is None or not G:
         return out
     cont = [r for r in core.runs if r.used and r.run.probe == "continuum" and "x" in r.channels]
@@ -224,11 +224,12 @@ def fig_surface_3d(core: ImagingCore) -> Figure:
         why = []
         if gaps["apart"]:
             why.append(f"{100 * gaps['apart'] / n_gap:.0f} % of them: the scenarios' tips were more than "
-                       f"{1e3 * s.pair_max_dx:g} mm apart in x_t (pushed sideways over the nodule),\n"
-                       "so no two runs touched the same point (setting pair_max_dx)")
+                       f"{1e3 * s.stiffness.pair_max_dx:g} mm apart in x_t (pushed sideways over the nodule),\n"
+                       "so no two runs touched the same point (setting stiffness.pair_max_dx)")
         if gaps["other"]:
-            why.append(f"{100 * gaps['other'] / n_gap:.0f} % of them: the runs' indentations differ by less than "
-                       f"{1e3 * s.min_delta_indentation:g} mm (min_delta_indentation), or no sample there")
+            why.append(f"{100 * gaps['other'] / n_gap:.0f} % of them: the runs' indentations differ by less "
+                       f"than {1e3 * s.stiffness.min_delta_indentation:g} mm (stiffness.min_delta_indentation), "
+                       "or no sample there")
         handles.append(Patch(color="0.75", label="no value there (grey floor; not drawn as a surface):\n"
                              + ";\n".join(why)))
     if handles:

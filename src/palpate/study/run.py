@@ -52,7 +52,8 @@ class PhantomSpec:
     config : the study configuration
     phantom : the base phantom, as a TOML-shaped dict
     robot : the robot config, as a TOML-shaped dict
-    imaging : :class:`~palpate.imaging.ImagingSettings` overrides, as a dict
+    imaging : :class:`~palpate.imaging.ImagingSettings` overrides, grouped as a settings
+        file (``{"detection": {"map": "paper"}}``)
     delay_s : sleep this long before starting (tests: to kill a worker mid-task)
     cache : directory of the simulated-run cache (:mod:`.sim_cache`), or None
     """
@@ -182,7 +183,7 @@ def _entry(res) -> dict[str, Any]:
 def _image_phantom(spec: PhantomSpec, base, draw: PhantomDraw, subsets):
     from ..config import robot_from_dict
     from ..estimation import estimate_runs
-    from ..imaging import ImagingSettings, process_runs
+    from ..imaging import process_runs, settings_from_mapping
     from ..io.manifest import MANIFEST_FORMAT, manifest_from_dict
 
     cfg = spec.config
@@ -198,9 +199,9 @@ def _image_phantom(spec: PhantomSpec, base, draw: PhantomDraw, subsets):
     imaging = dict(spec.imaging)
     null_only = cfg.experiment.null_only
     if null_only:  # a calibration set: no decision, every phantom gets its second look
-        imaging["detection_threshold"] = NO_DECISION
-    settings = ImagingSettings(**imaging)
-    runs, _ = estimate_runs([r.record for r in sims], robot, settings.estimation,
+        imaging["detection"] = {**imaging.get("detection", {}), "threshold": NO_DECISION}
+    settings = settings_from_mapping(imaging, f"study phantom {spec.index} imaging")
+    runs, _ = estimate_runs([r.record for r in sims], robot, settings.for_estimation,
                             rigid_sensor_offset=man.rigid_sensor_offset)
     truth = (draw.x_t, draw.y_t) if draw.nodule else None
     dets, cores = {}, {}
@@ -230,7 +231,7 @@ def _twin(spec: PhantomSpec, base, draw: PhantomDraw, subsets, core_nut, setting
     name = subsets[0][0]
     d = dets[name]
     ps = paired_signal(core_nut, cores[name], (draw.x_t, draw.y_t), draw.size,
-                       settings.noise_corr_length)
+                       settings.coef.noise_corr_length)
     return {"declared": int(d.detected), "score": d.score, "t_final": d.t_final,
             "paired_rise_pct": ps.rise_pct, "paired_z": ps.z, "tip_over": int(ps.tip_over),
             "detectable": int(ps.detectable)}

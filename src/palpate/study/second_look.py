@@ -64,10 +64,10 @@ def second_look(core, runs: list, phantom, robot, robot_dict: dict, settings, se
              for k, ln in enumerate(plan)]
     sims = simulate_specs(phantom, robot, specs, seed, noise, robot_dict, cache)
     su = phantom.setup
-    extra, _ = estimate_runs([r.record for r in sims], robot, settings.estimation)
+    extra, _ = estimate_runs([r.record for r in sims], robot, settings.for_estimation)
     # keep the survey's map bins: the extra lines would otherwise change the bin width
-    step = core.maps.x_step or settings.map_x_step
-    s2 = settings.model_copy(update={"map_x_step": step}) if step else settings
+    step = core.maps.x_step or settings.maps.x_step
+    s2 = settings.model_copy(update={"maps": settings.maps.model_copy(update={"x_step": step})}) if step else settings
     core2 = process_runs(list(runs) + list(extra), s2, surface_height=su.surface_height,
                          true_nodule=truth)
     return SecondLook(why, tuple(plan), duration * len(plan), core2)
