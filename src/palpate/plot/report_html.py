@@ -207,8 +207,10 @@ _CAPTIONS = {
                       "their difference.",
     "fig8_error_analysis": "Fig. 8 counterpart: indentation, k_z per scenario; k* and the "
                            "surface e per pair with ±MSTD bands; the rigid probe.",
-    "fig9_surface_3d": "Fig. 9 counterpart: the estimated 3D surface coloured by stiffness, "
-                       "continuum probe (B, T) vs rigid probe (R).",
+    "fig9_surface_3d": "Fig. 9 counterpart: the estimated 3D surface coloured by stiffness, one "
+                       "ribbon per pass lane, continuum probe (B, T) vs rigid probe (R). Grey floor: "
+                       "no k* or e there (over the nodule the scenarios' tips are pushed apart in "
+                       "x_t, so no two runs touched the same point); the legend gives the shares.",
     "fig_coef_map": "The hump-proof channel: the Hertz contact coefficient C and surface e fitted "
                     "across the scenarios' depths in every map cell, and the matched filter's "
                     "residual Z with its candidates and the decision (docs/imaging.md).",
