@@ -104,11 +104,12 @@ def calibrate(phantom_dict: dict, *, passes=1, repeats=1, seed=0, scenarios=("I"
     which its Fig. 9 figures were made). The first window's figures are ``figures``.
     """
     from palpate.app.simulate import simulate_experiment
+    from palpate.config import validate_config
     from palpate.estimation import estimate_manifest
     from palpate.imaging import ImagingSettings, process_runs
-    from palpate.sim import phantom_from_dict
+    from palpate.sim import PhantomConfig
 
-    ph = phantom_from_dict(phantom_dict)
+    ph = validate_config(PhantomConfig, phantom_dict)
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         out = Path(from_dir or keep or Path(tmp) / "exp")
@@ -119,14 +120,14 @@ def calibrate(phantom_dict: dict, *, passes=1, repeats=1, seed=0, scenarios=("I"
                                       noise=noise, force=keep is not None)
             invalid = exp.summary.get("invalid_samples")
         t_sim = time.perf_counter() - t0
-        s0 = ImagingSettings(contact_point="sphere", surface_exponent=1.5)
-        runs, man, warns = estimate_manifest(out / "manifest.json", s0.estimation)
+        s0 = ImagingSettings(stiffness={"contact_point": "sphere", "surface_exponent": 1.5})
+        runs, man, warns = estimate_manifest(out / "manifest.json", s0.for_estimation)
     if from_dir is not None:
-        ph = phantom_from_dict(man.phantom)
+        ph = validate_config(PhantomConfig, man.phantom)
         invalid = (man.summary or {}).get("invalid_samples")
     res = {"sim_seconds": t_sim, "invalid_samples": invalid, "by_window": {}}
     for w in windows:
-        s = ImagingSettings(contact_point="sphere", surface_exponent=1.5, smoothing_window=w)
+        s = ImagingSettings(stiffness={"contact_point": "sphere", "surface_exponent": 1.5}, smoothing={"window": w})
         core = process_runs(runs, s, surface_height=ph.setup.surface_height,
                             true_nodule=tuple(ph.nodule.centre) if ph.nodule.enabled else None,
                             warnings=warns)

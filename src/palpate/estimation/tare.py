@@ -83,8 +83,8 @@ def free_reading(robot, mode: str, name: str, solve=None):
     def full(p):
         try:
             res = solve(robot, p, tip_wrench=np.zeros(6))
-            if bool(np.asarray(res.converged).ravel()[0]):
-                return np.asarray(res.base_wrench)[0], Notices()
+            if res.converged:  # one case: scalars (rod.solve)
+                return np.asarray(res.base_wrench, dtype=float), Notices()
             why = f"{name}: free-hanging solve did not converge; tared forces only"
         except Exception as err:  # noqa: BLE001 - fall back, and say so
             why = f"{name}: free-hanging solve failed ({err}); tared forces only"
