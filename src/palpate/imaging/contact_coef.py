@@ -118,6 +118,32 @@ def fit_cells(cell: np.ndarray, d: np.ndarray, F: np.ndarray, n_cells: int,
     return C, e, n, prec
 
 
+def fit_by_pass(cell: np.ndarray, pas: np.ndarray, d: np.ndarray, F: np.ndarray, n_cells: int,
+                min_samples: int = 3, min_spread: float = 3e-4
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`fit_cells` with each pass's samples fitted apart within a cell, then the
+    passes' fits combined by their precision (inverse-variance weights).
+
+    ``pas`` (N,) int is each sample's pass (its commanded line). Within one pass the
+    scenarios' tips slid over the same strip of surface; a tip pushed into the next
+    pass's bin (off a hump's flank, or a nut's edge) rides on another strip whose surface
+    height differs, and one line through both strips would read that step as ``C``.
+    """
+    pas = np.asarray(pas)
+    NP = int(pas.max()) + 1 if pas.size else 1
+    sub = np.where(cell >= 0, cell * NP + pas, -1)
+    C, e, n, prec = fit_cells(sub, d, F, n_cells * NP, min_samples, min_spread)
+    C, e, n, prec = (v.reshape(n_cells, NP) for v in (C, e, n, prec))
+    ok = np.isfinite(C) & np.isfinite(prec) & (prec > 0)
+    w = np.where(ok, prec, 0.0)
+    W = w.sum(1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        Cc = np.where(W > 0, (w * np.where(ok, C, 0.0)).sum(1) / W, np.nan)
+        ec = np.where(W > 0, (w * np.where(ok, e, 0.0)).sum(1) / W, np.nan)
+    nc = np.where(ok, n, 0).sum(1)
+    return Cc, ec, nc, np.where(W > 0, W, np.nan)
+
+
 def colocated(cell: np.ndarray, x: np.ndarray, half: float) -> np.ndarray:
     """``cell`` with −1 for every sample farther than ``half`` from its cell's median
     x_t (or with no x_t): a cell then compares tips that were at one place."""
@@ -163,7 +189,7 @@ def coef_map(profiles: list[RunProfile], passes: np.ndarray, grid: np.ndarray, *
              src: Source = Source.B, x_step: float | None = None, min_samples: int = 3,
              min_spread: float = 3e-4, min_indentation: float = 0.0,
              scenarios: tuple[str, ...] | None = None, background: float = 0.04,
-             max_dx: float | None = None) -> CoefMap | None:
+             max_dx: float | None = None, by_pass: bool = True) -> CoefMap | None:
     """The C, e and σ maps of the continuum runs' channels (module docstring).
 
     Parameters
@@ -181,6 +207,8 @@ def coef_map(profiles: list[RunProfile], passes: np.ndarray, grid: np.ndarray, *
     max_dx : [m] a cell's samples must lie within ``max_dx/2`` of their median x_t (the
         others are left out of it): over a hump, two scenarios' tips a few mm apart sit on
         surfaces of different height, and one line through them would read that as C
+    by_pass : fit each pass's samples in a cell apart and combine them
+        (:func:`fit_by_pass`); False: one line through every sample in the cell
     min_indentation : [m] samples indenting less than this below the plane are left out
         (a hump makes d small; d − e stays positive, so the default keeps them)
 
@@ -201,7 +229,7 @@ def coef_map(profiles: list[RunProfile], passes: np.ndarray, grid: np.ndarray, *
     gi = np.arange(G)
     dy = float(np.median(np.diff(grid))) if G > 1 else 1.0
     bg_cells = max(3, int(round(background / dy)))
-    cells, ds, Fs, xs, rr = [], [], [], [], []
+    cells, ds, Fs, xs, rr, pp = [], [], [], [], [], []
     for r in runs:
         row = _bin_of(r.channels["x"], centres, step)
         d = np.asarray(r.channels["d"], float)
@@ -211,11 +239,17 @@ def coef_map(profiles: list[RunProfile], passes: np.ndarray, grid: np.ndarray, *
         Fs.append(-np.asarray(r.channels[fz], float))
         xs.append(np.asarray(r.channels["x"], float))
         rr.append(np.full(G, rep_ix[r.run.repeat]))
-    cell, d, F, x, rep = (np.concatenate(v) for v in (cells, ds, Fs, xs, rr))
+        pp.append(np.full(G, int(r.pass_index)))
+    cell, d, F, x, rep, pas = (np.concatenate(v) for v in (cells, ds, Fs, xs, rr, pp))
+    pas = np.maximum(pas, 0)
+
+    def fit(c, k):
+        return (fit_by_pass(c, pas, d, F, n_cells, k, min_spread) if by_pass
+                else fit_cells(c, d, F, n_cells, k, min_spread))
     n_cells = P * G
     if max_dx is not None:
         cell = colocated(cell, x, 0.5 * max_dx)
-    C, e, n, prec = fit_cells(cell, d, F, n_cells, min_samples, min_spread)
+    C, e, n, prec = fit(cell, min_samples)
     # mean x_t of the samples in each cell
     ok = (cell >= 0) & np.isfinite(x)
     cnt = np.bincount(cell[ok], minlength=n_cells)
@@ -230,7 +264,7 @@ def coef_map(profiles: list[RunProfile], passes: np.ndarray, grid: np.ndarray, *
         Cr = np.full((R, n_cells), np.nan)
         for k in range(R):
             cr = np.where(rep == k, cell, -1)
-            Cr[k] = fit_cells(cr, d, F, n_cells, 2, min_spread)[0]
+            Cr[k] = fit(cr, 2)[0]
         # each repeat's slow level (a run's own offset in d moves its whole line) is not
         # the noise a localised rise competes with: take it out row by row first
         Cr = np.stack([(c.reshape(P, G) - running_median(c.reshape(P, G), bg_cells)).ravel()

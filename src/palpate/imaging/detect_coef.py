@@ -39,6 +39,8 @@ class CoefDetection:
     residual: np.ndarray | None
     background: np.ndarray | None
     deflection: Deflection | None = None
+    #: (x_t, y_t) m where the nut was placed (None: nothing declared)
+    centre: tuple[float, float] | None = None
 
 
 def load_null_calibration(path: str | Path) -> dict:
@@ -126,17 +128,35 @@ def detect_matched(profiles: list[RunProfile], maps: Maps, s: ImagingSettings,
         return NoduleDetection(False, None, None, conf, reason=text + ": below it, no nodule",
                                **common), rec
     centre, where = c.centre, ""
-    if s.localise == "deflection":
-        dfl = deflection_centre(profiles, maps.y, c.centre)
-        if dfl is not None:
-            centre = (dfl.x if dfl.x is not None else c.centre[0], dfl.y)
-            where = (f"; placed at ({1e3 * centre[0]:.1f}, {1e3 * centre[1]:.1f}) mm by the "
-                     f"sideways push of scenario {dfl.scenario}'s tip (peak {1e3 * dfl.peak:.1f} mm"
-                     + ("" if dfl.x is not None else "; no sign change between passes: x_t "
-                        "from the filter") + ")")
-            rec = replace(rec, deflection=dfl)
+    if s.localise != "filter":
+        centre, where, dfl = _refine(profiles, maps.y, c, s.localise)
+        rec = replace(rec, deflection=dfl)
+    rec = replace(rec, centre=centre)
     return NoduleDetection(True, centre, (2 * c.radius, 2 * c.radius), conf,
                            reason=text + ": a nodule" + where, **common), rec
+
+
+def _refine(profiles, grid, c, how: str):
+    """The nut centre refined by the deep scenario's sideways push (:mod:`.localise`),
+    searched within the candidate's disc and kept only inside it: a push farther off is
+    another feature's (a hump's slope pushes too), and the disc is where the C map says
+    the nut is. ``push_x`` takes x_t from the push's sign change between passes (the C
+    map's rows are a pass spacing apart; the push resolves x_t between them) and y_t from
+    the filter (the C map resolves y_t along a pass to its grid step); ``deflection``
+    takes both from the push. Returns (centre, sentence, Deflection or None)."""
+    dfl = deflection_centre(profiles, grid, c.centre, window=c.radius)
+    if dfl is None:
+        return c.centre, "", None
+    x = dfl.x if dfl.x is not None else c.centre[0]
+    y = c.centre[1] if how == "push_x" else dfl.y
+    if math.hypot(x - c.centre[0], y - c.centre[1]) > c.radius:
+        return c.centre, (f"; the tip's sideways push points {1e3 * math.hypot(x - c.centre[0], y - c.centre[1]):.1f} mm "
+                          "away, outside the disc: the filter's centre stands"), dfl
+    if dfl.x is None:
+        return c.centre, "; no sign change of the tip's sideways push between passes: the filter's centre", dfl
+    what = "x_t" if how == "push_x" else "(x_t, y_t)"
+    return (x, y), (f"; placed at ({1e3 * x:.1f}, {1e3 * y:.1f}) mm, {what} by the sideways push of "
+                    f"scenario {dfl.scenario}'s tip (peak {1e3 * dfl.peak:.1f} mm)"), dfl
 
 
 def _none(name: str, reason: str) -> NoduleDetection:

@@ -69,16 +69,13 @@ def needs_second_look(core: ImagingCore, s: ImagingSettings) -> tuple[bool, str]
 def plan_lanes(core: ImagingCore, s: ImagingSettings, lanes: int = 2) -> list[Lane]:
     """Up to ``lanes`` (1 or 2) passes through the best candidate (module docstring).
 
-    The target is the deflection localisation when it exists, else the candidate's
-    disc centre. Returns [] without a candidate or a C map.
+    The target is where the detection placed the nut when it declared one, else the
+    candidate's disc centre. Returns [] without a candidate or a C map.
     """
     rec, c = _best(core)
     if rec is None or c is None or lanes < 1:
         return []
-    target = c.centre
-    if rec.deflection is not None:
-        d = rec.deflection
-        target = (d.x if d.x is not None else c.centre[0], d.y)
+    target = rec.centre if rec.centre is not None else c.centre
     fit = s.coef_scenarios
     cont = [r for r in core.runs if r.used and r.run.probe == "continuum" and "x" in r.channels
             and (fit is None or r.run.scenario in fit)]

@@ -240,15 +240,17 @@ class ImagingSettings(StrictModel):
     coef_background: float = Field(0.04, gt=0, description="[m] window of the running "
                                    "median along y_t that is the C map's background (and the "
                                    "repeats' slow level): over twice the largest nut")
-    localise: Literal["deflection", "filter"] = Field(
-        "deflection", description="detection_map = matched: where the detected nut is placed: "
-        "deflection = from the sideways push of the deepest scenario's tip (imaging/localise.py), "
+    localise: Literal["push_x", "deflection", "filter"] = Field(
+        "push_x", description="detection_map = matched: where the detected nut is placed: "
+        "push_x = y_t from the matched filter and x_t from where the deepest scenario's "
+        "sideways push changes sign between passes, when that lies inside the filter's disc "
+        "(imaging/localise.py); deflection = both from the push (inside the disc); "
         "filter = the matched filter's best disc centre")
     second_look_sigma: float = Field(1e-3, gt=0, description="[m] a candidate whose centre "
                                      "σ exceeds this gets a second look (imaging/next_lane.py)")
     coef_edge: float = Field(3e-3, ge=0, description="[m] a matched-filter maximum this close "
                              "to the end of the scanned y_t range is passed over (a trend)")
-    coef_min_coverage: float = Field(0.1, ge=0, le=1, description="a matched-filter maximum "
+    coef_min_coverage: float = Field(0.25, ge=0, le=1, description="a matched-filter maximum "
                                      "whose disc has C values on less than this fraction of "
                                      "its cells is passed over")
 

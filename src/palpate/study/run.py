@@ -179,7 +179,7 @@ def _entry(res) -> dict[str, Any]:
             "pass_x": float(res.info["pass_x"]), "line_x": s.line_x, "indentation": s.indentation}
 
 
-def _image_phantom(spec: PhantomSpec, base, draw: PhantomDraw, subsets):
+def _image_phantom(spec: PhantomSpec, base, draw: PhantomDraw, subsets, look: bool = True):
     from ..config import robot_from_dict
     from ..estimation import estimate_runs
     from ..imaging import ImagingSettings, process_runs
@@ -203,12 +203,13 @@ def _image_phantom(spec: PhantomSpec, base, draw: PhantomDraw, subsets):
     runs, _ = estimate_runs([r.record for r in sims], robot, settings.estimation,
                             rigid_sensor_offset=man.rigid_sensor_offset)
     truth = (draw.x_t, draw.y_t) if draw.nodule else None
-    dets, cores = {}, {}
+    dets, cores, surveys = {}, {}, {}
     for k, (name, scen) in enumerate(subsets):
         sub = [r for r in runs if r.scenario in scen]
         core = process_runs(sub, settings, surface_height=su.surface_height, true_nodule=truth)
+        surveys[name] = core
         det = _detection(core, draw, cfg.experiment.match_radius)
-        if k == 0 and cfg.experiment.second_look:
+        if k == 0 and cfg.experiment.second_look and look:
             look = second_look(core, sub, phantom, robot, spec.robot, settings,
                                twin_seed(spec.seed, spec.index), cfg.experiment.noise,
                                cfg.experiment.duration, cfg.experiment.second_look, truth,
@@ -221,15 +222,22 @@ def _image_phantom(spec: PhantomSpec, base, draw: PhantomDraw, subsets):
                               else det.t_final, looks=len(look.lanes), look_s=look.extra_s)
         dets[name] = det
         cores[name] = core
-    return dets, len(sims), n_bad, cores, (phantom, robot, settings)
+    return dets, len(sims), n_bad, cores, surveys, (phantom, robot, settings)
 
 
-def _twin(spec: PhantomSpec, base, draw: PhantomDraw, subsets, core_nut, settings) -> dict:
-    """Image the nut phantom's null twin (same draw and noise seed, nut off) and pair it."""
-    dets, _, _, cores, _ = _image_phantom(spec, base, replace(draw, nodule=False), subsets[:1])
+def _twin(spec: PhantomSpec, base, draw: PhantomDraw, subsets, survey_nut, settings) -> dict:
+    """Image the nut phantom's null twin (same draw and noise seed, nut off) and pair it.
+
+    The pairing compares the two *surveys*, probed identically by construction: each
+    phantom's second look goes where its own candidate is, so the looked-at maps differ
+    in their lanes and bins and have no common cells to pair (the twin's own decision,
+    ``declared``, does include its second look).
+    """
+    dets, _, _, _, surveys, _ = _image_phantom(spec, base, replace(draw, nodule=False),
+                                               subsets[:1])
     name = subsets[0][0]
     d = dets[name]
-    ps = paired_signal(core_nut, cores[name], (draw.x_t, draw.y_t), draw.size,
+    ps = paired_signal(survey_nut, surveys[name], (draw.x_t, draw.y_t), draw.size,
                        settings.noise_corr_length)
     return {"declared": int(d.detected), "score": d.score, "t_final": d.t_final,
             "paired_rise_pct": ps.rise_pct, "paired_z": ps.z, "tip_over": int(ps.tip_over),
@@ -262,11 +270,11 @@ def run_phantom(spec: PhantomSpec) -> PhantomResult:
             warnings.simplefilter("ignore", RuntimeWarning)  # NaN slices of empty map cells
             if cfg.experiment.null_only:
                 draw = replace(draw, nodule=False)
-            dets, n_runs, n_bad, cores, (_, _, settings) = _image_phantom(
+            dets, n_runs, n_bad, cores, surveys, (_, _, settings) = _image_phantom(
                 spec, base, draw, subsets[:1] if cfg.experiment.null_only else subsets)
             dets.update({n: nan_det for n, _ in subsets if n not in dets})
             if cfg.experiment.null_twins:
-                twin = (_twin(spec, base, draw, subsets, cores[subsets[0][0]], settings)
+                twin = (_twin(spec, base, draw, subsets, surveys[subsets[0][0]], settings)
                         if draw.nodule else {})
         status = "ok"
     except Exception as err:  # noqa: BLE001 - a bad phantom is data, the study carries on
