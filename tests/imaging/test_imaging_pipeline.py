@@ -111,7 +111,8 @@ def imaged(tmp_path_factory):
     out = root / "out"
     # tare off: the test double's base columns are not real base readings;
     # surface_exponent 1: the tissue is a linear spring, not Hertzian
-    st = ImagingSettings(tare="none", surface_exponent=1.0)  # PNG only: svg and pdf in tests/plot
+    # PNG only: svg and pdf in tests/plot
+    st = ImagingSettings(estimation={"tare": "none"}, stiffness={"surface_exponent": 1.0})
     res = image_experiment(man, out, st, progress=False, estimator=fake_estimator)
     return res, out, runs
 
@@ -134,6 +135,14 @@ def test_report_and_every_figure_written(imaged):
               "maps.npz"):
         assert (out / f).stat().st_size > 0, f
     assert not list(out.rglob("*.tmp")), "temporary files left behind"
+    # settings.json and imaging.json's settings block: grouped, and a valid settings file
+    from palpate.imaging.settings import GROUPS, load_settings
+
+    written = json.loads((out / "settings.json").read_text())
+    assert set(written) == {"preset", "confidence", *GROUPS}
+    assert written["estimation"]["tare"] == "none" and written["stiffness"]["surface_exponent"] == 1.0
+    assert json.loads((out / "imaging.json").read_text())["settings"] == written
+    assert load_settings(out / "settings.json") == res.core.settings
 
 
 def test_missing_run_and_excluded_samples_reported(imaged):
@@ -193,8 +202,11 @@ def test_cli_refuses_non_empty_dir_and_names_bad_setting(imaged, tmp_path, capsy
     before = (out / "index.html").stat().st_mtime_ns
     assert "--force" in _image_cli(capsys, man, "-o", out, "--no-progress")
     assert (out / "index.html").stat().st_mtime_ns == before
-    assert "smoothing_window" in _image_cli(capsys, man, "-o", tmp_path / "o", "--set",
-                                            "smoothing_window=0")
+    assert "smoothing.window" in _image_cli(capsys, man, "-o", tmp_path / "o", "--set",
+                                            "smoothing.window=0")
+    # a flat key of before the grouping names its new dotted key
+    assert "smoothing.window" in _image_cli(capsys, man, "-o", tmp_path / "o", "--set",
+                                            "smoothing_window=5")
     assert "no_such_key" in _image_cli(capsys, man, "-o", tmp_path / "o", "--set", "no_such_key=1")
     assert "manifest not found" in _image_cli(capsys, tmp_path / "nope.json", "-o", tmp_path / "o")
 
@@ -211,7 +223,7 @@ def test_bad_inputs_give_messages_and_the_rest(tmp_path):
     # a run whose estimates are all NaN
     nan_run = runs[0] = dataclasses.replace(runs[0], load_B=np.full_like(runs[0].load_B, np.nan))
     man = write_experiment(tmp_path / "in", runs)
-    res = image_experiment(man, tmp_path / "out", ImagingSettings(tare="none"), progress=False,
+    res = image_experiment(man, tmp_path / "out", ImagingSettings(estimation={"tare": "none"}), progress=False,
                            estimator=fake_estimator, figures=False)
     text = "\n".join(res.warnings)
     assert "pair I-II" in text and "nearly equal" in text
@@ -297,13 +309,13 @@ def test_cli_preset_paper_gives_the_model_md_section_9_definitions():
     ap = argparse.ArgumentParser()
     app_image.configure(ap)
     s = app_image._settings(ap.parse_args(["m.json", "-o", "out", "--preset", "paper"]))
-    assert (s.preset, s.contact_point, s.surface_exponent, s.pressure_offsets) == (
+    assert (s.preset, s.stiffness.contact_point, s.stiffness.surface_exponent, s.estimation.pressure_offsets) == (
         "paper", "axis", 1.0, False)
     s = app_image._settings(ap.parse_args(["m.json", "-o", "out", "--preset", "paper",
-                                           "--set", "surface_exponent=1.5"]))
-    assert s.contact_point == "axis" and s.surface_exponent == 1.5  # --set wins
+                                           "--set", "stiffness.surface_exponent=1.5"]))
+    assert s.stiffness.contact_point == "axis" and s.stiffness.surface_exponent == 1.5  # --set wins
     d = app_image._settings(ap.parse_args(["m.json", "-o", "out"]))
-    assert (d.preset, d.contact_point, d.surface_exponent, d.pressure_offsets) == (
+    assert (d.preset, d.stiffness.contact_point, d.stiffness.surface_exponent, d.estimation.pressure_offsets) == (
         "default", "sphere", 1.5, True)
 
 
@@ -333,14 +345,45 @@ def test_answer_leads_with_the_continuum_probe_and_the_runs_table_shows_the_lane
 def test_fig9_draws_one_ribbon_per_lane_with_a_legend(imaged):
     """Issue 16 item 7: Fig. 9's continuum surfaces were blank over the nodule (tip-following
     bins there hold fewer than map_min_runs runs), its red dot had no legend."""
-    from palpate.plot.figures import _lane_maps, fig_surface_3d
+    from palpate.plot.surface3d import fig_surface_3d, lane_maps
 
     res, _, _ = imaged
     core = res.core
-    lane = _lane_maps(core)
+    lane = lane_maps(core)
     assert lane.values["kz_B"].shape[0] == len(core.passes)
     assert np.isfinite(lane.values["kz_B"]).sum() >= np.isfinite(core.maps.values["kz_B"]).sum()
     fig = fig_surface_3d(core)
     texts = [t.get_text() for leg in fig.legends for t in leg.get_texts()]
     assert any(t.startswith("true nodule centre") for t in texts), texts
     assert all(ax.get_xlabel() == "x_t [mm]" for ax in fig.axes if hasattr(ax, "get_zlabel"))
+
+
+def test_fig9_draws_no_surface_where_a_cell_has_no_value():
+    """Issue 16: a cell without k* or e is a grey floor under the gap, never a coloured quad;
+    the quads join neighbouring cells that both have a value."""
+    from palpate.plot.surface3d import _floor_polys, _lane_polys, _runs_of
+
+    y = np.arange(10.0)
+    z = np.array([0.0, 0.1, np.nan, np.nan, 0.3, np.nan, 0.5, 0.6, 0.7, np.nan])
+    has = np.isfinite(z)
+    assert [(sl.start, sl.stop) for sl in _runs_of(has)] == [(0, 2), (4, 5), (6, 9)]
+    polys, cells = _lane_polys(0.0, 1.0, y, z, has, 1.0)
+    assert cells == [0, 4, 6, 7]  # 0-1, the lone cell 4 as a tile, 6-7, 7-8
+    assert all(np.isfinite(q).all() for q in polys)
+    used_y = {float(v) for q in polys for v in q[:, 1]}
+    assert not used_y & {2.0, 3.0, 5.0, 9.0}  # no quad reaches a cell without a value
+    floors = _floor_polys(0.0, 1.0, y, ~has, -1.0, 1.0)
+    spans = sorted((q[:, 1].min(), q[:, 1].max()) for q in floors)
+    assert spans == [(1.5, 3.5), (4.5, 5.5), (8.5, 9.5)]
+    assert all((q[:, 2] == -1.0).all() for q in floors)
+
+
+def test_tips_apart_marks_where_no_two_scenarios_touch_the_same_point():
+    """The pair stage's own mask (imaging.pairs.far_from_median): with the tips 4 mm apart no
+    two of three runs lie within pair_max_dx / 2 of their median; 0.2 mm apart they do."""
+    from palpate.imaging.pairs import far_from_median
+
+    X = np.array([[0.0, 0.0], [0.0002, 0.004], [-0.0002, -0.004]])
+    close = (~far_from_median(X, 1.5e-3)).sum(0)
+    assert close.tolist() == [3, 1]
+    assert not far_from_median(X, None).any()

@@ -207,8 +207,10 @@ _CAPTIONS = {
                       "their difference.",
     "fig8_error_analysis": "Fig. 8 counterpart: indentation, k_z per scenario; k* and the "
                            "surface e per pair with ±MSTD bands; the rigid probe.",
-    "fig9_surface_3d": "Fig. 9 counterpart: the estimated 3D surface coloured by stiffness, "
-                       "continuum probe (B, T) vs rigid probe (R).",
+    "fig9_surface_3d": "Fig. 9 counterpart: the estimated 3D surface coloured by stiffness, one "
+                       "ribbon per pass lane, continuum probe (B, T) vs rigid probe (R). Grey floor: "
+                       "no k* or e there (over the nodule the scenarios' tips are pushed apart in "
+                       "x_t, so no two runs touched the same point); the legend gives the shares.",
     "fig_coef_map": "The hump-proof channel: the Hertz contact coefficient C and surface e fitted "
                     "across the scenarios' depths in every map cell, and the matched filter's "
                     "residual Z with its candidates and the decision (docs/imaging.md).",
@@ -403,7 +405,7 @@ def _answer_html(res: ImagingResult) -> str:
     fig = ""
     if maps:
         try:
-            fig = _figure_html("fig_maps", maps, res.out_dir, core.settings.embed_figures)
+            fig = _figure_html("fig_maps", maps, res.out_dir, core.settings.output.embed)
         except OSError:
             fig = ""
     return head + _kv(rows) + fig
@@ -428,7 +430,7 @@ def render_report(res: ImagingResult) -> str:
              f"<code>{html.escape(str(res.manifest_path or '') or 'manifest')}</code>; "
              f"{len(core.runs)} runs, {len(core.passes)} pass(es); surface plane h = "
              f"{fmt(core.surface_height, 'm')}; y_t grid "
-             + (f"{fmt(core.grid[0], 'm')} – {fmt(core.grid[-1], 'm')} in {fmt(s.grid_step, 'm')} steps"
+             + (f"{fmt(core.grid[0], 'm')} – {fmt(core.grid[-1], 'm')} in {fmt(s.grid.step, 'm')} steps"
                 if len(core.grid) else "empty")
              + f"; imaging took {res.elapsed_s:.1f} s; written "
              f"{time.strftime('%Y-%m-%d %H:%M:%S')}.</p>"]
@@ -461,14 +463,14 @@ def render_report(res: ImagingResult) -> str:
             if name == "fig_maps":
                 continue  # shown with the answer
             try:
-                parts.append(_figure_html(name, paths, res.out_dir, s.embed_figures))
+                parts.append(_figure_html(name, paths, res.out_dir, s.output.embed))
             except OSError as err:
                 parts.append(f"<p class='warn'>figure {html.escape(name)} unreadable: "
                              f"{html.escape(str(err))}</p>")
     parts += ["<h2>Pre-processing per run</h2>",
-              f"<p>Smoothing: {html.escape(s.smoothing)}, window {s.smoothing_window} samples "
+              f"<p>Smoothing: {html.escape(s.smoothing.method)}, window {s.smoothing.window} samples "
               f"(centred, shrinking at the ends as Matlab <code>smooth</code>); resampled "
-              f"linearly onto the y_t grid ({html.escape(s.grid_range)} of the runs' ranges). "
+              f"linearly onto the y_t grid ({html.escape(s.grid.range)} of the runs' ranges). "
               "Contact onset from the pressure jump or force rise, transient until the "
               "pressures settle.</p>", _runs_html(res)]
     files = "".join(f"<li><a href='{html.escape(str(p.relative_to(res.out_dir)))}'>"
