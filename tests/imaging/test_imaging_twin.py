@@ -83,18 +83,14 @@ def test_nodule_found_within_2_mm(twin):
     assert s["nodule_error_mm"] <= 2.0
 
 
-@pytest.mark.xfail(strict=True, reason="issue 17, measured 19 Dec 2026: the matched detection "
-                   "declares this twin's nut from the continuum probe alone but places it "
-                   "11 mm off (the deflection localisation); a known miss, reported in "
-                   "docs/imaging.md, not a loosened tolerance")
 def test_continuum_only_within_2_mm_of_its_floor(twin):
     s = twin.summary()
-    # the continuum probe alone (B): if it reports a nodule, it is no farther off than
-    # the same detection on the twin's truth maps (its physical floor) plus 2 mm
+    # the continuum probe alone (B) finds the nut, no farther off than the same
+    # detection on the twin's truth maps (its physical floor) plus 2 mm (issue 17)
     b, ideal = s["nodule_B"], s.get("nodule_ideal_sensors", {})
-    if b["detected"]:
-        floor = ideal.get("error_mm") or 0.0
-        assert b["error_mm"] <= floor + 2.0, (b, ideal)
+    assert b["detected"], b
+    floor = ideal.get("error_mm") or 0.0
+    assert b["error_mm"] <= floor + 2.0, (b, ideal)
 
 
 def test_surface_error_and_its_floor(twin):
