@@ -20,8 +20,9 @@ def test_every_old_flat_key_names_an_existing_dotted_key():
     fields = {f"{g}.{f}" for g, m in GROUPS.items() for f in m.model_fields}
     assert set(MOVED.values()) <= fields
     assert len(set(MOVED.values())) == len(MOVED)  # no two old keys share a new one
-    # every grouped key that existed before is listed (covariance is the stage's own, new here)
-    assert fields - set(MOVED.values()) == {"estimation.covariance"}
+    # every grouped key that existed before is listed (covariance is the stage's own, new
+    # here; coef.by_pass came with the grouping's rule v2 of the detection, issue 17)
+    assert fields - set(MOVED.values()) == {"estimation.covariance", "coef.by_pass"}
 
 
 def test_a_grouped_toml_file_is_read(tmp_path):
