@@ -149,9 +149,10 @@ def _refine(profiles, grid, c, how: str):
         return c.centre, "", None
     x = dfl.x if dfl.x is not None else c.centre[0]
     y = c.centre[1] if how == "push_x" else dfl.y
-    if math.hypot(x - c.centre[0], y - c.centre[1]) > c.radius:
-        return c.centre, (f"; the tip's sideways push points {1e3 * math.hypot(x - c.centre[0], y - c.centre[1]):.1f} mm "
-                          "away, outside the disc: the filter's centre stands"), dfl
+    off = math.hypot(x - c.centre[0], y - c.centre[1])
+    if off > c.radius:
+        return c.centre, (f"; the tip's sideways push points {1e3 * off:.1f} mm away, outside "
+                          "the disc: the filter's centre stands"), dfl
     if dfl.x is None:
         return c.centre, "; no sign change of the tip's sideways push between passes: the filter's centre", dfl
     what = "x_t" if how == "push_x" else "(x_t, y_t)"
