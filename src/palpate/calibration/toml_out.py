@@ -9,7 +9,7 @@ from .params import param
 
 __all__ = ["robot_toml"]
 
-_ORDER = ("module", "chambers", "base", "tip", "environment", "mount", "pressure", "noise", "bias", "tracker")
+_ORDER = ("module", "chambers", "base", "tip", "environment", "mount", "pressure", "noise", "bias", "tracker", "pump")
 
 
 def _val(v) -> str:

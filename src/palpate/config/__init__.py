@@ -12,6 +12,7 @@ from .base import (
     read_config_toml,
     validate_config,
 )
+from .pump import PumpConfig
 from .rig import (
     BiasConfig,
     Mat3,
@@ -44,4 +45,4 @@ __all__ = ["ConfigError", "StrictModel", "validate_config", "format_validation",
            "UncalibratedTrackerError", "is_rotation", "Vec3", "Mat3", "ModuleConfig",
            "ChambersConfig", "BaseConfig", "TipConfig", "EnvironmentConfig", "NoiseConfig",
            "RobotConfig", "chamber_angles", "robot_from_dict", "load_robot", "check_modulus",
-           "MAX_WEIGHT_STRAIN"]
+           "MAX_WEIGHT_STRAIN", "PumpConfig"]

@@ -17,6 +17,7 @@ import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from .base import ConfigError, StrictModel, _KeyProblem, read_config_toml, validate_config
+from .pump import PumpConfig
 from .rig import BiasConfig, MountConfig, PressureConfig, TrackerConfig
 
 __all__ = ["ModuleConfig", "ChambersConfig", "BaseConfig", "TipConfig", "EnvironmentConfig",
@@ -220,6 +221,8 @@ class RobotConfig(_Strict):
     pressure: PressureConfig = PressureConfig()
     bias: BiasConfig = BiasConfig()
     tracker: TrackerConfig | None = None
+    # the pressure supply (config/pump.py); None: PumpConfig()'s defaults where one is needed
+    pump: PumpConfig | None = None
 
     @model_validator(mode="after")
     def _check(self) -> RobotConfig:
