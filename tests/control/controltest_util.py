@@ -25,3 +25,35 @@ class SpringSurface:
     def __call__(self, c, R) -> np.ndarray:
         F = -self.k * self.depth(c) * self.a
         return np.concatenate([F, np.cross(self.lever, F)])
+
+
+class SpringPlant:
+    """The appendage (shooting to equilibrium) on a :class:`SpringSurface`, fed by a pump:
+    ideal sensors, for the controller's closed-form tests. Keeps the true contact point
+    and normal force of every step."""
+
+    def __init__(self, robot, surface: SpringSurface, pump=None):
+        from palpate.config import PumpConfig
+
+        self.robot, self.surface = robot, surface
+        self.pump = pump if pump is not None else (robot.pump or PumpConfig())
+        self.p = np.full(3, self.pump.vent_pressure)
+        self.t = 0.0
+        self.x = None
+        self.contact: list[np.ndarray] = []
+        self.force: list[float] = []
+        self.pressure: list[np.ndarray] = []
+
+    def step(self, command, dt):
+        from palpate.rod import solve
+
+        self.p = self.pump.step(self.p, command, dt)
+        self.t += dt
+        r = solve(self.robot, self.p, contact_law=self.surface, x0=self.x)
+        if not r.converged[0]:
+            raise RuntimeError(f"the spring plant lost its equilibrium at t = {self.t} s")
+        self.x = r.base_wrench[0]
+        self.contact.append(r.contact[0].copy())
+        self.force.append(self.surface.k * self.surface.depth(r.contact[0]))
+        self.pressure.append(self.p.copy())
+        return self.t, self.x.copy(), self.p.copy()

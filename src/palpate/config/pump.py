@@ -10,6 +10,7 @@ gives its own.
 
 from __future__ import annotations
 
+import numpy as np
 from pydantic import Field, model_validator
 
 from .base import StrictModel
@@ -41,3 +42,21 @@ class PumpConfig(StrictModel):
                              f"[min_pressure, max_pressure] = [{self.min_pressure}, "
                              f"{self.max_pressure}] Pa")
         return self
+
+    def step(self, p, command, dt: float):
+        """Pressures (3,) [Pa] after ``dt`` [s] from ``p`` (3,) under ``command`` (3,) [Pa].
+
+        The lag is integrated exactly over ``dt`` (``1 - exp(-dt/τ)`` of the way to the
+        clipped command), then the change is limited to ``max_rate · dt`` per pair.
+        A non-finite command is refused (ValueError): a pump is never sent NaN.
+        """
+        c = np.asarray(command, dtype=float)
+        if not np.all(np.isfinite(c)):
+            raise ValueError(f"pump command {c.tolist()} Pa is not finite")
+        if not dt >= 0:
+            raise ValueError(f"dt ({dt} s) must be non-negative")
+        p = np.asarray(p, dtype=float)
+        target = np.clip(c, self.min_pressure, self.max_pressure)
+        change = (target - p) * -np.expm1(-dt / self.time_constant)
+        lim = self.max_rate * dt
+        return p + np.clip(change, -lim, lim)

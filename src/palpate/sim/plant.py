@@ -1,0 +1,279 @@
+"""The twin without the slider: a fixed phantom, the chamber pressures as inputs.
+
+A plant for a pressure-commanding controller (docs/control.md §1). Each
+:meth:`FixedPhantomPlant.step` applies a pressure command through the pump model
+(``robot.pump``: first-order lag, rate limit, pressure limits), solves the quasi-static
+equilibrium with the phantom's contact law and friction by shooting, warm-started from
+the previous step, and reads the base F/T sensor, the tip sensor and the pressure
+transmitters with the phantom's sensor models. The phantom does not move: its point
+under the base axis is ``setup.origin`` (phantom coordinates), so ``x_t = c_x +
+origin_x`` and ``y_t = c_y + origin_y`` (the run file's ``slider_y`` is the constant
+``origin_y``). The tissue does not move, so friction is that of a still contact: a
+tangential spring at the contact spot, anchored where the spot first touched, of
+Mindlin's stiffness ``k_t = 8 G a / (2 - ν)`` (``a = √(r_s δ)``, Johnson 1985 §7.2) and
+smoothly saturated at Coulomb's ``μ F_n``; after each step the anchor slides (a return
+map) so that the spring never stretches past ``2 μ F_n / k_t``: stick, then slip. The
+force is implicit in the contact point (the shooting sees it), so the quasi-static
+step is well posed at any rate (docs/control.md §1; a velocity-regularised law at
+1 kHz is a 10⁵ N/m damper and the shooting fails at contact).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from pydantic import Field
+
+from ..config import PumpConfig, RobotConfig, StrictModel
+from ..io.columns import WRENCH_KEYS
+from ..rod import Status, solve, tip_sensor_reading
+from .contact import ContactLaw, surface_height_map
+from .phantom import FTSensorConfig, PhantomConfig, PressureSensorConfig
+from .sensors import quantise
+from .truth import secant_stiffness
+
+__all__ = ["PlantSetup", "FixedPhantomPlant"]
+
+
+class PlantSetup(StrictModel):
+    """Where the fixed phantom sits under the appendage (docs/control.md §1).
+
+    The default surface lies 2.7 mm below the vented (straight, 0 Pa) tip, so venting
+    always lifts the probe off; the pressures must extend the module to reach it.
+    """
+
+    surface_height: float = Field(0.094, gt=0, description="[m] base-frame z of the nominal surface")
+    origin: tuple[float, float] = Field((0.0, 0.100), description="[m] phantom point (x_t, y_t) under the base axis")
+
+
+class _FT:
+    """A streaming 6-axis F/T sensor: per-run bias and drift drawn once, then per sample
+    noise, quantisation and saturation (the chain of :func:`palpate.sim.sensors.ft_sensor`)."""
+
+    def __init__(self, spec: FTSensorConfig, rng, ideal: bool):
+        self.spec, self.rng, self.ideal = spec, rng, ideal
+        self.rated = np.asarray(spec.rated, float)
+        self.bias = rng.standard_normal(6) * np.asarray(spec.bias_std)
+        self.drift = rng.standard_normal(6) * np.asarray(spec.drift_std)
+
+    def read(self, true, t):
+        if self.ideal:
+            x = np.array(true, float)
+        else:
+            x = true + self.bias + t * self.drift + self.rng.standard_normal(6) * np.asarray(self.spec.noise_std)
+            x = quantise(x, self.spec.resolution)
+        sat = bool(np.any(np.abs(x) > self.rated))
+        return np.clip(x, -self.rated, self.rated), sat
+
+
+class _Pressure:
+    """The three transmitters: a per-run offset (accuracy·span/2), white noise, the DAQ step."""
+
+    def __init__(self, spec: PressureSensorConfig, rng, ideal: bool):
+        self.spec, self.rng, self.ideal = spec, rng, ideal
+        self.offset = rng.standard_normal(3) * (spec.accuracy * spec.span / 2.0)
+
+    def read(self, true):
+        s = self.spec
+        if self.ideal:
+            x = np.array(true, float)
+        else:
+            x = quantise(true + self.offset + self.rng.standard_normal(3) * s.noise_std, s.quantum)
+        sat = bool(np.any((x < s.range_min) | (x > s.range_max)))
+        return np.clip(x, s.range_min, s.range_max), sat
+
+
+class _StillFriction:
+    """The contact law of a still tissue: the phantom's elastic law (its friction off: no
+    slip velocity) plus the anchored tangential spring of the module docstring."""
+
+    __slots__ = ("bound", "mu", "G", "r_s", "anchor")
+
+    def __init__(self, bound, mu: float, shear_modulus: float, r_s: float, anchor):
+        self.bound, self.mu, self.G, self.r_s, self.anchor = bound, mu, shear_modulus, r_s, anchor
+
+    def friction(self, ev, c):
+        """(tangential force (3,) [N], the spring's stretch (2,) [m]) at one evaluation."""
+        if self.anchor is None or not ev.normal_force > 0.0 or self.mu == 0.0:
+            return np.zeros(3), np.zeros(2)
+        s = ev.spot[:2] - self.anchor
+        k_t = 16.0 / 3.0 * self.G * math.sqrt(self.r_s * max(ev.indentation, 0.0))  # nu = 1/2
+        cap = self.mu * ev.normal_force
+        n = math.hypot(s[0], s[1])
+        if n * k_t < 1e-9 * cap:
+            f = -k_t * s
+        else:
+            f = -(cap * math.tanh(k_t * n / cap) / n) * s
+        return np.array([f[0], f[1], 0.0]), s
+
+    def __call__(self, c, R) -> np.ndarray:
+        ev = self.bound.evaluate(c, R)
+        w = ev.wrench
+        f, _ = self.friction(ev, c)
+        if f[0] != 0.0 or f[1] != 0.0:
+            arm = ev.spot - np.asarray(c, float)
+            w = w.copy()
+            w[:3] += f
+            w[3:] += np.cross(arm, f)
+        return w
+
+
+class FixedPhantomPlant:
+    """The appendage on a fixed phantom, driven by pressure commands (the loop's plant).
+
+    Parameters
+    ----------
+    robot : the appendage simulated (its ``pump`` table, or the default pump)
+    phantom : the phantom (tissue, nodule, surface, contact law, sensor models)
+    setup : where the phantom sits (:class:`PlantSetup`)
+    seed : fixes the sensor draws
+    noise : False gives ideal sensors
+
+    ``step(command (3,) [Pa], dt [s]) -> (t, base reading (6,), pressures (3,))``; a
+    step whose equilibrium is lost repeats in 2, 4, 8 sub-steps, and if it is still lost
+    the readings are None (a lost sample: the controller's watchdog sees it) and the
+    sample's ``sim_status`` says why.
+    """
+
+    def __init__(self, robot: RobotConfig, phantom: PhantomConfig, setup: PlantSetup | None = None, *,
+                 seed: int = 0, noise: bool = True):
+        self.robot, self.phantom = robot, phantom
+        self.setup = setup or PlantSetup()
+        self.pump = robot.pump if robot.pump is not None else PumpConfig()
+        law = ContactLaw.from_phantom(phantom, robot.tip.sphere_radius, self.setup.surface_height)
+        self._law = dataclasses.replace(law, tip_velocity=False)
+        rng = np.random.default_rng(np.random.SeedSequence([int(seed) & 0xFFFFFFFF, 21]))
+        sens = phantom.sensors
+        self._base = _FT(sens.base, rng, not noise)
+        self._tip = _FT(sens.tip, rng, not noise)
+        self._pres = _Pressure(sens.pressure, rng, not noise)
+        self.t = 0.0
+        self.p = np.full(3, self.pump.vent_pressure)
+        free = solve(robot, self.p, tip_wrench=np.zeros(6))
+        if not free.converged[0]:
+            raise RuntimeError("the vented appendage has no free-hanging equilibrium")
+        self._x = free.base_wrench[0]
+        self._c = free.contact[0]
+        self._anchor = None  # the friction spring's anchor on the tissue (x, y) [m]
+        self._mu = phantom.contact.friction
+        self._G = phantom.tissue.youngs_modulus / 3.0  # incompressible
+        self._fallbacks: dict = {}
+        self._rows: dict[str, list] = {k: [] for k in (
+            "t", "p_true", "p_meas", "base", "tip", "contact", "tip_wrench", "fn", "delta",
+            "status", "command")}
+
+    def _solve(self, p, x_prev):
+        ox, oy = self.setup.origin
+        # no slip velocity: the phantom's own (velocity) friction is off, the spring is on
+        bound = _StillFriction(self._law.at(slider_y=oy, pass_x=ox, tissue_velocity=(0.0, 0.0, 0.0)),
+                               self._mu, self._G, self.robot.tip.sphere_radius, self._anchor)
+        return bound, solve(self.robot, p, contact_law=bound, x0=x_prev, fallback_cache=self._fallbacks)
+
+    def step(self, command, dt: float):
+        """Apply ``command`` (3,) [Pa] for ``dt`` [s]; return (t, base (6,), pressures (3,))
+        or (t, None, None) when the equilibrium is lost."""
+        p_new = self.pump.step(self.p, command, dt)
+        bound, r = self._solve(p_new, self._x)
+        if not r.converged[0]:  # quasi-static continuation in the pressures
+            for m in (2, 4, 8):
+                x, ok = self._x, True
+                for j in range(1, m + 1):
+                    bound, r = self._solve(self.p + (p_new - self.p) * j / m, x)
+                    if not r.converged[0]:
+                        ok = False
+                        break
+                    x = r.base_wrench[0]
+                if ok:
+                    break
+        self.p = p_new
+        self.t += dt
+        rows = self._rows
+        rows["t"].append(self.t)
+        rows["command"].append(np.asarray(command, float).copy())
+        rows["p_true"].append(p_new.copy())
+        if not r.converged[0]:
+            st = int(r.status[0]) or int(Status.NOT_CONVERGED)
+            for k, w in (("p_meas", 3), ("base", 6), ("tip", 6), ("contact", 3), ("tip_wrench", 6)):
+                rows[k].append(np.full(w, np.nan))
+            rows["fn"].append(np.nan)
+            rows["delta"].append(np.nan)
+            rows["status"].append(st)
+            return self.t, None, None
+        self._x, self._c = r.base_wrench[0], r.contact[0]
+        ev = bound.bound.evaluate(self._c, r.tip_frame[0])
+        self._slip(bound, ev)
+        base_m, s1 = self._base.read(self._x, self.t)
+        tip_true = tip_sensor_reading(self.robot, self._c[None], r.tip_frame[0][None], r.tip_wrench[0][None])[0]
+        tip_m, s2 = self._tip.read(tip_true, self.t)
+        p_m, s3 = self._pres.read(p_new)
+        rows["p_meas"].append(p_m)
+        rows["base"].append(base_m)
+        rows["tip"].append(tip_m)
+        rows["contact"].append(self._c.copy())
+        rows["tip_wrench"].append(r.tip_wrench[0].copy())
+        rows["fn"].append(ev.normal_force)
+        rows["delta"].append(max(ev.indentation, 0.0))
+        rows["status"].append(int(Status.SATURATED) if (s1 or s2 or s3) else 0)
+        return self.t, base_m, p_m
+
+    def _slip(self, law: _StillFriction, ev) -> None:
+        """The return map: anchor on first touch, slide it where the spring is past 2 μ F_n / k_t."""
+        if not ev.normal_force > 0.0:
+            self._anchor = None
+            return
+        if self._anchor is None:
+            self._anchor = ev.spot[:2].copy()
+            return
+        _, s = law.friction(ev, self._c)
+        k_t = 16.0 / 3.0 * self._G * math.sqrt(self.robot.tip.sphere_radius * max(ev.indentation, 0.0))
+        n = math.hypot(s[0], s[1])
+        lim = 2.0 * self._mu * ev.normal_force / k_t if k_t > 0 else 0.0
+        if n > lim:
+            self._anchor = ev.spot[:2] - s * (lim / n)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The steps so far as run-file columns (docs/file-formats.md: today's continuum
+        columns, ``slider_y`` the constant ``origin_y``) plus ``cmd_p1..3`` [Pa], the
+        pressure commands the pump received."""
+        R = {k: np.asarray(v) for k, v in self._rows.items()}
+        n = R["t"].size
+        ox, oy = self.setup.origin
+        h = self.setup.surface_height
+        cols: dict[str, np.ndarray] = {"t": R["t"], "slider_y": np.full(n, oy)}
+        for j in range(3):
+            cols[f"p{j + 1}"] = R["p_meas"][:, j]
+        for j, key in enumerate(WRENCH_KEYS):
+            cols[f"base_{key}"] = R["base"][:, j]
+        for j, key in enumerate(WRENCH_KEYS):
+            cols[f"tip_{key}"] = R["tip"][:, j]
+        cols["sim_status"] = R["status"].astype(np.int64)
+        c, w = R["contact"], R["tip_wrench"]
+        for j, key in enumerate("xyz"):
+            cols[f"true_p{key}"] = c[:, j]
+        for j, key in enumerate(WRENCH_KEYS):
+            cols[f"true_{key}"] = w[:, j]
+        in_contact = np.nan_to_num(R["fn"]) > 0.0
+        kz, ky = secant_stiffness(c, w, h, in_contact)
+        cols["true_kz"], cols["true_ky"] = kz, ky
+        e = np.full(n, np.nan)
+        ok = np.isfinite(c[:, 0])
+        e[ok] = surface_height_map(self.phantom, c[ok, 0] + ox, c[ok, 1] + oy)
+        cols["true_surface"] = e
+        cols["true_indentation"] = R["delta"]
+        for j in range(3):
+            cols[f"true_p{j + 1}"] = np.where(np.isfinite(c[:, 0]), R["p_true"][:, j], np.nan)
+        for j in range(3):
+            cols[f"cmd_p{j + 1}"] = R["command"][:, j]
+        return cols
+
+    @property
+    def normal_force(self) -> np.ndarray:
+        """(N,) the true normal force of each step [N] (NaN where lost)."""
+        return np.asarray(self._rows["fn"], float)
+
+    @property
+    def true_contact(self) -> np.ndarray:
+        """(N, 3) the true contact point of each step, base frame [m]."""
+        return np.asarray(self._rows["contact"], float).reshape(-1, 3)
