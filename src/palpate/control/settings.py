@@ -28,7 +28,8 @@ class ControlSettings(StrictModel):
     free_speed: float = Field(0.010, gt=0, description="[m/s] moves in free air between lanes")
     approach_speed: float = Field(0.004, gt=0, description="[m/s] down to contact, and up at lift-off")
     start_clearance: float = Field(0.002, ge=0, description="[m] above the expected surface where the approach starts")
-    max_approach_depth: float = Field(0.008, gt=0, description="[m] below the expected surface: no contact by then is a fault")
+    max_approach_depth: float = Field(
+        0.008, gt=0, description="[m] below the expected surface: no contact by then: skip the lane")
     lift_height: float = Field(0.002, gt=0, description="[m] above the contact height at lift-off")
     contact_force: float = Field(0.05, gt=0, description="[N] estimated normal force that means contact")
     contact_persist: float = Field(0.005, ge=0, description="[s] it must last this long")
@@ -40,7 +41,8 @@ class ControlSettings(StrictModel):
     friction: float = Field(0.2, ge=0, description="the model's Coulomb coefficient along the path")
     lag_compensation: bool = Field(True, description="lead the commands by the pump's time constant")
     max_force: float = Field(2.0, gt=0, description="[N] estimated normal force that vents")
-    max_pressure: float | None = Field(None, gt=0, description="[Pa] measured pressure that vents; default the pump's max_pressure")
+    max_pressure: float | None = Field(
+        None, gt=0, description="[Pa] measured pressure that vents; default the pump's max_pressure")
     watchdog: float = Field(0.020, gt=0, description="[s] sensor silence that vents")
     tare_time: float = Field(0.1, gt=0, description="[s] in free air at the vent pressure, to tare the base sensor")
     max_failed_estimates: int = Field(20, ge=1, description="consecutive failed estimates that vent")
