@@ -33,6 +33,11 @@ __all__ = ["Phase", "ControlFlag", "ControlOutput", "HybridController"]
 _NU = np.array([0.0, 0.0, 1.0])  # into a level tissue below the appendage
 _FREE_ROWS = (0, 1, 2)           # c_x, c_y, c_z
 _CONTACT_ROWS = (0, 1, 3)        # c_x, c_y, F_n
+#: row scales of the least-squares step: m → mm, and N → 10 mN (kind 3)
+_ROW_SCALE = {2: np.array([1e-3, 1e-3, 1e-3]), 3: np.array([1e-3, 1e-3, 1e-2])}
+_KPA = 1e3
+#: Tikhonov damping, relative to the largest singular value of the scaled Jacobian
+_DAMPING = 0.003
 
 
 class Phase(IntEnum):
@@ -196,12 +201,15 @@ class HybridController:
         y = np.array([c[0], c[1], fn if kind == 3 else c[2]])
         bw = np.array([self.s.position_bandwidth, self.s.position_bandwidth,
                        self.s.force_bandwidth if kind == 3 else self.s.position_bandwidth])
-        try:
-            dp_ff = np.linalg.solve(G, rate * dt)
-            dp_fb = np.linalg.solve(G, 2 * math.pi * bw * dt * (target - y))
-        except np.linalg.LinAlgError:
-            dp_ff = dp_fb = np.zeros(3)
-            flags |= ControlFlag.ESTIMATE_FAILED
+        # damped least squares on the scaled rows (mm, mm, N or mm; kPa): near a singular
+        # model (a tilted tip rolling on the surface) the step stays bounded
+        sc = _ROW_SCALE[kind]
+        Gs = G * (_KPA / sc[:, None])
+        U, sv, Vt = np.linalg.svd(Gs)
+        damp = (_DAMPING * sv[0]) ** 2
+        inv = (Vt.T * (sv / (sv * sv + damp))) @ U.T
+        dp_ff = _KPA * (inv @ (rate * dt / sc))
+        dp_fb = _KPA * (inv @ (2 * math.pi * bw * dt * (target - y) / sc))
         # the reference stays near what the pump can reach (anti-windup)
         span = self.pump.max_rate * max(self.pump.time_constant, dt) * 2.0
         lo = np.maximum(self.pump.min_pressure, p - span)
