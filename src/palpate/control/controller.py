@@ -304,7 +304,10 @@ class HybridController:
         if self.phase == Phase.LIFT:
             z_top = (self._contact_z if np.isfinite(self._contact_z) else self._z_start()) - s.lift_height
             z = max(self._start[2] - s.approach_speed * (t - self._t0), z_top)
-            if z <= z_top and fn < s.contact_force and c[2] < z_top + 3e-4:
+            # lifted: at the height, or off the surface and no higher reachable (the pump's
+            # minimum pressure bounds how far up a bent appendage can go)
+            late = t - self._t0 > (self._start[2] - z_top) / s.approach_speed + 0.5
+            if fn < s.contact_force and (c[2] < z_top + 3e-4 or late):
                 self._contact_z = math.nan
                 self.lane += 1
                 if self.lane >= len(self.plan.lanes):

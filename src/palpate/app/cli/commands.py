@@ -13,6 +13,7 @@ COMMANDS: tuple[str, ...] = (
     "study",
     "live",
     "sim_sensor",
+    "sweep",
     "import_bag",
     "calibrate",
     "validate",
