@@ -18,7 +18,7 @@ PKG = SRC / "palpate"
 #: the core and the file layer: no printing, progress bars, plots or commands
 CORE = ("palpate.rod", "palpate.estimation", "palpate.sim", "palpate.imaging", "palpate.study", "palpate.io",
         "palpate.config", "palpate.units", "palpate.live", "palpate.noise", "palpate.filtering",
-        "palpate.calibration")
+        "palpate.calibration", "palpate.control")
 #: what each layer may import from palpate (besides itself); docs/architecture.md
 _CFG = ("palpate.units", "palpate.config", "palpate.noise")
 ALLOWED = {
@@ -38,6 +38,9 @@ ALLOWED = {
     "palpate.study": (*_CFG, "palpate.io", "palpate.rod", "palpate.filtering", "palpate.sim",
                       "palpate.estimation", "palpate.imaging"),
     "palpate.live": (*_CFG, "palpate.io", "palpate.rod", "palpate.filtering", "palpate.estimation"),
+    # the controller reads the base sensor through the estimation stage's pieces (the rod's
+    # forward kernel, the tare); it never imports the twin: a plant is passed in (app, tests)
+    "palpate.control": (*_CFG, "palpate.io", "palpate.rod", "palpate.filtering", "palpate.estimation"),
     "palpate.plot": (*_CFG, "palpate.io", "palpate.rod", "palpate.filtering", "palpate.estimation",
                      "palpate.imaging"),
 }

@@ -27,7 +27,7 @@ def test_sweep_json_has_the_issue_keys(swept):
     doc = json.loads((swept / "sweep.json").read_text())
     for k in KEYS:
         assert k in doc
-    assert doc["strategy"] == "raster" and doc["force_command_N"] == [0.5]
+    assert doc["strategy"] == "raster" and doc["force_command_N"] == [0.3]
     assert set(doc["path_error_mm"]) >= {"mean", "p95"}
     assert set(doc["control_step_us"]) >= {"median", "p99"}
     assert doc["nodule"]["detected"] is None  # imaging from sweeps not built: no made-up answer

@@ -45,7 +45,7 @@ def _lanes(n: int, spacing: float, y_half: float, forces):
     return xs, raster_plan(xs, (-y_half, y_half), forces, 0.0)
 
 
-def sweep_experiment(out_dir, *, forces=(0.5,), lanes: int = 5, lane_spacing: float = 0.003,
+def sweep_experiment(out_dir, *, forces=(0.3,), lanes: int = 5, lane_spacing: float = 0.003,
                      y_half: float = 0.008, phantom="phantom", robot="stiff-flop", seed: int = 0,
                      noise: bool = True, rate: float = 1000.0, overwrite: bool = False,
                      progress: bool = True) -> dict:
@@ -137,8 +137,8 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--out", required=True, metavar="DIR", help="output directory (new or empty)")
     p.add_argument("--strategy", choices=("raster", "active"), default="raster",
                    help="raster lanes (default); active search is not built yet")
-    p.add_argument("--force", dest="forces", nargs="+", type=positive_float, default=[0.5], metavar="N",
-                   help="normal-force set-points [N]; each lane is swept at each (default 0.5)")
+    p.add_argument("--force", dest="forces", nargs="+", type=positive_float, default=[0.3], metavar="N",
+                   help="normal-force set-points [N]; each lane is swept at each (default 0.3)")
     p.add_argument("--lanes", type=int_at_least(1, "positive"), default=5, help="number of lanes (default 5)")
     p.add_argument("--lane-spacing", type=positive_float, default=0.003, metavar="M",
                    help="[m] between lanes (default 0.003)")

@@ -35,7 +35,7 @@ class ControlSettings(StrictModel):
     contact_persist: float = Field(0.005, ge=0, description="[s] it must last this long")
     force_ramp_time: float = Field(0.3, gt=0, description="[s] from the contact force to the set-point")
     settle_time: float = Field(0.2, ge=0, description="[s] held at the lane start before sweeping")
-    force_bandwidth: float = Field(3.0, gt=0, description="[Hz] integral feedback on the normal force")
+    force_bandwidth: float = Field(6.0, gt=0, description="[Hz] integral feedback on the normal force")
     position_bandwidth: float = Field(3.0, gt=0, description="[Hz] integral feedback on the contact point")
     tissue_stiffness: float = Field(500.0, gt=0, description="[N/m] the model's local normal stiffness")
     friction: float = Field(0.2, ge=0, description="the model's Coulomb coefficient along the path")
