@@ -22,7 +22,7 @@ HERE = Path(__file__).parent
 HISTORY = "<!-- history: hand-written, kept as it is by run_all.py -->"
 #: every benchmark (``make bench``); each takes ``--quick`` (a smoke run) and ``--json PATH``
 BENCHES = ["bench_estimate", "bench_stream", "bench_shooting", "bench_startup", "bench_estimate_e2e", "bench_live",
-           "bench_uncertainty", "bench_simulate", "bench_study", "bench_csv_format"]
+           "bench_uncertainty", "bench_simulate", "bench_study", "bench_csv_format", "bench_control"]
 
 
 def run_bench(name: str, quick: bool, tmp: Path, extra=()) -> dict | None:
@@ -169,6 +169,11 @@ def write_md(res: dict, quick: bool, path: Path) -> None:
                  f"{r1['study_elapsed_s']:.0f} s and **{r2['study_elapsed_s']:.0f} s** "
                  f"({r1['cpu_s_per_phantom']:.1f} core-s per phantom; rows equal: {sy['rows_equal']}) "
                  f"| speed-up with 2 workers | – | {sy['speedup']:.2f}× |")
+    ct = res.get("bench_control")
+    if ct:
+        L.append(f"| control step (estimate + Jacobian ∂(c, F_n)/∂p + command), tracking | median "
+                 f"**{ct['median_us']:.0f} µs**, p99 {ct['p99_us']:.0f} µs | p99 ≤ 1 ms (1 kHz) | "
+                 f"{ct['scipy_median_us'] / 1e3:.0f} ms (scipy estimator + 9 differences) | {ct['ratio']:,.0f}× |")
     L += [""]
     if e:
         L += ["Accuracy (max over the accuracy samples, against the tight reference): "

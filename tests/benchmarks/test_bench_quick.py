@@ -16,7 +16,8 @@ ROW = {"bench_estimate": "batch forward estimation", "bench_stream": "streaming 
        "bench_shooting": "shooting `solve`, warm start", "bench_startup": "kernel compile (no numba cache)",
        "bench_estimate_e2e": "`palpate estimate` end to end", "bench_live": "live, 1 kHz over loopback",
        "bench_uncertainty": "`estimate_uncertainty`", "bench_simulate": "twin: the paper's probing set",
-       "bench_study": "`palpate study`", "bench_csv_format": "CSV float formatting"}
+       "bench_study": "`palpate study`", "bench_csv_format": "CSV float formatting",
+       "bench_control": "control step"}
 
 
 def test_every_benchmark_is_in_run_all():
