@@ -25,7 +25,7 @@ import numpy as np
 
 from ..config import PumpConfig, RobotConfig
 from ..estimation.tare import free_reading
-from .jacobian import ContactModel
+from .jacobian import ContactModel, dls_step_kernel
 from .settings import ControlSettings, SweepPlan
 
 __all__ = ["Phase", "ControlFlag", "ControlOutput", "HybridController"]
@@ -122,6 +122,8 @@ class HybridController:
         self._fric = np.zeros(3)
         self._lever = np.array([0.0, 0.0, -self._r_s])
         self._b = np.empty(6)
+        self._dp_ff = np.empty(3)
+        self._dp_fb = np.empty(3)
 
     # ---- the watchdog ----
     def tick(self, now: float) -> ControlOutput | None:
@@ -201,15 +203,11 @@ class HybridController:
         y = np.array([c[0], c[1], fn if kind == 3 else c[2]])
         bw = np.array([self.s.position_bandwidth, self.s.position_bandwidth,
                        self.s.force_bandwidth if kind == 3 else self.s.position_bandwidth])
-        # damped least squares on the scaled rows (mm, mm, N or mm; kPa): near a singular
+        # damped least squares on the scaled rows (mm, mm, 10 mN or mm; kPa): near a singular
         # model (a tilted tip rolling on the surface) the step stays bounded
-        sc = _ROW_SCALE[kind]
-        Gs = G * (_KPA / sc[:, None])
-        U, sv, Vt = np.linalg.svd(Gs)
-        damp = (_DAMPING * sv[0]) ** 2
-        inv = (Vt.T * (sv / (sv * sv + damp))) @ U.T
-        dp_ff = _KPA * (inv @ (rate * dt / sc))
-        dp_fb = _KPA * (inv @ (2 * math.pi * bw * dt * (target - y) / sc))
+        dls_step_kernel(G, _ROW_SCALE[kind], _KPA, _DAMPING, rate * dt,
+                        2 * math.pi * bw * dt * (target - y), self._dp_ff, self._dp_fb)
+        dp_ff, dp_fb = self._dp_ff, self._dp_fb
         # the reference stays near what the pump can reach (anti-windup)
         span = self.pump.max_rate * max(self.pump.time_constant, dt) * 2.0
         lo = np.maximum(self.pump.min_pressure, p - span)

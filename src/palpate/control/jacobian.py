@@ -250,3 +250,32 @@ class ContactModel:
             self.P, self.bp, self.ch, self.oi, self._p, self._b, self.rtol, self.atol, FD_STEPS,
             self.mesh_h, self.mesh_seg, self.counters, self.y, self.work, self.contact,
             self.tip_wrench, self._frame, self.Jc, self.Jw, float(k_n), nu, fric, lever, self.G))
+
+
+@kernel
+def dls_step_kernel(G, row_scale, col_scale, damping, r_ff, r_fb, dp_ff, dp_fb):
+    """Damped least-squares steps ``dp = G⁺ r`` for two right-hand sides (docs/control.md §4).
+
+    G (3, 3) rows of ∂y/∂p; rows scaled by ``1/row_scale`` (3,), columns by ``col_scale``
+    [Pa]; ``G⁺ = V diag(σ/(σ² + (damping σ_max)²)) Uᵀ`` of the scaled matrix. r_ff, r_fb
+    (3,) in the rows' units; dp_ff, dp_fb (3,) out [Pa].
+    """
+    Gs = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            Gs[i, j] = G[i, j] * col_scale / row_scale[i]
+    U, sv, Vt = np.linalg.svd(Gs)
+    lam = (damping * sv[0]) ** 2
+    for j in range(3):
+        dp_ff[j] = 0.0
+        dp_fb[j] = 0.0
+    for k in range(3):
+        w = sv[k] / (sv[k] * sv[k] + lam) if sv[k] > 0.0 else 0.0
+        a = 0.0
+        b = 0.0
+        for i in range(3):
+            a += U[i, k] * r_ff[i] / row_scale[i]
+            b += U[i, k] * r_fb[i] / row_scale[i]
+        for j in range(3):
+            dp_ff[j] += col_scale * Vt[k, j] * w * a
+            dp_fb[j] += col_scale * Vt[k, j] * w * b
