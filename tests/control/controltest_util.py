@@ -50,10 +50,10 @@ class SpringPlant:
         self.p = self.pump.step(self.p, command, dt)
         self.t += dt
         r = solve(self.robot, self.p, contact_law=self.surface, x0=self.x)
-        if not r.converged[0]:
+        if not r.converged:
             raise RuntimeError(f"the spring plant lost its equilibrium at t = {self.t} s")
-        self.x = r.base_wrench[0]
-        self.contact.append(r.contact[0].copy())
-        self.force.append(self.surface.k * self.surface.depth(r.contact[0]))
+        self.x = r.base_wrench
+        self.contact.append(r.contact.copy())
+        self.force.append(self.surface.k * self.surface.depth(r.contact))
         self.pressure.append(self.p.copy())
         return self.t, self.x.copy(), self.p.copy()

@@ -16,7 +16,7 @@ RTOL = 1e-9  # tight, so the comparison sees the Jacobian, not the integration e
 
 def _equilibrium(robot, law, p, x0=None):
     r = solve(robot, p, contact_law=law, x0=x0, rtol=RTOL, atol=1e-12)
-    assert r.converged[0]
+    assert r.converged
     return r
 
 
@@ -31,20 +31,20 @@ def test_jacobian_matches_shooting_differences(robot, case):
     law = SpringSurface(h, case["k"] if case["k"] > 0 else 1.0, case["mu_s"], case["lever"])
     r0 = _equilibrium(robot, law, p0)
     if case["k"] > 0:
-        assert law.depth(r0.contact[0]) > 2e-4  # in contact, so the tissue is in the loop
+        assert law.depth(r0.contact) > 2e-4  # in contact, so the tissue is in the loop
     m = ContactModel(robot, rtol=RTOL, atol=1e-12)
-    st = m.update(p0, r0.base_wrench[0], case["k"], np.array([0.0, 0.0, 1.0]),
+    st = m.update(p0, r0.base_wrench, case["k"], np.array([0.0, 0.0, 1.0]),
                   np.asarray(case["mu_s"], float), np.asarray(case["lever"], float))
     assert st == 0
-    np.testing.assert_allclose(m.contact, r0.contact[0], atol=1e-9)
+    np.testing.assert_allclose(m.contact, r0.contact, atol=1e-9)
     dp = 20.0  # Pa; central differences, O(dp²) truncation
     G_fd = np.empty((4, 3))
     for j in range(3):
         e = np.zeros(3)
         e[j] = dp
-        rp = _equilibrium(robot, law, p0 + e, r0.base_wrench[0])
-        rm = _equilibrium(robot, law, p0 - e, r0.base_wrench[0])
-        cp, cm = rp.contact[0], rm.contact[0]
+        rp = _equilibrium(robot, law, p0 + e, r0.base_wrench)
+        rm = _equilibrium(robot, law, p0 - e, r0.base_wrench)
+        cp, cm = rp.contact, rm.contact
         G_fd[:3, j] = (cp - cm) / (2 * dp)
         G_fd[3, j] = case["k"] * (law.depth(cp) - law.depth(cm)) / (2 * dp)
     # each row against its own scale: m/Pa for the position rows, N/Pa for the force row
@@ -58,7 +58,7 @@ def test_jacobian_matches_shooting_differences(robot, case):
 def test_estimate_is_the_estimators(robot):
     """The model's estimate is the estimator's kernel, bit for bit."""
     p = np.array([0.3, 0.1, 0.2]) * ATM
-    b = solve(robot, p, tip_wrench=np.array([0.01, -0.02, -0.4, 0, 0, 0])).base_wrench[0]
+    b = solve(robot, p, tip_wrench=np.array([0.01, -0.02, -0.4, 0, 0, 0])).base_wrench
     m = ContactModel(robot)
     m.update(p, b, 500.0, np.array([0.0, 0.0, 1.0]), np.zeros(3), np.zeros(3))
     e = Estimator(robot).update(0.0, p, b)

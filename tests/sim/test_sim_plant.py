@@ -18,7 +18,7 @@ def plant(robot, phantom):
 def test_vented_start_is_the_free_appendage_above_the_surface(plant, robot):
     free = solve(robot, np.zeros(3), tip_wrench=np.zeros(6))
     t, b, p = plant.step(np.zeros(3), 1e-3)
-    np.testing.assert_allclose(b, free.base_wrench[0], atol=1e-12)
+    np.testing.assert_allclose(b, free.base_wrench, atol=1e-12)
     assert plant.true_contact[-1, 2] < PlantSetup().surface_height  # venting lifts the probe off
     assert plant.normal_force[-1] == 0.0
 

@@ -152,10 +152,10 @@ class FixedPhantomPlant:
         self.t = 0.0
         self.p = np.full(3, self.pump.vent_pressure)
         free = solve(robot, self.p, tip_wrench=np.zeros(6))
-        if not free.converged[0]:
+        if not free.converged:
             raise RuntimeError("the vented appendage has no free-hanging equilibrium")
-        self._x = free.base_wrench[0]
-        self._c = free.contact[0]
+        self._x = free.base_wrench
+        self._c = free.contact
         self._anchor = None  # the friction spring's anchor on the tissue (x, y) [m]
         self._mu = phantom.contact.friction
         self._G = phantom.tissue.youngs_modulus / 3.0  # incompressible
@@ -176,15 +176,15 @@ class FixedPhantomPlant:
         or (t, None, None) when the equilibrium is lost."""
         p_new = self.pump.step(self.p, command, dt)
         bound, r = self._solve(p_new, self._x)
-        if not r.converged[0]:  # quasi-static continuation in the pressures
+        if not r.converged:  # quasi-static continuation in the pressures
             for m in (2, 4, 8):
                 x, ok = self._x, True
                 for j in range(1, m + 1):
                     bound, r = self._solve(self.p + (p_new - self.p) * j / m, x)
-                    if not r.converged[0]:
+                    if not r.converged:
                         ok = False
                         break
-                    x = r.base_wrench[0]
+                    x = r.base_wrench
                 if ok:
                     break
         self.p = p_new
@@ -193,26 +193,26 @@ class FixedPhantomPlant:
         rows["t"].append(self.t)
         rows["command"].append(np.asarray(command, float).copy())
         rows["p_true"].append(p_new.copy())
-        if not r.converged[0]:
-            st = int(r.status[0]) or int(Status.NOT_CONVERGED)
+        if not r.converged:
+            st = int(r.status) or int(Status.NOT_CONVERGED)
             for k, w in (("p_meas", 3), ("base", 6), ("tip", 6), ("contact", 3), ("tip_wrench", 6)):
                 rows[k].append(np.full(w, np.nan))
             rows["fn"].append(np.nan)
             rows["delta"].append(np.nan)
             rows["status"].append(st)
             return self.t, None, None
-        self._x, self._c = r.base_wrench[0], r.contact[0]
-        ev = bound.bound.evaluate(self._c, r.tip_frame[0])
+        self._x, self._c = r.base_wrench, r.contact
+        ev = bound.bound.evaluate(self._c, r.tip_frame)
         self._slip(bound, ev)
         base_m, s1 = self._base.read(self._x, self.t)
-        tip_true = tip_sensor_reading(self.robot, self._c[None], r.tip_frame[0][None], r.tip_wrench[0][None])[0]
+        tip_true = tip_sensor_reading(self.robot, self._c[None], r.tip_frame[None], r.tip_wrench[None])[0]
         tip_m, s2 = self._tip.read(tip_true, self.t)
         p_m, s3 = self._pres.read(p_new)
         rows["p_meas"].append(p_m)
         rows["base"].append(base_m)
         rows["tip"].append(tip_m)
         rows["contact"].append(self._c.copy())
-        rows["tip_wrench"].append(r.tip_wrench[0].copy())
+        rows["tip_wrench"].append(r.tip_wrench.copy())
         rows["fn"].append(ev.normal_force)
         rows["delta"].append(max(ev.indentation, 0.0))
         rows["status"].append(int(Status.SATURATED) if (s1 or s2 or s3) else 0)
