@@ -94,11 +94,15 @@ def main(argv=None):
         bt[i] = time.perf_counter() - a
     med, p99 = float(np.median(us)), float(np.percentile(us, 99))
     base_med = float(np.median(bt)) * 1e6
-    print(f"control step: median {med:.0f} µs, p99 {p99:.0f} µs, max {us.max():.0f} µs "
+    p90 = float(np.percentile(us, 90))
+    over = float(np.mean(us > P99_US))
+    print(f"control step: median {med:.0f} µs, p90 {p90:.0f} µs, p99 {p99:.0f} µs, max {us.max():.0f} µs; "
+          f"{100 * over:.2f} % of steps over {P99_US:.0f} µs "
           f"(target p99 ≤ {P99_US:.0f} µs: {'met' if p99 <= P99_US else 'NOT met'})")
     print(f"plain scipy step: median {base_med / 1e3:.1f} ms; ratio {base_med / med:.0f}× "
           f"(scipy / compiled, medians)")
-    cm.write_json(args, dict(machine=info, steps=n, median_us=med, p99_us=p99, max_us=float(us.max()),
+    cm.write_json(args, dict(machine=info, steps=n, median_us=med, p90_us=p90, p99_us=p99,
+                             over_1ms=over, max_us=float(us.max()),
                              scipy_median_us=base_med, ratio=base_med / med))
 
 
