@@ -6,7 +6,9 @@ quasi-static equilibrium by shooting (:func:`palpate.rod.solve`) with the contac
 of :mod:`palpate.sim.contact`, and read by modelled sensors. See docs/simulator.md.
 
 Main entry points: :func:`run_experiment` (the runs and their manifest; the app writes them),
-:func:`load_phantom`, :class:`ContactLaw`, :func:`probe_maps` (ground-truth maps).
+:func:`load_phantom`, :class:`ContactLaw`, :func:`probe_maps` (ground-truth maps);
+:class:`palpate.sim.plant.FixedPhantomPlant`, the twin without the slider (pressures in,
+readings out, for a controller: docs/control.md).
 """
 
 from .contact import (
