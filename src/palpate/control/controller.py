@@ -113,6 +113,7 @@ class HybridController:
         self._tare_b: list[np.ndarray] = []
         self._tare_p: list[np.ndarray] = []
         self._t0 = math.nan           # start of the current phase [s]
+        self._started = False         # the phase's start point is set
         self._start = np.zeros(3)     # where the phase started: (x, y, z or F)
         self._goal = np.zeros(3)
         self._contact_since = math.nan
