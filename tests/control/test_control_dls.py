@@ -35,7 +35,7 @@ def test_undamped_is_the_inverse_and_damping_bounds_a_singular_step():
     r = np.array([1e-4, -2e-4, 3e-3])
     ff, _ = _step(G, r, 0.0)
     np.testing.assert_allclose(G @ ff, r, rtol=1e-12)
-    G[1] = G[0] * (1 + 1e-12)  # nearly singular: two rows alike
+    G[1] = G[0] + np.array([0.0, 1e-16, 0.0])  # nearly singular: two rows alike
     raw, _ = _step(G, r, 0.0)
     ff, _ = _step(G, r, 0.003)
     assert np.abs(raw).max() > 1e9  # undamped: a gigapascal step
