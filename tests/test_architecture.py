@@ -18,7 +18,7 @@ PKG = SRC / "palpate"
 #: the core and the file layer: no printing, progress bars, plots or commands
 CORE = ("palpate.rod", "palpate.estimation", "palpate.sim", "palpate.imaging", "palpate.study", "palpate.io",
         "palpate.config", "palpate.units", "palpate.live", "palpate.noise", "palpate.filtering",
-        "palpate.calibration", "palpate.notices")
+        "palpate.calibration", "palpate.control", "palpate.notices")
 #: what each layer may import from palpate (besides itself); docs/architecture.md
 _CFG = ("palpate.units", "palpate.config", "palpate.noise", "palpate.notices")
 ALLOWED = {
@@ -32,13 +32,16 @@ ALLOWED = {
     "palpate.calibration": (*_CFG, "palpate.io", "palpate.rod"),
     # the one estimation stage: a rig's set-up tables (calibration.setup) and the rod
     "palpate.estimation": (*_CFG, "palpate.io", "palpate.rod", "palpate.filtering",
-                           "palpate.calibration", "palpate.notices"),
+                           "palpate.calibration"),
     "palpate.sim": (*_CFG, "palpate.io", "palpate.rod", "palpate.filtering"),
     # the imaging takes estimated runs: it never calls the rod itself
     "palpate.imaging": (*_CFG, "palpate.io", "palpate.filtering", "palpate.estimation"),
     "palpate.study": (*_CFG, "palpate.io", "palpate.rod", "palpate.filtering", "palpate.sim",
                       "palpate.estimation", "palpate.imaging"),
     "palpate.live": (*_CFG, "palpate.io", "palpate.rod", "palpate.filtering", "palpate.estimation"),
+    # the controller reads the base sensor through the estimation stage's pieces (the rod's
+    # forward kernel, the tare); it never imports the twin: a plant is passed in (app, tests)
+    "palpate.control": (*_CFG, "palpate.io", "palpate.rod", "palpate.filtering", "palpate.estimation"),
     "palpate.plot": (*_CFG, "palpate.io", "palpate.rod", "palpate.filtering", "palpate.estimation",
                      "palpate.imaging"),
 }

@@ -96,3 +96,31 @@ def test_no_map_without_continuum_runs():
     for p in prof:
         p.run.probe = "rigid"
     assert coef_map(prof, np.array(LINES), grid) is None
+
+
+def test_fit_by_pass_keeps_a_pushed_tip_out_of_another_strip():
+    """A cell with pass 0's two scenarios (two repeats each) on its own strip (e = 0), and
+    pass 1's deep tip pushed into it (off a hump's flank) riding on a strip 0.4 mm higher.
+    One line through all five reads the step as C (+51 %); fitted per pass, pass 1's lone
+    depth gives no line and C is the true one."""
+    from palpate.imaging.contact_coef import fit_by_pass
+
+    C_true = 4000.0
+    d = np.array([0.8e-3, 0.8e-3, 1.3e-3, 1.3e-3, 1.3e-3])
+    e = np.array([0.0, 0.0, 0.0, 0.0, -0.4e-3])
+    pas = np.array([0, 0, 0, 0, 1])
+    F = C_true * (d - e) ** 1.5
+    cell = np.zeros(5, int)
+    mixed = fit_cells(cell, d, F, 1, min_samples=2)[0][0]
+    assert mixed / C_true - 1 > 0.4                         # the step read as a stiffer C
+    C, e_fit, n, prec = fit_by_pass(cell, pas, d, F, 1, min_samples=2)
+    np.testing.assert_allclose(C, [C_true], rtol=1e-9)
+    np.testing.assert_allclose(e_fit, [0.0], atol=1e-12)
+    assert n[0] == 4 and prec[0] > 0                        # pass 1's sample is not used
+    # two passes that each span two depths: their lines combine, both exact
+    d2 = np.concatenate([d, [0.7e-3]])
+    e2 = np.concatenate([e, [-0.4e-3]])
+    F2 = C_true * (d2 - e2) ** 1.5
+    C2, e2_fit, n2, _ = fit_by_pass(np.zeros(6, int), np.append(pas, 1), d2, F2, 1, min_samples=2)
+    np.testing.assert_allclose(C2, [C_true], rtol=1e-9)
+    assert n2[0] == 6 and -0.4e-3 < e2_fit[0] < 0.0         # the passes' e, weighted
