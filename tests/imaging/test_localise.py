@@ -66,6 +66,12 @@ def test_push_x_takes_x_from_the_push_and_y_from_the_filter():
     assert "x_t by the sideways push" in why and dfl is not None
     centre, _, _ = _refine(_profiles(), GRID, c, "deflection")
     assert math.isclose(centre[0], X0, abs_tol=1e-9) and abs(centre[1] - Y0) < 0.25e-3
+    # push: x_t from the push, y_t the mean of the filter's and the push's
+    yd = centre[1]
+    centre, why, _ = _refine(_profiles(), GRID, c, "push")
+    assert math.isclose(centre[0], X0, abs_tol=1e-9)
+    assert math.isclose(centre[1], 0.5 * (c.centre[1] + yd), abs_tol=1e-12)
+    assert "the mean of the filter's and the push's" in why
 
 
 def test_a_stronger_push_outside_the_disc_is_not_followed():
@@ -83,6 +89,7 @@ def test_a_push_that_points_outside_the_disc_leaves_the_filter_centre():
     # the only push changes sign 7 mm from the candidate, beyond its 5.5 mm radius
     prof = _profiles(((0.009, Y0, 0.5),))
     c = _cand(0.002, Y0)
-    centre, why, _ = _refine(prof, GRID, c, "push_x")
-    assert centre == c.centre
-    assert "outside the disc" in why or "no sign change" in why
+    for how in ("push_x", "deflection", "push"):
+        centre, why, _ = _refine(prof, GRID, c, how)
+        assert centre == c.centre, how
+        assert "outside the disc" in why or "no sign change" in why

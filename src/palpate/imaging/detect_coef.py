@@ -143,7 +143,19 @@ def _refine(profiles, grid, c, how: str):
     the nut is. ``push_x`` takes x_t from the push's sign change between passes (the C
     map's rows are a pass spacing apart; the push resolves x_t between them) and y_t from
     the filter (the C map resolves y_t along a pass to its grid step); ``deflection``
-    takes both from the push. Returns (centre, sentence, Deflection or None)."""
+    takes both from the push; ``push`` takes x_t as ``push_x`` and y_t as the mean of
+    the two y_t estimates (the filter's and the push's centroid, each where the push is
+    kept): two estimates of one coordinate from different physics (the C rise, the
+    sideways push), averaged. Returns (centre, sentence, Deflection or None)."""
+    if how == "push":
+        (xa, ya), why, dfl = _refine(profiles, grid, c, "push_x")
+        (_, yb), _, _ = _refine(profiles, grid, c, "deflection")
+        if (xa, ya) == c.centre and yb == c.centre[1]:
+            return c.centre, why, dfl
+        y = 0.5 * (ya + yb)
+        return (xa, y), (f"; placed at ({1e3 * xa:.1f}, {1e3 * y:.1f}) mm: x_t by the sideways "
+                         "push's sign change, y_t the mean of the filter's and the push's"
+                         + (f" (peak {1e3 * dfl.peak:.1f} mm)" if dfl is not None else "")), dfl
     dfl = deflection_centre(profiles, grid, c.centre, window=c.radius)
     if dfl is None:
         return c.centre, "", None

@@ -177,12 +177,12 @@ class DetectionSettings(StrictModel):
         "from `palpate study --null-only`); None = the one shipped with palpate")
     bootstrap: int = Field(40, ge=0, le=1000, description="draws of the bootstrap over "
                            "repeats that gives the centre's standard deviation (0 = none)")
-    localise: Literal["push_x", "deflection", "filter"] = Field(
-        "push_x", description="map = matched: where the detected nut is placed: push_x = "
-        "y_t from the matched filter and x_t from where the deepest scenario's sideways push "
-        "changes sign between passes, when that lies inside the filter's disc "
-        "(imaging/localise.py); deflection = both from the push (inside the disc); "
-        "filter = the matched filter's best disc centre")
+    localise: Literal["push", "push_x", "deflection", "filter"] = Field(
+        "push", description="map = matched: where the detected nut is placed, from the "
+        "deepest scenario's sideways push inside the filter's disc (imaging/localise.py): "
+        "push = x_t where the push changes sign between passes, y_t the mean of the "
+        "filter's and the push's; push_x = x_t from the push, y_t the filter's; deflection "
+        "= both from the push; filter = the matched filter's best disc centre")
     second_look_sigma: float = Field(1e-3, gt=0, description="[m] a candidate whose centre "
                                      "σ exceeds this gets a second look (imaging/next_lane.py)")
 
