@@ -8,6 +8,7 @@ COMMANDS: tuple[str, ...] = (
     "estimate",
     "solve",
     "simulate",
+    "simulate_rig",
     "image",
     "demo",
     "study",
