@@ -38,6 +38,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
                              "(docs/file-formats.md lists them)")
     parser.add_argument("--no-pair-search", action="store_true",
                         help="keep the starting config's channel map and layout angle")
+    parser.add_argument("--input-noise", action="store_true",
+                        help="errors in variables: weigh each forward residual by the base F/T and pressure noise "
+                             "measured on the recording, propagated through the model, and by the tip sensor's and "
+                             "tracker's own noise; without it a gain on a noisy input comes out too small "
+                             "(docs/simulator.md §7.6)")
     parser.add_argument("--max-evaluations", type=int_at_least(1), default=60, metavar="N",
                         help="least-squares iterations per stage (default 60)")
     parser.add_argument("--noise-rest", type=finite_float, metavar="SECONDS",
@@ -96,7 +101,8 @@ def _run(args: argparse.Namespace) -> int:
         def progress(stage, k, cost):
             status.update(f"{stage}: model evaluation {k}, cost {cost:.4g}, {time.time() - t0:.0f} s")
         res = calibrate_setup(robot, recs, extra=extra, progress=progress, remounts=remounts,
-                              search_pairs=not args.no_pair_search, max_evaluations=args.max_evaluations)
+                              search_pairs=not args.no_pair_search, max_evaluations=args.max_evaluations,
+                              errors_in_variables=args.input_noise)
     fit = res.fit
     for note in res.notes:
         console.print(f"• {note}")

@@ -39,12 +39,25 @@ class CalibrationError(ValueError):
 
 @dataclass(frozen=True)
 class Weights:
-    """Noise sizes that residuals are divided by."""
+    """Noise sizes that residuals are divided by.
+
+    ``base_input`` (6,) [N, N·m, raw sensor frame] and ``pressure_input`` (3,) [Pa]: the white
+    noise of the forward estimator's *inputs*. Given, each forward sample's residual is
+    whitened by its covariance ``I + A Aᵀ``, ``A`` the residual's change for a one-σ change of
+    each input channel at the current parameters (errors in variables: without it a gain on
+    a noisy input is pulled towards zero, because shrinking it shrinks the noise it passes on;
+    docs/simulator.md §7.6).
+    """
 
     position: float = 1e-3  # m
     force: float = 0.02  # N
     moment: float = 5e-4  # N·m
     angle: float = 2.0  # deg
+    base_input: tuple[float, ...] | None = None
+    pressure_input: tuple[float, ...] | None = None
+    #: with input noise: the measurements' own white noise (tip force [N], tracked position [m],
+    #: tracked angle [deg]) that the covariance adds, ``diag(σ/weight)² + A Aᵀ``; None: the weights
+    measurement: tuple[float, float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -125,16 +138,38 @@ def _steady(rec: Recording, idx: np.ndarray, speed: float = 2e-3) -> np.ndarray:
     return vmax[idx] < speed
 
 
-def model_outputs(robot: RobotConfig, block: Block) -> dict:
-    """Model predictions on a block's samples (base frame, SI)."""
+def _forward(robot: RobotConfig, w: np.ndarray, p: np.ndarray) -> dict:
+    e = estimate(robot, w, p)
+    tip = tip_sensor_reading(robot, e.contact, e.tip_frame, e.tip_wrench)
+    return dict(ok=e.ok, contact=e.contact, frame=e.tip_frame, tip_wrench=e.tip_wrench, tip_reading=tip)
+
+
+def model_outputs(robot: RobotConfig, block: Block, weights: Weights | None = None) -> dict:
+    """Model predictions on a block's samples (base frame, SI).
+
+    With input noise in ``weights`` (forward blocks), ``perturbed`` holds the predictions for
+    each input channel moved by its one-σ noise (:class:`Weights`).
+    """
     rec, i = block.recording, block.index
     p = pair_pressures(robot, rec.pressures[i])
     if block.kind == "forward":
-        w = base_reading(robot, rec.base[i])
-        e = estimate(robot, w, p)
-        ok = e.ok
-        tip = tip_sensor_reading(robot, e.contact, e.tip_frame, e.tip_wrench)
-        return dict(ok=ok, contact=e.contact, frame=e.tip_frame, tip_wrench=e.tip_wrench, tip_reading=tip)
+        raw = rec.base[i]
+        w = base_reading(robot, raw)
+        out = _forward(robot, w, p)
+        if weights is not None and (weights.base_input is not None or weights.pressure_input is not None):
+            pert = []
+            for j, sd in enumerate(weights.base_input or ()):
+                if sd > 0:
+                    d = np.zeros(6)
+                    d[j] = sd
+                    pert.append(_forward(robot, base_reading(robot, raw + d), p))
+            for j, sd in enumerate(weights.pressure_input or ()):
+                if sd > 0:
+                    d = np.zeros(3)
+                    d[j] = sd
+                    pert.append(_forward(robot, w, pair_pressures(robot, rec.pressures[i] + d)))
+            out["perturbed"] = pert
+        return out
     s = solve(robot, p, np.zeros((len(i), 6)))
     return dict(ok=s.converged, contact=s.contact, frame=s.tip_frame, base=s.base_wrench)
 
@@ -148,7 +183,37 @@ def rest_reading(robot: RobotConfig) -> np.ndarray:
 
 
 def block_residuals(robot: RobotConfig, block: Block, out: dict, w: Weights) -> np.ndarray:
-    """Residuals (n, k) of one block in noise units; failed samples get FAIL_RESIDUAL."""
+    """Residuals (n, k) of one block in noise units; failed samples get FAIL_RESIDUAL.
+
+    With ``out["perturbed"]`` (:func:`model_outputs` given input noise) each sample's residual
+    is whitened by ``I + A Aᵀ`` (:class:`Weights`)."""
+    r = _residuals(robot, block, out, w)
+    if out.get("perturbed"):
+        A = np.stack([_residuals(robot, block, o, w) - r for o in out["perturbed"]], axis=-1)  # (n, k, m)
+        ok = np.all(np.isfinite(A), axis=(1, 2)) & np.all(np.isfinite(r), axis=1)
+        S = np.diag(_measurement_var(block, w)) + np.einsum("nkm,nlm->nkl", np.where(ok[:, None, None], A, 0.0),
+                                           np.where(ok[:, None, None], A, 0.0))
+        L = np.linalg.cholesky(S)
+        r = np.where(ok[:, None], np.linalg.solve(L, np.where(ok[:, None], r, 0.0)[..., None])[..., 0], r)
+    bad = ~out["ok"] | ~np.all(np.isfinite(r), axis=1)
+    r[bad] = FAIL_RESIDUAL
+    return r
+
+
+def _measurement_var(block: Block, w: Weights) -> np.ndarray:
+    """(k,) variance of a forward block's residual columns from the measurements alone, in weight units."""
+    m = w.measurement if w.measurement is not None else (w.force, w.position, w.angle)
+    v = []
+    if block.use_tip_force:
+        v += [(m[0] / w.force) ** 2] * 3
+    if block.use_tracker:
+        v += [(m[1] / w.position) ** 2] * 3
+        if block.use_orientation:
+            v += [(m[2] / w.angle) ** 2] * 3
+    return np.array(v)
+
+
+def _residuals(robot: RobotConfig, block: Block, out: dict, w: Weights) -> np.ndarray:
     rec, i = block.recording, block.index
     cols = []
     reg = registration_of(robot, block.registration) if block.use_tracker else None
@@ -169,10 +234,7 @@ def block_residuals(robot: RobotConfig, block: Block, out: dict, w: Weights) -> 
         if block.use_base_force:
             cols.append((out["base"][:, :3] - meas[:, :3]) / w.force)
         cols.append((out["base"][:, 3:] - meas[:, 3:]) / w.moment)
-    r = np.concatenate(cols, axis=1)
-    bad = ~out["ok"] | ~np.all(np.isfinite(r), axis=1)
-    r[bad] = FAIL_RESIDUAL
-    return r
+    return np.concatenate(cols, axis=1)
 
 
 def log_rotation(D) -> np.ndarray:
@@ -268,7 +330,7 @@ def calibrate(robot: RobotConfig, recordings: Sequence[Recording], names: Sequen
         if key not in hit:
             if len(hit) > 64:
                 hit.clear()
-            hit[key] = model_outputs(rob, b)
+            hit[key] = model_outputs(rob, b, weights)
         return hit[key]
 
     def fun(z):
@@ -337,7 +399,7 @@ def _propagated(fun, sol, names, x0, scale, robot, fixed, loss, Vt, sv, *, build
         raise CalibrationError("fixed parameters must change only how a measurement is compared (kind 'cheap')")
 
     rob0 = build_fixed(x, fnames, fvals)
-    outs = [model_outputs(rob0, b) for b in blocks]  # the fixed parameters are measurement-side only
+    outs = [model_outputs(rob0, b, weights) for b in blocks]  # the fixed parameters are measurement-side only
 
     def raw(fv):
         rob = build_fixed(x, fnames, fv)

@@ -29,7 +29,7 @@ from .params import apply_values, tracker_names
 from .setup import base_reading, pair_pressures, registration_of, tip_reading, tracked_tip, vector_from_rotation
 from .tip_sensor import FORCE_PARAMS, TipSensorFit, fit_tip_sensor
 
-__all__ = ["CalibrationOutcome", "calibrate_setup", "default_parameters", "free_mask"]
+__all__ = ["CalibrationOutcome", "calibrate_setup", "default_parameters", "free_mask", "input_noise"]
 
 _PERMS = [tuple(p) for p in itertools.permutations((1, 2, 3))]
 
@@ -232,17 +232,56 @@ def free_mask(robot: RobotConfig, rec: Recording, registration: str | None = Non
     return np.linalg.norm(tip_reading(robot, rec.tip, frame)[:, :3], axis=1) < free_force
 
 
+def input_noise(rec: Recording, index: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, tuple]:
+    """White noise (σ) of a recording's channels from the differences of consecutive quiet
+    samples (tip free, tracked tip still): ``1.4826 MAD(Δx) / √2``, robust to the pressure
+    steps and pushes between them.
+
+    Returns base F/T (6,) [N, N·m], pressures (3,) [Pa] and the measurements' (tip force [N],
+    tracked position [m], tracked angle [deg]; the mean over axes, NaN without the columns).
+    """
+    idx = np.arange(len(rec)) if index is None else np.asarray(index)
+    quiet = idx
+    if rec.tip is not None:
+        quiet = quiet[np.linalg.norm(rec.tip[quiet, :3], axis=1) < 0.05]
+    if rec.tracker_tip is not None:
+        quiet = quiet[_steady(rec, quiet)]
+    pairs = quiet[:-1][np.diff(quiet) == 1]
+    if len(pairs) < 10:
+        raise CalibrationError(f"{rec.path}: only {len(pairs)} pairs of consecutive quiet samples; the input "
+                               "noise needs a stretch at rest or held still")
+
+    def sigma(x):
+        d = x[pairs + 1] - x[pairs]
+        return 1.4826 * np.median(np.abs(d - np.median(d, axis=0)), axis=0) / np.sqrt(2.0)
+
+    meas = [np.nan, np.nan, np.nan]
+    if rec.tip is not None:
+        meas[0] = float(np.mean(sigma(rec.tip[:, :3])))
+    if rec.tracker_tip is not None:
+        meas[1] = float(np.mean(sigma(rec.tracker_tip)))
+    if rec.tracker_quat is not None:
+        Q = quaternion_to_matrix(rec.tracker_quat)
+        turn = np.array([vector_from_rotation(Q[k].T @ Q[k + 1]) for k in pairs])
+        d = np.degrees(turn)
+        meas[2] = float(np.mean(1.4826 * np.median(np.abs(d - np.median(d, axis=0)), axis=0) / np.sqrt(2.0)))
+    return sigma(rec.base), sigma(rec.pressures), tuple(meas)
+
+
 def calibrate_setup(robot: RobotConfig, recordings: Sequence[Recording], *, extra: Sequence[str] = (),
                     index: dict[str, np.ndarray] | None = None, weights: Weights | None = None,
                     search_pairs: bool = True, progress: Callable[[str, int, float], None] | None = None,
                     max_evaluations: int = 60, remounts: dict[str, str] | None = None,
-                    shooting_samples: int = 30, forward_samples: int = 240) -> CalibrationOutcome:
+                    shooting_samples: int = 30, forward_samples: int = 240,
+                    errors_in_variables: bool = False) -> CalibrationOutcome:
     """Calibrate a set-up from recordings (module docstring).
 
     ``extra``: more parameters to fit (e.g. ``moment_scale``, the nine ``base_gain_*``);
     ``index``: samples per recording name (cross-validation); ``remounts``: recording name →
     remount name, for a recording whose tip tracker sensor was mounted differently (its own
     ``[tracker.recordings.NAME]``); every other recording shares the rig's ``[tracker]``.
+    ``errors_in_variables``: weigh the forward residuals by the base and pressure noise
+    measured on the first recording with base F/T (:func:`input_noise`, :class:`Weights`).
     """
     if not recordings:
         raise CalibrationError("no recordings given")
@@ -255,6 +294,19 @@ def calibrate_setup(robot: RobotConfig, recordings: Sequence[Recording], *, extr
     if unknown:
         raise CalibrationError(f"--remount {', '.join(unknown)}: no such recording (given: {', '.join(names)})")
     notes = []
+    if errors_in_variables:
+        rec = next((r for r in recordings if r.base is not None), None)
+        if rec is None:
+            raise CalibrationError("errors in variables: no recording has base F/T columns (base_fx … base_mz)")
+        sb, sp, sm = input_noise(rec, None if index is None else index.get(rec.name))
+        w0 = weights or Weights()
+        sm = tuple(float(a) if np.isfinite(a) and a > 0 else float(b)
+                   for a, b in zip(sm, (w0.force, w0.position, w0.angle), strict=True))
+        weights = replace(w0, base_input=tuple(map(float, sb)), pressure_input=tuple(map(float, sp)), measurement=sm)
+        notes.append(f"errors in variables: noise of {rec.name} (consecutive quiet samples): base "
+                     f"{np.round(sb[:3] * 1e3, 1).tolist()} mN, {np.round(sb[3:] * 1e6, 0).tolist()} µN·m; "
+                     f"pressures {np.round(sp, 0).tolist()} Pa; tip force {sm[0] * 1e3:.1f} mN, tracker "
+                     f"{sm[1] * 1e3:.3f} mm, {sm[2]:.3f}°")
     kw = dict(index=index, registrations=remounts, shooting_samples=shooting_samples,
               forward_samples=forward_samples)
     blocks = blocks_for(recordings, **kw)
@@ -276,6 +328,10 @@ def calibrate_setup(robot: RobotConfig, recordings: Sequence[Recording], *, extr
                              "samples with module.stiffening = 0; fitting the strain-stiffening law")
                 robot = apply_values(robot, ["stiffening"], [1.0])
                 extra = ["stiffening", *[x for x in extra if x != "stiffening"]]
+    if "stiffening" in extra and robot.module.stiffening == 0:
+        # a fit started on its lower bound (beta = 0) does not move off it: start where the
+        # automatic switch above does
+        robot = apply_values(robot, ["stiffening"], [1.0])
     pairs_cost: dict = {}
     if search_pairs:
         robot, pairs_cost, best = _pairs_and_layout(robot, blocks)
