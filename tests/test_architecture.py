@@ -36,7 +36,7 @@ ALLOWED = {
     # the imaging takes estimated runs: it never calls the rod itself
     "palpate.imaging": (*_CFG, "palpate.io", "palpate.filtering", "palpate.estimation"),
     "palpate.study": (*_CFG, "palpate.io", "palpate.rod", "palpate.filtering", "palpate.sim",
-                      "palpate.estimation", "palpate.imaging"),
+                      "palpate.calibration", "palpate.estimation", "palpate.imaging"),
     "palpate.live": (*_CFG, "palpate.io", "palpate.rod", "palpate.filtering", "palpate.estimation"),
     "palpate.plot": (*_CFG, "palpate.io", "palpate.rod", "palpate.filtering", "palpate.estimation",
                      "palpate.imaging"),
