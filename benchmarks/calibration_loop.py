@@ -20,7 +20,7 @@ import os
 import platform
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 
 import numpy as np
 
@@ -74,10 +74,19 @@ def main(argv=None) -> int:
                     help="switch off the reality's effects no calibration parameter describes: the pressure "
                          "lines, the pressure gains, the sync lag")
     ap.add_argument("--workers", type=int, default=1)
-    ap.add_argument("--json", default=None, metavar="FILE", help="write every draw's figures there")
+    ap.add_argument("--json", default=None, metavar="FILE",
+                    help="append every draw's figures there as it ends (one JSON object a line)")
+    ap.add_argument("--from", dest="load", nargs="+", default=None, metavar="JSONL",
+                    help="no calibration: report the draws of these --json files")
     a = ap.parse_args(argv)
-    from palpate.study.calibration_loop import GROUPS
-
+    if a.load:
+        res = []
+        for p in a.load:
+            text = open(p).read()
+            res += json.loads(text) if text.lstrip().startswith("[") else [
+                json.loads(line) for line in text.splitlines() if line.strip()]
+        report(sorted(res, key=lambda r: r["seed"]))
+        return 0
     seeds = _seeds(a.seeds)
     print(f"machine: {platform.machine()} {platform.processor() or ''}, {os.cpu_count()} cores, "
           f"load average {os.getloadavg()[0]:.1f}; python {platform.python_version()}")
@@ -86,13 +95,33 @@ def main(argv=None) -> int:
           f"workers {a.workers}")
     t0 = time.perf_counter()
     jobs = [(s, a.reality, not a.plain, s in a.errors, a.modelled_only) for s in seeds]
+    res = []
+
+    def keep(r):  # each draw as it ends (one JSON line), so an interrupted run keeps what it did
+        res.append(r)
+        if a.json:
+            with open(a.json, "a") as f:
+                f.write(json.dumps(r) + "\n")
+
     if a.workers > 1:
         with ProcessPoolExecutor(a.workers) as ex:
-            res = list(ex.map(_one, jobs))
+            for fut in as_completed([ex.submit(_one, j) for j in jobs]):
+                keep(fut.result())
     else:
-        res = [_one(j) for j in jobs]
-    print(f"{len(res)} calibrations in {time.perf_counter() - t0:.0f} s wall "
-          f"(each {np.median([r['seconds'] for r in res]):.0f} s median); load average {os.getloadavg()[0]:.1f}")
+        for j in jobs:
+            keep(_one(j))
+    res.sort(key=lambda r: r["seed"])
+    print(f"{len(res)} calibrations in {time.perf_counter() - t0:.0f} s wall; load average {os.getloadavg()[0]:.1f}")
+    report(res)
+    return 0
+
+
+def report(res: list[dict]) -> None:
+    """Print the coverage per group, per parameter and the estimate errors of the draws ``res``."""
+    from palpate.study.calibration_loop import GROUPS
+
+    print(f"seeds {[r['seed'] for r in res]}; calibration wall time {np.median([r['seconds'] for r in res]):.0f} s "
+          "median")
     print("\n| parameters | within 1 se | within 2 se | of | median abs(z) |\n|---|---|---|---|---|")
     tot = [0, 0, 0]
     for g, names in GROUPS.items():
@@ -122,10 +151,6 @@ def main(argv=None) -> int:
             c, i = r["errors"]["calibrated"], r["errors"]["ideal"]
             print(f"| {r['seed']} | calibrated / ideal | | {c['position_mm'] / i['position_mm']:.2f}× | "
                   f"{c['force_pct'] / i['force_pct']:.2f}× |")
-    if a.json:
-        with open(a.json, "w") as f:
-            json.dump(res, f)
-    return 0
 
 
 if __name__ == "__main__":
