@@ -33,13 +33,16 @@ def _seeds(text: list[str]) -> list[int]:
     return out
 
 
-#: the effects no calibration parameter describes (``--modelled-only`` switches them off)
-UNMODELLED = {"line_force": (0.0, 0.0, 0.0), "line_force_std": 0.0, "pressure_gain_rel_std": 0.0,
-              "sync_lag_max": 0.0}
+#: effects ``--off`` can switch off: those no calibration parameter describes (lines, pressure
+#: gains, sync lag), the mass beyond the tip sensor (the model's body lacks it) and the extra noise
+OFF = {"lines": {"line_force": (0.0, 0.0, 0.0), "line_force_std": 0.0},
+       "pressure_gain": {"pressure_gain_rel_std": 0.0}, "sync": {"sync_lag_max": 0.0},
+       "cap": {"tip_mass": 0.0, "tip_mass_std": 0.0},
+       "noise": {"base_noise_std": (0.0,) * 6, "pressure_noise_std": (0.0,) * 3}}
 
 
 def _one(args):
-    seed, reality, eiv, errors, modelled = args
+    seed, reality, eiv, errors, off = args
     from palpate.config import load_robot
     from palpate.sim import load_phantom, run_experiment
     from palpate.sim.reality import load_reality
@@ -48,8 +51,8 @@ def _one(args):
     robot = load_robot("stiff-flop")
     ph = load_phantom("phantom")
     real = load_reality(reality)
-    if modelled:
-        real = real.model_copy(update=UNMODELLED)
+    for k in off:
+        real = real.model_copy(update=OFF[k])
     check, out, truth = check_draw(robot, real, ph.sensors, seed, errors_in_variables=eiv)
     res = {"seed": seed, "names": list(check.names), "values": check.values.tolist(),
            "stderr": check.stderr.tolist(), "truth": check.truth.tolist(), "z": check.z.tolist(),
@@ -70,9 +73,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", nargs="+", default=["1-10"], help="seeds or ranges A-B")
     ap.add_argument("--errors", nargs="*", type=int, default=[], help="seeds whose palpation twin to estimate")
     ap.add_argument("--plain", action="store_true", help="calibrate without --input-noise (the default command)")
-    ap.add_argument("--modelled-only", action="store_true",
-                    help="switch off the reality's effects no calibration parameter describes: the pressure "
-                         "lines, the pressure gains, the sync lag")
+    ap.add_argument("--off", nargs="+", choices=sorted(OFF), default=[],
+                    help="switch these effects of the reality off")
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--json", default=None, metavar="FILE",
                     help="append every draw's figures there as it ends (one JSON object a line)")
@@ -91,10 +93,10 @@ def main(argv=None) -> int:
     print(f"machine: {platform.machine()} {platform.processor() or ''}, {os.cpu_count()} cores, "
           f"load average {os.getloadavg()[0]:.1f}; python {platform.python_version()}")
     mode = "plain" if a.plain else "errors in variables (--input-noise)"
-    print(f"reality {a.reality}{' (modelled effects only)' if a.modelled_only else ''}; seeds {seeds}; {mode}; "
+    print(f"reality {a.reality}{' without ' + ' '.join(a.off) if a.off else ''}; seeds {seeds}; {mode}; "
           f"workers {a.workers}")
     t0 = time.perf_counter()
-    jobs = [(s, a.reality, not a.plain, s in a.errors, a.modelled_only) for s in seeds]
+    jobs = [(s, a.reality, not a.plain, s in a.errors, tuple(a.off)) for s in seeds]
     res = []
 
     def keep(r):  # each draw as it ends (one JSON line), so an interrupted run keeps what it did
