@@ -59,11 +59,11 @@ def fake_rod(monkeypatch):
     def solve(robot, pressures, tip_wrench=None, contact_law=None, x0=None):
         calls.append(dict(pressures=np.array(pressures), tip_wrench=np.array(tip_wrench)))
         ok = tip_wrench[2] < 10  # "fails" for a huge push
+        # one case: scalars, no sample axis (as rod.solve)
         return types.SimpleNamespace(
-            base_wrench=(np.asarray(tip_wrench) + 1.0)[None], contact=np.array([[0, 0, 0.091]]),
-            tip_frame=np.eye(3)[None], tip_wrench=np.asarray(tip_wrench)[None],
-            converged=np.array([ok]), residual=np.array([1e-12 if ok else 1.0]),
-            iterations=np.array([4]), status=np.array([0 if ok else 6]))
+            base_wrench=np.asarray(tip_wrench) + 1.0, contact=np.array([0, 0, 0.091]),
+            tip_frame=np.eye(3), tip_wrench=np.asarray(tip_wrench),
+            converged=bool(ok), residual=1e-12 if ok else 1.0, iterations=4, status=0 if ok else 6)
 
     def tip_sensor_reading(robot, contact, tip_frame, tip_wrench):
         return np.asarray(tip_wrench) * 0.5
@@ -453,16 +453,16 @@ def test_image_help_gives_the_window_default(capsys):
 
     rc, out, _ = run_cli(capsys, "image", "--help")
     text = " ".join(out.split())
-    assert f"--window N smoothing window in samples (default {ImagingSettings().smoothing_window};" in text
+    assert f"--window N smoothing window in samples (default {ImagingSettings().smoothing.window};" in text
 
 
 def test_set_takes_a_bare_word_for_a_text_setting():
-    """The README's ``--set smoothing=rts`` needs no JSON quotes."""
+    """The README's ``--set smoothing.method=rts`` needs no JSON quotes."""
     from palpate.imaging.settings import parse_overrides
 
-    assert parse_overrides(["smoothing=rts"]).smoothing == "rts"
-    assert parse_overrides(['smoothing="kalman"']).smoothing == "kalman"
-    assert parse_overrides(["smoothing_window=50"]).smoothing_window == 50
+    assert parse_overrides(["smoothing.method=rts"]).smoothing.method == "rts"
+    assert parse_overrides(['smoothing.method="kalman"']).smoothing.method == "kalman"
+    assert parse_overrides(["smoothing.window=50"]).smoothing.window == 50
 
 
 def test_pressures_in_kpa_read_as_pa_warn(tmp_path, capsys):
