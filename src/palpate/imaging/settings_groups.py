@@ -177,9 +177,11 @@ class DetectionSettings(StrictModel):
         "from `palpate study --null-only`); None = the one shipped with palpate")
     bootstrap: int = Field(40, ge=0, le=1000, description="draws of the bootstrap over "
                            "repeats that gives the centre's standard deviation (0 = none)")
-    localise: Literal["deflection", "filter"] = Field(
-        "deflection", description="map = matched: where the detected nut is placed: "
-        "deflection = from the sideways push of the deepest scenario's tip (imaging/localise.py), "
+    localise: Literal["push_x", "deflection", "filter"] = Field(
+        "push_x", description="map = matched: where the detected nut is placed: push_x = "
+        "y_t from the matched filter and x_t from where the deepest scenario's sideways push "
+        "changes sign between passes, when that lies inside the filter's disc "
+        "(imaging/localise.py); deflection = both from the push (inside the disc); "
         "filter = the matched filter's best disc centre")
     second_look_sigma: float = Field(1e-3, gt=0, description="[m] a candidate whose centre "
                                      "σ exceeds this gets a second look (imaging/next_lane.py)")
@@ -211,7 +213,12 @@ class CoefSettings(StrictModel):
         "template of half that radius")
     edge: float = Field(3e-3, ge=0, description="[m] a matched-filter maximum this close "
                         "to the end of the scanned y_t range is passed over (a trend)")
-    min_coverage: float = Field(0.1, ge=0, le=1, description="a matched-filter maximum "
+    by_pass: bool = Field(True, description="fit each pass's samples in a C-map cell apart "
+                          "and combine the fits by their precision: a tip pushed into the "
+                          "next pass's bin (off a hump's flank) rides on another strip of "
+                          "surface, and one line through both would read the step as C "
+                          "(imaging/contact_coef.py fit_by_pass)")
+    min_coverage: float = Field(0.25, ge=0, le=1, description="a matched-filter maximum "
                                 "whose disc has C values on less than this fraction of its "
                                 "cells is passed over")
 
