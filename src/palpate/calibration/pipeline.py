@@ -300,6 +300,11 @@ def calibrate_setup(robot: RobotConfig, recordings: Sequence[Recording], *, extr
             raise CalibrationError("errors in variables: no recording has base F/T columns (base_fx … base_mz)")
         sb, sp, sm = input_noise(rec, None if index is None else index.get(rec.name))
         w0 = weights or Weights()
+        kinds = ("tip force", "tracker position", "tracker angle")
+        lost = [k for k, a in zip(kinds, sm, strict=True) if np.isfinite(a) and not a > 0]
+        if lost:  # e.g. a tracker whose samples repeat (held between updates): its weight stands in
+            notes.append(f"errors in variables: no noise measurable in the {', '.join(lost)} of {rec.name} "
+                         "(consecutive quiet samples equal); the fit's weight is used instead")
         sm = tuple(float(a) if np.isfinite(a) and a > 0 else float(b)
                    for a, b in zip(sm, (w0.force, w0.position, w0.angle), strict=True))
         weights = replace(w0, base_input=tuple(map(float, sb)), pressure_input=tuple(map(float, sp)), measurement=sm)
