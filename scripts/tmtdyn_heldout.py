@@ -32,6 +32,7 @@ from palpate.calibration.params import GAIN_NAMES
 from palpate.calibration.pipeline import calibrate_setup
 from palpate.calibration.validation import error_metrics, nearest_samples, validate_recording
 from palpate.config import load_robot
+from palpate.estimation import estimate_samples
 from palpate.io.recording import read_recording
 
 SPLIT = 40.0  # s: between push 3 (35.2-37.2 s) and push 4 (43.5-45.9 s); frozen before scoring
@@ -81,11 +82,11 @@ def main(argv=None) -> int:
     out = calibrate_setup(start, [load1, noload], extra=EXTRA, remounts=REMOUNTS, index={"Load1": fit_idx})
     robot = out.robot.model_copy(update={"noise": rest_noise(out.robot, load1, REST_END)})
     fit_seconds = time.time() - t0
-    res = validate_recording(robot, load1, index=test_idx)
+    res = validate_recording(robot, load1, index=test_idx, estimate=estimate_samples)
     m = error_metrics(res, test_idx)
     windows = [w for w in push_windows(robot, load1) if load1.t[w[-1]] < SPLIT]
     cv = leave_one_push_out(start, [load1, noload], "Load1", remounts=REMOUNTS, extra=EXTRA, windows=windows,
-                            within=fit_idx)
+                            within=fit_idx, estimate=estimate_samples)
     cov = cv.model_tip_force_cov
     robot = robot.model_copy(update={"noise": robot.noise.model_copy(
         update={"model_tip_force_cov": tuple(map(tuple, cov.tolist()))})})
@@ -110,7 +111,8 @@ def main(argv=None) -> int:
                                 index={"NoLoad": np.flatnonzero(fit_half)})
             inst = [t for t in INSTANTS if test_half[nearest_samples(noload.t, [t])[0]]]
             idx = nearest_samples(noload.t, inst)
-            mm = error_metrics(validate_recording(o.robot, noload, index=idx, registration="NoLoad"), idx)
+            mm = error_metrics(validate_recording(o.robot, noload, index=idx, registration="NoLoad",
+                                                    estimate=estimate_samples), idx)
             folds.append({"instants": inst, "position_mm": mm["tip_position_error_mm"]})
             print(json.dumps({"noload_fold": folds[-1]}), flush=True)
         n = sum(len(f["instants"]) for f in folds)

@@ -16,6 +16,7 @@ import numpy as np
 
 from palpate.calibration.validation import validate_recording
 from palpate.config import load_robot
+from palpate.estimation import estimate_samples
 from palpate.io.recording import read_recording
 from palpate.rod import estimate  # noqa: F401  (loads the kernels once)
 
@@ -31,7 +32,7 @@ def main() -> None:
     data = Path(sys.argv[1]) if len(sys.argv) > 1 else DEFAULT
     rec = read_recording(data / "Load1.csv")
     robot = load_robot("tmtdyn-stiff-flop")
-    res = validate_recording(robot, rec, "forward", shape_points=0)
+    res = validate_recording(robot, rec, "forward", estimate=estimate_samples, shape_points=0)
     from palpate.calibration.setup import base_reading, pair_pressures
 
     e = estimate(robot, base_reading(robot, rec.base), pair_pressures(robot, rec.pressures))
