@@ -83,10 +83,10 @@ def test_nodule_found_within_2_mm(twin):
     assert s["nodule_error_mm"] <= 2.0
 
 
-@pytest.mark.xfail(strict=True, reason="issue 17, measured 19 Dec 2026 with rule v2: the matched "
-                   "detection declares this small twin's nut from the continuum probe alone "
-                   "but places it 5.6 mm off (rule v1: 11 mm); the demo's is 0.25 mm off. A "
-                   "known miss, reported in docs/imaging.md, not a loosened tolerance")
+@pytest.mark.xfail(strict=True, reason="issue 17, measured 20 Dec 2026 with rules v2 and v3: the "
+                   "matched detection declares this small twin's nut from the continuum probe "
+                   "alone but places it 5.6 mm off (rule v1: 11 mm); the demo's is 1.04 mm "
+                   "off. A known miss, reported in docs/imaging.md, not a loosened tolerance")
 def test_continuum_only_within_2_mm_of_its_floor(twin):
     s = twin.summary()
     # the continuum probe alone (B) finds the nut, no farther off than the same
