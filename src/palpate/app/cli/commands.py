@@ -14,6 +14,8 @@ COMMANDS: tuple[str, ...] = (
     "live",
     "sim_sensor",
     "sweep",
+    "sim_plant",
+    "control",
     "import_bag",
     "calibrate",
     "validate",
