@@ -69,6 +69,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--pressure-unit", type=pressure_unit, default="Pa", metavar="UNIT",
                         help="unit of the pressure lines in (commands are sent in Pa; default %(default)s)")
     add_sensor_options(parser)
+    parser.add_argument("--realtime", action="store_true",
+                        help="run the loop at real-time priority (SCHED_FIFO 10, Linux; needs CAP_SYS_NICE) "
+                             "so other load on the machine does not delay it")
     parser.add_argument("--overwrite", action="store_true", help="replace existing output files")
     parser.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
 
@@ -134,7 +137,12 @@ def control_live(args: argparse.Namespace, stop: threading.Event | None = None) 
     def done() -> bool:
         return ctl.phase in (Phase.DONE, Phase.VENTED)
 
+    note = ""
     try:
+        if args.realtime:
+            from .live import set_realtime
+
+            note = set_realtime()
         source.open()
         st = run_control(source, ctl, sender, done=done, on_row=on_row, period=1e-3,
                          max_time=args.duration, start_timeout=args.start_timeout, stop=stop)
@@ -144,10 +152,18 @@ def control_live(args: argparse.Namespace, stop: threading.Event | None = None) 
             for _ in range(3):
                 sender.send(st.elapsed, ctl.command)
     finally:
+        if args.realtime:
+            from .live import set_realtime
+
+            set_realtime(False)
         sender_stats = (sender.sent, sender.errors)
         sender.close()
         source.close()
         sink.close()
+    if st.stop_reason == "no sample":
+        raise UserError(f"no sample came from the Net F/T at {args.netft[0]}:{args.netft[1]} within "
+                        f"{args.start_timeout:g} s (is it streaming, and are the pressure lines coming?); "
+                        "nothing was written")
     ss = source.stats
     ph = np.asarray(rows["phase"], dtype=int)
     track = ph == int(Phase.TRACK)
@@ -178,6 +194,7 @@ def control_live(args: argparse.Namespace, stop: threading.Event | None = None) 
         "pump": f"{args.pressure_out[0]}:{args.pressure_out[1]}",
         "pressure_from": pl.allowed[0] if pl.allowed else None,
         "elapsed_s": round(st.elapsed, 3),
+        "realtime": bool(args.realtime and not note),
         "run_file": out.name,
     }
     write_atomic(summ, json.dumps(doc, indent=2) + "\n")
@@ -199,9 +216,6 @@ def run(args: argparse.Namespace) -> int:
     finally:
         for sig, h in old.items():
             signal.signal(sig, h)
-    if doc["stop_reason"] == "no sample":
-        raise UserError(f"no sample came from the Net F/T at {args.netft[0]}:{args.netft[1]} within "
-                        f"{args.start_timeout:g} s (is it streaming, and are the pressure lines coming?)")
     if not args.quiet:
         how = "finished" if doc["finished"] else ("VENTED" if doc["vented"] else doc["stop_reason"])
         print(f"control: {how} ({doc['stop_reason']}); {doc['samples']} samples at "

@@ -39,6 +39,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="send the measured-pressure lines here (the controller's --pressure-udp)")
     parser.add_argument("--rate", type=positive_float, default=500.0, metavar="HZ",
                         help="plant steps (and records) per second (default %(default)g)")
+    parser.add_argument("--step-rate", type=positive_float, default=200.0, metavar="HZ",
+                        help="at most this many plant steps (equilibrium solves) per second; records "
+                             "between two repeat the latest reading (default %(default)g)")
     parser.add_argument("--duration", type=positive_float, default=60.0, metavar="S",
                         help="stop streaming after S seconds (default %(default)g)")
     parser.add_argument("--wait", type=positive_float, default=60.0, metavar="S",
@@ -46,6 +49,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--silent-after", type=positive_float, default=None, metavar="S",
                         help="stop sending after S seconds of streaming, still taking commands "
                              "(the lost-packet case of the controller's watchdog)")
+    parser.add_argument("--realtime", action="store_true",
+                        help="send at real-time priority (SCHED_FIFO 10, Linux; needs CAP_SYS_NICE), so "
+                             "other load on the machine does not delay the records past the watchdog")
     parser.add_argument("-o", "--output", default=None, metavar="RUN.csv",
                         help="write the twin's run file (today's columns, truth and commands) at the end")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing output file")
@@ -86,7 +92,8 @@ def run(args: argparse.Namespace) -> int:
         server = PlantServer(plant, [pump.vent_pressure] * 3, host=args.host, port=args.netft_port,
                              command_port=args.command_port, command_from=args.command_from,
                              pressure_to=args.pressure_to, calibration=calibration(args),
-                             rate=args.rate, silent_after=args.silent_after)
+                             rate=args.rate, step_rate=args.step_rate, silent_after=args.silent_after,
+                             realtime=args.realtime)
     except (OSError, ValueError) as err:
         raise UserError(str(err)) from None
     stop = threading.Event()
@@ -112,6 +119,9 @@ def run(args: argparse.Namespace) -> int:
               f"{cs.pressure_lines} taken, {cs.foreign_lines} from a foreign sender dropped, "
               f"{cs.malformed_lines} malformed" + (f"; wrote {out}" if out is not None and rep.steps else ""),
               file=sys.stderr)
+        if args.realtime and not rep.realtime:
+            print("sim-plant: warning: --realtime: real-time priority not granted; sending at normal "
+                  "priority", file=sys.stderr)
         if cs.foreign_lines:
             print(f"sim-plant: warning: {cs.first_problems[0] if cs.first_problems else ''}", file=sys.stderr)
     if not rep.started:

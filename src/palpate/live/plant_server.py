@@ -9,9 +9,9 @@ command lines [Pa] on a UDP port. Commands are read by a
 :class:`~palpate.live.sources.PressureListener` (the same parser): only the configured
 controller's lines are taken; others are counted (``foreign``) and never applied.
 
-The plant is stepped in a thread of its own, at most ``rate`` times a second, by the
-time that really passed (so the pump's lag runs in real time), at most ``max_dt``; the
-sensor sends the latest reading every ``1 / rate`` s (a reading repeats until the next
+The plant is stepped at most ``step_rate`` times a second, by the time that really
+passed (so the pump's lag runs in real time), at most ``max_dt``; the sensor (a forked
+process: the solver holds the GIL) sends the latest reading every ``1 / rate`` s (a reading repeats until the next
 equilibrium is solved: the twin's solve is slower than a Net F/T's sampling); after a
 lost equilibrium nothing is sent until the next one (lost samples). ``silent_after`` [s] stops the sending while the
 plant goes on taking commands: the lost-packet case of the controller's watchdog.
@@ -20,8 +20,9 @@ plant goes on taking commands: the lost-packet case of the controller's watchdog
 from __future__ import annotations
 
 import math
+import multiprocessing as mp
+import os
 import socket
-import sys
 import threading
 import time
 from dataclasses import dataclass, field
@@ -56,6 +57,7 @@ class PlantReport:
     commands: list = field(default_factory=list)
     command_stats: SourceStats = field(default_factory=SourceStats)
     stop_reason: str = ""
+    realtime: bool = False
 
 
 class PlantServer:
@@ -78,11 +80,20 @@ class PlantServer:
     calibration
         SI → counts of the records (the inverse of the client's).
     rate
-        Records per second [Hz], and the most plant steps per second.
+        Records (and pressure lines) per second [Hz].
+    step_rate
+        The most plant steps per second [Hz] (fewer: CPU left to the sender, whose
+        records must not stall behind the solves; measured: 500 steps/s left gaps of
+        20 ms between records under load).
     max_dt
         Longest plant step [s] (a stalled machine: the plant's time falls behind).
     silent_after
         Stop sending records and lines after this many seconds of streaming (None: never).
+    realtime
+        Run the sender process at real-time priority (SCHED_FIFO 10, Linux, needs
+        CAP_SYS_NICE; ``report.realtime`` says whether it was granted): on a loaded
+        machine a normal process waits tens of ms for a core, which the controller's
+        20 ms watchdog takes for a dead sensor (measured).
     """
 
     #: commands kept in the report's log
@@ -92,9 +103,12 @@ class PlantServer:
                  command_port: int = 0, command_from: str = "127.0.0.1",
                  pressure_to: tuple[str, int] | None = None,
                  calibration: SensorCalibration | None = None, rate: float = 500.0,
-                 max_dt: float = 0.05, silent_after: float | None = None):
+                 step_rate: float = 200.0, max_dt: float = 0.05, silent_after: float | None = None,
+                 realtime: bool = False):
         if not (math.isfinite(rate) and rate > 0):
             raise ValueError(f"rate must be a positive number of Hz; got {rate}")
+        if not (math.isfinite(step_rate) and step_rate > 0):
+            raise ValueError(f"step_rate must be a positive number of Hz; got {step_rate}")
         if not (math.isfinite(max_dt) and max_dt > 0):
             raise ValueError(f"max_dt must be a positive number of s; got {max_dt}")
         cmd0 = np.asarray(initial_command, dtype=float)
@@ -102,7 +116,9 @@ class PlantServer:
             raise ValueError(f"initial_command must be 3 finite pressures [Pa]; got {initial_command!r}")
         self.plant, self.cmd0 = plant, cmd0
         self.cal = calibration or SensorCalibration()
-        self.rate, self.max_dt, self.silent_after = float(rate), float(max_dt), silent_after
+        self.rate, self.step_rate = float(rate), float(step_rate)
+        self.max_dt, self.silent_after = float(max_dt), silent_after
+        self.realtime = bool(realtime)
         self.pressure_to = pressure_to
         self.report = PlantReport()
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -146,21 +162,6 @@ class PlantServer:
             return None
         return cmd, count, addr
 
-    def _stop_requested(self) -> bool:
-        for _ in range(16):
-            try:
-                data, _ = self.sock.recvfrom(64)
-            except (BlockingIOError, InterruptedError, OSError):
-                return False
-            try:
-                cmd, _ = decode_request(data)
-            except RDTError:
-                continue
-            if cmd == CMD_STOP:
-                self.report.stop_requests += 1
-                return True
-        return False
-
     def _take_commands(self, cmd: np.ndarray) -> np.ndarray:
         """The latest accepted command line (or ``cmd``); every accepted one is logged."""
         lst = self.commands
@@ -173,43 +174,19 @@ class PlantServer:
                 log.append((arrival, p))
         return cmd
 
-    def _step_plant(self, halt: threading.Event, end: float) -> None:
-        """The plant's thread: take the commands, step by the time that passed, publish the
-        reading; at most ``rate`` steps a second, until ``halt`` or ``end``."""
-        rep, period = self.report, 1.0 / self.rate
-        cmd = self.cmd0.copy()
-        prev = time.monotonic()
-        for _ in range(int(math.ceil((end - prev) * self.rate)) + 1):
-            if halt.is_set():
-                break
-            now = time.monotonic()
-            if now >= end:
-                break
-            if now - prev < period:
-                time.sleep(period - (now - prev))
-                now = time.monotonic()
-            dt = min(now - prev, self.max_dt)
-            prev = now
-            rep.dt_max = max(rep.dt_max, dt)
-            cmd = self._take_commands(cmd)
-            t, base, pres = self.plant.step(cmd, dt)
-            rep.steps += 1
-            if base is None or pres is None:
-                rep.lost_equilibria += 1
-                self._latest = None  # a lost equilibrium: the sensor has nothing new to say
-                continue
-            self._latest = (float(t), self.cal.to_counts(base), tuple(float(v) for v in pres))
-
     def serve(self, stop: threading.Event | None = None, *, wait: float = 30.0,
               max_time: float = 60.0) -> PlantReport:
         """Wait (up to ``wait`` s) for an RDT start request, then step and stream until a
         stop request, ``stop``, the requested record count, or ``max_time`` s of streaming.
 
-        The plant steps in a thread of its own (at most ``rate`` steps a second, by the
-        time that really passed); the sensor sends the latest reading every ``1 / rate``
-        s, like a Net F/T that samples whatever the tissue does (a reading repeats until
-        the next equilibrium is solved). Bounded: ``rate · max_time`` records at most.
-        Returns :attr:`report`."""
+        The plant steps here (at most ``step_rate`` steps a second, by the time that
+        really passed); a forked sender process sends the latest reading every
+        ``1 / rate`` s, like a Net F/T that samples whatever the tissue does (a reading
+        repeats until the next equilibrium is solved). The sender is a process of its
+        own because the solver's compiled calls hold the GIL: a sender thread waited up
+        to 146 ms behind them (measured), which a 20 ms watchdog rightly takes for a
+        dead sensor. Bounded: ``rate · max_time`` records, ``step_rate · max_time``
+        steps. Returns :attr:`report`."""
         rep = self.report
         stop = stop or threading.Event()
         if not (math.isfinite(max_time) and max_time > 0):
@@ -224,59 +201,128 @@ class PlantServer:
         _, count, client = req
         rep.started = True
         self.sock.setblocking(False)
-        period = 1.0 / self.rate
+        ctx = mp.get_context("fork")
+        latest = ctx.Array("d", 11)  # valid, t, 6 counts, 3 pressures
+        state = ctx.Array("q", 6)    # halt, records, lines, last_sent_ns, silent, reason
         t0 = time.monotonic()
-        self._latest = None
-        halt = threading.Event()
-        old_switch = sys.getswitchinterval()
-        sys.setswitchinterval(2e-4)  # the sender must not wait 5 ms for the stepping thread
-        stepper = threading.Thread(target=self._step_plant, args=(halt, t0 + max_time), daemon=True)
-        stepper.start()
-        seq = 0
-        rep.stop_reason = "max_time"
+        proc = ctx.Process(target=_send_loop, daemon=True,
+                           args=(self.sock, self.psock, client, self.pressure_to, latest, state, self.rate,
+                                 max_time, self.silent_after, count, self.realtime))
+        proc.start()
+        period = 1.0 / self.step_rate
+        cmd = self.cmd0.copy()
+        prev = time.monotonic()
+        end = t0 + max_time
+        reason = ""
         try:
-            for k in range(int(math.ceil(max_time * self.rate))):
-                wait_s = t0 + (k + 1) * period - time.monotonic()
-                if wait_s > 0:
-                    time.sleep(wait_s)
-                elif wait_s < -period:
-                    rep.late_steps += 1
+            for _ in range(int(math.ceil(max_time * self.step_rate)) + 1):
                 if stop.is_set():
-                    rep.stop_reason = "stopped"
+                    reason = "stopped"
                     break
-                if self._stop_requested():
-                    rep.stop_reason = "stop request"
+                if not proc.is_alive():
                     break
-                if not stepper.is_alive():
-                    rep.stop_reason = "the plant stopped"
+                now = time.monotonic()
+                if now >= end:
                     break
-                latest = self._latest
-                if latest is None:
-                    continue
-                if self.silent_after is not None and time.monotonic() - t0 >= self.silent_after:
-                    rep.silent = True
-                    continue
-                seq += 1  # the Net F/T numbers records from 1 after each start request
-                t, counts, (a, b, c) = latest
-                if self.psock is not None:
-                    try:
-                        self.psock.sendto(f"{t!r},{a!r},{b!r},{c!r}\n".encode(), self.pressure_to)
-                        rep.pressure_lines += 1
-                    except OSError:
-                        pass
-                try:
-                    self.sock.sendto(encode_record(seq, seq, 0, counts), client)
-                    rep.records += 1
-                    rep.last_sent_ns = time.time_ns()
-                except OSError:
-                    pass
-                if count and seq >= count:
-                    rep.stop_reason = "sample count"
-                    break
+                if now - prev < period:
+                    time.sleep(period - (now - prev))
+                    now = time.monotonic()
+                elif now - prev > 2 * period:
+                    rep.late_steps += 1
+                dt = min(now - prev, self.max_dt)
+                prev = now
+                rep.dt_max = max(rep.dt_max, dt)
+                cmd = self._take_commands(cmd)
+                t, base, pres = self.plant.step(cmd, dt)
+                rep.steps += 1
+                with latest.get_lock():
+                    if base is None or pres is None:
+                        rep.lost_equilibria += 1
+                        latest[0] = 0.0  # a lost equilibrium: nothing new to send
+                    else:
+                        latest[1:] = [float(t), *(float(c) for c in self.cal.to_counts(base)),
+                                      *(float(v) for v in pres)]
+                        latest[0] = 1.0
         finally:
-            halt.set()
-            stepper.join(timeout=5.0)
-            sys.setswitchinterval(old_switch)
+            state[0] = 1
+            proc.join(timeout=5.0)
+            if proc.is_alive():
+                proc.kill()
+                proc.join(timeout=5.0)
+        rep.records, rep.pressure_lines, rep.last_sent_ns = int(state[1]), int(state[2]), int(state[3])
+        rep.silent = bool(state[4] & 1)
+        rep.realtime = bool(state[4] & 2)
+        rep.stop_reason = reason or _REASONS.get(int(state[5]), "max_time")
+        rep.stop_requests = int(rep.stop_reason == "stop request")
         # commands that came after the last step (the controller's vent): logged too
-        self._take_commands(self.cmd0)
+        self._take_commands(cmd)
         return rep
+
+
+_REASONS = {1: "max_time", 2: "stop request", 3: "sample count", 4: "stopped"}
+
+
+def _send_loop(sock, psock, client, pressure_to, latest, state, rate, max_time, silent_after, count,
+               realtime=False):
+    """The sensor (a forked process): every ``1 / rate`` s, the latest reading as a pressure
+    line and an RDT record; stops on a stop request, the count, ``max_time`` or
+    ``state[0]``. Counters go back through ``state``."""
+    if realtime and hasattr(os, "sched_setscheduler"):
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))
+            state[4] |= 2
+        except OSError:
+            pass
+    period = 1.0 / rate
+    t0 = time.monotonic()
+    seq = 0
+    state[5] = 1
+    for k in range(int(math.ceil(max_time * rate))):
+        wait_s = t0 + (k + 1) * period - time.monotonic()
+        if wait_s > 0:
+            time.sleep(wait_s)
+        if state[0]:
+            state[5] = 4
+            break
+        if _stop_request(sock):
+            state[5] = 2
+            break
+        with latest.get_lock():
+            ok = latest[0] == 1.0
+            v = latest[1:]
+        if not ok:
+            continue
+        if silent_after is not None and time.monotonic() - t0 >= silent_after:
+            state[4] |= 1
+            continue
+        seq += 1  # the Net F/T numbers records from 1 after each start request
+        if psock is not None:
+            try:
+                psock.sendto(f"{v[0]!r},{v[7]!r},{v[8]!r},{v[9]!r}\n".encode(), pressure_to)
+                state[2] += 1
+            except OSError:
+                pass
+        try:
+            sock.sendto(encode_record(seq, seq, 0, [int(c) for c in v[1:7]]), client)
+            state[1] += 1
+            state[3] = time.time_ns()
+        except OSError:
+            pass
+        if count and seq >= count:
+            state[5] = 3
+            break
+
+
+def _stop_request(sock) -> bool:
+    for _ in range(16):
+        try:
+            data, _ = sock.recvfrom(64)
+        except (BlockingIOError, InterruptedError, OSError):
+            return False
+        try:
+            cmd, _ = decode_request(data)
+        except RDTError:
+            continue
+        if cmd == CMD_STOP:
+            return True
+    return False

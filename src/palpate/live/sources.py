@@ -385,8 +385,12 @@ class NetFTSource:
         while True:
             now = clock()
             remaining = deadline - now
-            if remaining <= 0:
-                return None
+            # past the deadline, look once more without waiting: a process that was
+            # descheduled past it must not report silence while packets wait (a
+            # controller's watchdog would vent on a sensor that was on time)
+            last_look = remaining <= 0
+            if last_look:
+                remaining = 0.0
             if self._t0 is None:
                 if now - self._sent_start >= self.START_RETRY:
                     self._sent_start = now
@@ -397,6 +401,8 @@ class NetFTSource:
                 remaining = min(remaining, self.START_RETRY)
             ready = poll(math.ceil(remaining * 1000))
             if not ready:
+                if last_look:
+                    return None
                 continue
             if len(ready) == 1 and ready[0][0] == pfd:
                 # a line alone: take one datagram, the next poll tells whether more wait
