@@ -50,8 +50,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="stop sending after S seconds of streaming, still taking commands "
                              "(the lost-packet case of the controller's watchdog)")
     parser.add_argument("--realtime", action="store_true",
-                        help="send at real-time priority (SCHED_FIFO 10, Linux; needs CAP_SYS_NICE), so "
-                             "other load on the machine does not delay the records past the watchdog")
+                        help="step and send at real-time priority (SCHED_FIFO 10, Linux; needs CAP_SYS_NICE), "
+                             "so other load on the machine does not delay the records past the "
+                             "controller's watchdog (the steps stay capped by --step-rate)")
     parser.add_argument("-o", "--output", default=None, metavar="RUN.csv",
                         help="write the twin's run file (today's columns, truth and commands) at the end")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing output file")
@@ -105,8 +106,16 @@ def run(args: argparse.Namespace) -> int:
                       f"{server.command_address[0]}:{server.command_address[1]} (from {args.command_from} "
                       f"only), pressures to {args.pressure_to[0]}:{args.pressure_to[1]}, {args.rate:g} Hz",
                       file=sys.stderr, flush=True)
+            if args.realtime:  # the plant's steps too (capped by --step-rate): they feed the sensor
+                from .live import set_realtime
+
+                set_realtime()
             rep = server.serve(stop, wait=args.wait, max_time=args.duration)
     finally:
+        if args.realtime:
+            from .live import set_realtime
+
+            set_realtime(False)
         for sig, h in old.items():
             signal.signal(sig, h)
     cs = rep.command_stats
