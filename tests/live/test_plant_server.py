@@ -14,7 +14,15 @@ import time
 import numpy as np
 
 from palpate.live.plant_server import PlantServer
-from palpate.live.rdt import CMD_START, CMD_STOP, RECORD_SIZE, SensorCalibration, decode_record, encode_request
+from palpate.live.rdt import (
+    CMD_START,
+    CMD_STOP,
+    RECORD_SIZE,
+    SensorCalibration,
+    decode_record,
+    encode_record,
+    encode_request,
+)
 
 GAIN = np.array([1e-5, 2e-5, 3e-5, 0.0, 0.0, 1e-7])  # base reading per Pa of p1 (N, N·m)
 
@@ -111,3 +119,22 @@ def test_silent_after_stops_the_sensor_not_the_pump():
     assert 0.2 * 200 * 0.5 <= rep.records <= 0.2 * 200 + 2
     assert rep.steps > rep.records  # the plant went on
     assert len(rep.commands) == 1 and rep.commands[0][0] > rep.last_sent_ns
+
+
+def test_read_past_its_deadline_still_takes_a_waiting_record():
+    """A reader that was descheduled past its deadline must not report silence while a
+    record waits (a controller's watchdog would vent on a sensor that was on time)."""
+    from palpate.live.sources import NetFTSource
+
+    with _client() as sensor:
+        src = NetFTSource(*sensor.getsockname())
+        try:
+            src.open()
+            _, client = sensor.recvfrom(64)  # the start request
+            sensor.sendto(encode_record(1, 1, 0, [1000, 0, 0, 0, 0, 0]), client)
+            time.sleep(0.05)
+            s = src.read(0.0)  # the deadline has passed before the first look
+            assert s is not None and s.sequence == 1
+            assert src.read(0.0) is None  # and nothing else waits
+        finally:
+            src.close()
