@@ -162,8 +162,9 @@ def control_live(args: argparse.Namespace, stop: threading.Event | None = None) 
         sink.close()
     if st.stop_reason == "no sample":
         raise UserError(f"no sample came from the Net F/T at {args.netft[0]}:{args.netft[1]} within "
-                        f"{args.start_timeout:g} s (is it streaming, and are the pressure lines coming?); "
-                        "nothing was written")
+                        f"{args.start_timeout:g} s (is it streaming, and are the pressure lines coming?)"
+                        + (f"; {out} holds the {sink.rows} rows that came without pressures" if sink.rows
+                           else "; nothing was written"))
     ss = source.stats
     ph = np.asarray(rows["phase"], dtype=int)
     track = ph == int(Phase.TRACK)
@@ -195,6 +196,7 @@ def control_live(args: argparse.Namespace, stop: threading.Event | None = None) 
         "pressure_from": pl.allowed[0] if pl.allowed else None,
         "elapsed_s": round(st.elapsed, 3),
         "realtime": bool(args.realtime and not note),
+        "realtime_note": note or None,
         "run_file": out.name,
     }
     write_atomic(summ, json.dumps(doc, indent=2) + "\n")
@@ -224,6 +226,8 @@ def run(args: argparse.Namespace) -> int:
               f"({doc['estimated_force_rms_error_pct']} % RMS off the set-point); control step "
               f"{doc['control_step_us']['median']} µs median, {doc['control_step_us']['p99']} µs p99; "
               f"wrote {args.output} and {doc['_summary_path']}", file=sys.stderr)
+        if doc["realtime_note"]:
+            print_warning(doc["realtime_note"])
         if doc["watchdog_silence_ms"] is not None:
             print_warning(f"the watchdog vented after {doc['watchdog_silence_ms']} ms of sensor silence")
         if doc["foreign_pressure_lines"]:
