@@ -9,17 +9,19 @@ LIVE_OUT ?= live-demo
 LIVE_PORT ?= 49152
 LIVE_PRESSURE_PORT ?= 49153
 LIVE_SECONDS ?= 10
+CONTROL_OUT ?= control-demo
 # the public TMTDyn recordings (docs/validation.md); override: make validate-real TMTDYN=/path
 TMTDYN ?= ../shared/data/tmtdyn
 VALIDATION_OUT ?= validation-output
 CALIBRATION_OUT ?= calibration-output
 TMTDYN_INSTANTS := 8.7 15.15 21.7 26.2 31.1 35.1 39.2 44.6 50.9
 
-.PHONY: install demo live-demo test lint bench clean-cache help validate-real calibrate-real
+.PHONY: install demo live-demo control-demo test lint bench clean-cache help validate-real calibrate-real
 
 help:
 	@echo "make demo   - simulate the paper's experiment, image it, write $(DEMO_OUT)/index.html"
 	@echo "make live-demo - a fake Net F/T on loopback, palpate live --view, writes $(LIVE_OUT)/view.rrd"
+	@echo "make control-demo - palpate sim-plant <-> palpate control on loopback, writes $(CONTROL_OUT)/"
 	@echo "make test   - run the whole test suite"
 	@echo "make bench  - run the benchmarks and write benchmarks/results.md"
 	@echo "make validate-real  - validate the shipped tmtdyn-stiff-flop config on the TMTDyn recordings ($(TMTDYN))"
@@ -53,6 +55,20 @@ live-demo: $(STAMP)
 	    --duration $(LIVE_SECONDS) --view --save $(LIVE_OUT)/view.rrd; \
 	kill $$sim 2>/dev/null || true; wait $$sim 2>/dev/null || true
 	@echo "open the recording with: $(BIN)/rerun $(LIVE_OUT)/view.rrd"
+
+# the controller live against the twin served as a plant (docs/control.md §8); --realtime
+# asks for SCHED_FIFO (a warning, and a slower loop, where it is not granted)
+control-demo: $(STAMP)
+	@mkdir -p $(CONTROL_OUT)
+	@set -e; \
+	$(BIN)/palpate sim-plant --netft-port $(LIVE_PORT) --command-port $$(( $(LIVE_PORT) + 2 )) \
+	    --pressure-to 127.0.0.1:$(LIVE_PRESSURE_PORT) --duration 40 --wait 30 --realtime \
+	    -o $(CONTROL_OUT)/plant-truth.csv --overwrite & plant=$$!; \
+	trap 'kill $$plant 2>/dev/null || true' EXIT; \
+	$(BIN)/palpate control --robot stiff-flop --netft 127.0.0.1:$(LIVE_PORT) \
+	    --pressure-udp 127.0.0.1:$(LIVE_PRESSURE_PORT) --pressure-out 127.0.0.1:$$(( $(LIVE_PORT) + 2 )) \
+	    --duration 30 --realtime -o $(CONTROL_OUT)/control.csv --overwrite; \
+	wait $$plant 2>/dev/null || true
 
 test: $(STAMP)
 	$(BIN)/ruff check .
