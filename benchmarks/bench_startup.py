@@ -90,9 +90,17 @@ def main(argv=None):
     tmp = Path(tempfile.mkdtemp(prefix="palpate-bench-"))
     try:
         cache = tmp / "numba-cache"
-        env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
-        print(f"settings: fresh processes, NUMBA_CACHE_DIR={cache} (temporary); {reps} repeats "
-              f"with the cache (median); CLI on a {n_rows}-sample run file")
+        if args.quick:
+            # a smoke run checks the path, not the compile (about 20 s): it uses the cache
+            # that `make install` filled, so its "no cache" figures are warm ones
+            env = dict(os.environ)
+            print(f"settings (--quick): fresh processes with the installed numba cache, so the "
+                  f"'no cache' line measures no compile; {reps} repeat; CLI on a {n_rows}-sample "
+                  "run file")
+        else:
+            env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
+            print(f"settings: fresh processes, NUMBA_CACHE_DIR={cache} (temporary); {reps} repeats "
+                  f"with the cache (median); CLI on a {n_rows}-sample run file")
         wall_py, _ = run([sys.executable, "-c", "pass"], env)
         cold = probe(env)  # empty cache dir: compiles and writes the cache
         print(f"no cache (compile):   {fmt_phases(cold)}")
