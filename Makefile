@@ -16,12 +16,13 @@ VALIDATION_OUT ?= validation-output
 CALIBRATION_OUT ?= calibration-output
 TMTDYN_INSTANTS := 8.7 15.15 21.7 26.2 31.1 35.1 39.2 44.6 50.9
 
-.PHONY: install demo live-demo control-demo test lint bench clean-cache help validate-real calibrate-real
+.PHONY: install demo live-demo control-demo test test-realtime lint bench clean-cache help validate-real calibrate-real
 
 help:
 	@echo "make demo   - simulate the paper's experiment, image it, write $(DEMO_OUT)/index.html"
 	@echo "make live-demo - a fake Net F/T on loopback, palpate live --view, writes $(LIVE_OUT)/view.rrd"
 	@echo "make control-demo - palpate sim-plant <-> palpate control on loopback, writes $(CONTROL_OUT)/"
+	@echo "make test-realtime - the real-time closed loop sim-plant <-> control (left out of make test)"
 	@echo "make test   - run the whole test suite"
 	@echo "make bench  - run the benchmarks and write benchmarks/results.md"
 	@echo "make validate-real  - validate the shipped tmtdyn-stiff-flop config on the TMTDyn recordings ($(TMTDYN))"
@@ -73,6 +74,10 @@ control-demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q
+
+# the real-time closed loop (sim-plant <-> control), left out of `make test` (docs/control.md)
+test-realtime: $(STAMP)
+	PALPATE_REALTIME_TESTS=1 $(BIN)/python -m pytest -q -m realtime
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
