@@ -147,29 +147,35 @@ def _refine(profiles, grid, c, how: str):
     the two y_t estimates (the filter's and the push's centroid, each where the push is
     kept): two estimates of one coordinate from different physics (the C rise, the
     sideways push), averaged. Returns (centre, sentence, Deflection or None)."""
-    if how == "push":
-        (xa, ya), why, dfl = _refine(profiles, grid, c, "push_x")
-        (_, yb), _, _ = _refine(profiles, grid, c, "deflection")
+    dfl = deflection_centre(profiles, grid, c.centre, window=c.radius)
+    if how == "push":  # the one push, read both ways
+        (xa, ya), why = _placed(c, dfl, "push_x")
+        (_, yb), _ = _placed(c, dfl, "deflection")
         if (xa, ya) == c.centre and yb == c.centre[1]:
             return c.centre, why, dfl
         y = 0.5 * (ya + yb)
         return (xa, y), (f"; placed at ({1e3 * xa:.1f}, {1e3 * y:.1f}) mm: x_t by the sideways "
                          "push's sign change, y_t the mean of the filter's and the push's"
                          + (f" (peak {1e3 * dfl.peak:.1f} mm)" if dfl is not None else "")), dfl
-    dfl = deflection_centre(profiles, grid, c.centre, window=c.radius)
+    return (*_placed(c, dfl, how), dfl)
+
+
+def _placed(c, dfl, how: str):
+    """(centre, sentence) of :func:`_refine` for ``push_x`` or ``deflection`` from the push
+    ``dfl`` (None: no push found)."""
     if dfl is None:
-        return c.centre, "", None
+        return c.centre, ""
     x = dfl.x if dfl.x is not None else c.centre[0]
     y = c.centre[1] if how == "push_x" else dfl.y
     off = math.hypot(x - c.centre[0], y - c.centre[1])
     if off > c.radius:
         return c.centre, (f"; the tip's sideways push points {1e3 * off:.1f} mm away, outside "
-                          "the disc: the filter's centre stands"), dfl
+                          "the disc: the filter's centre stands")
     if dfl.x is None:
-        return c.centre, "; no sign change of the tip's sideways push between passes: the filter's centre", dfl
+        return c.centre, "; no sign change of the tip's sideways push between passes: the filter's centre"
     what = "x_t" if how == "push_x" else "(x_t, y_t)"
     return (x, y), (f"; placed at ({1e3 * x:.1f}, {1e3 * y:.1f}) mm, {what} by the sideways push of "
-                    f"scenario {dfl.scenario}'s tip (peak {1e3 * dfl.peak:.1f} mm)"), dfl
+                    f"scenario {dfl.scenario}'s tip (peak {1e3 * dfl.peak:.1f} mm)")
 
 
 def _none(name: str, reason: str) -> NoduleDetection:

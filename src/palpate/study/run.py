@@ -184,7 +184,7 @@ def _entry(res) -> dict[str, Any]:
             "pass_x": float(res.info["pass_x"]), "line_x": s.line_x, "indentation": s.indentation}
 
 
-def _image_phantom(spec: PhantomSpec, base, draw: PhantomDraw, subsets, look: bool = True):
+def _image_phantom(spec: PhantomSpec, base, draw: PhantomDraw, subsets):
     from ..config import robot_from_dict
     from ..estimation import estimate_runs
     from ..imaging import process_runs, settings_from_mapping
@@ -215,7 +215,7 @@ def _image_phantom(spec: PhantomSpec, base, draw: PhantomDraw, subsets, look: bo
                             warnings=notes)
         surveys[name] = core
         det = _detection(core, draw, cfg.experiment.match_radius)
-        if k == 0 and cfg.experiment.second_look and look:
+        if k == 0 and cfg.experiment.second_look:
             look = second_look(core, sub, phantom, robot, spec.robot, settings,
                                twin_seed(spec.seed, spec.index), cfg.experiment.noise,
                                cfg.experiment.duration, cfg.experiment.second_look, truth,
