@@ -247,8 +247,9 @@ def _write_tables(res: ImagingResult) -> tuple[dict[str, Path], Notices]:
         if not p.channels:
             continue
         names = sorted(p.channels)
-        rows = [[float(core.grid[i])] + [float(p.channels[k][i]) for k in names]
-                for i in range(len(core.grid))]
+        # one checked look-up per channel, not one per sample
+        cols = [np.asarray(core.grid, dtype=float)] + [np.asarray(p.channels[k], dtype=float) for k in names]
+        rows = np.column_stack(cols).tolist()
         stem = Path(p.run.name).stem
         jobs.append((f"profile:{p.run.name}", lambda rows=rows, names=names, stem=stem: write_atomic(
             out / "profiles" / f"{stem}.csv", _csv_text(["y_t"] + names, rows))))

@@ -67,24 +67,29 @@ class CsvSink:
         self.path = p
         self.header = ",".join(columns) + "\n"
         self.rows = 0
-        self.f: IO[str] | None = None
+        self.f: IO[bytes] | None = None
         self._closed = False
 
-    def _open(self) -> IO[str]:
+    def _open(self) -> IO[bytes]:
+        if self._closed:
+            raise ValueError(f"{self.path}: the live file is closed")
         # a large buffer: rows are copied into it, and the loop flushes it between packets
         # (a small one would write to the OS in the middle of some rows)
-        f = open(self.path, "w", encoding="utf-8", newline="", buffering=self.BUFFER)  # noqa: SIM115
-        f.write(self.header)
+        f = open(self.path, "wb", buffering=self.BUFFER)  # noqa: SIM115
+        f.write(self.header.encode("utf-8"))
         self.f = f
         return f
 
     def write(self, line: str) -> None:
+        """Append one row (text ending in a newline)."""
+        self.write_bytes(line.encode("utf-8"))
+
+    def write_bytes(self, row) -> None:
+        """Append one row given as bytes (or a buffer of them, e.g. a memoryview), newline included."""
         f = self.f
         if f is None:
-            if self._closed:
-                raise ValueError(f"{self.path}: the live file is closed")
             f = self._open()
-        f.write(line)
+        f.write(row)
         self.rows += 1
 
     def flush(self) -> None:
@@ -157,7 +162,8 @@ class LivePipeline:
         the robot's set-up tables, then :class:`palpate.rod.Estimator`), or anything with
         ``update(t, pressures, base_wrench)``.
     sink
-        A :class:`CsvSink` (or anything with ``write(line)``, ``flush()``, ``close()``).
+        A :class:`CsvSink` (or anything with ``write(line)``, ``flush()``, ``close()``; a
+        ``write_bytes(row)`` is used instead of ``write`` where there is one).
     duration
         Stop after this many seconds [s] (None: no limit).
     max_samples
@@ -194,14 +200,16 @@ class LivePipeline:
         self.on_status = on_status
         self.status_interval = status_interval
         self.stats = LiveStats()
-        self._names: dict[int, str] = {}
+        self._names: dict[int, np.ndarray] = {}
 
-    def _status_name(self, code: int) -> str:
+    def _status_name(self, code: int) -> np.ndarray:
+        """The status text of ``code`` as uint8 (:func:`palpate.live.rowfmt.name_bytes`), kept."""
         name = self._names.get(code)
         if name is None:
             from ..rod import Status
+            from .rowfmt import name_bytes
 
-            name = self._names[code] = Status.describe(code)
+            name = self._names[code] = name_bytes(Status.describe(code))
         return name
 
     def run(self, stop: threading.Event | None = None) -> LiveStats:
@@ -209,17 +217,27 @@ class LivePipeline:
         ``stop`` being set or Ctrl-C; the sink is flushed and closed in every case."""
         st = self.stats
         src, sink = self.source, self.sink
-        est, write = self.est, sink.write
+        est = self.est
+        # the row is formatted in compiled code into ``row`` (rowfmt); no object per value
+        from .rowfmt import ROW_CAPACITY, format_live_row
+
+        row = np.empty(ROW_CAPACITY, dtype=np.uint8)
+        row_view, scratch = memoryview(row), np.empty(1)
+        nan3, nan6 = np.full(3, math.nan), np.full(6, math.nan)
+        write_bytes = getattr(sink, "write_bytes", None)
+        if write_bytes is None:
+            def write_bytes(b, _w=sink.write):
+                _w(bytes(b).decode("ascii"))
+        self._status_name(0)
+        format_live_row(row, 0.0, nan3, nan6, 0, self._names[0], 0, 0, 0, 0.0, nan3, nan6, scratch)  # load the kernel
         # Estimator.update_in_place: no allocation per sample; any other estimator: update()
         update, in_place = est.update, getattr(est, "update_in_place", None)
         clock = time.monotonic
         now_ns = time.time_ns
-        nan = math.nan
         bad_input = 1  # Status.BAD_INPUT: rows that are not estimated (see flags)
         written, ready, recent = st.written_ns, st.ready_ns, st.recent_us
         ring = RECENT - 1
         names = self._names
-        p_arr, p_txt = None, ""  # the last pressures formatted (one line pairs with many packets)
         max_rows = self.max_samples if self.max_samples is not None else math.inf
         is_set = stop.is_set if stop is not None else (lambda: False)
         on_frame, frame_interval = self.on_frame, self.frame_interval
@@ -274,29 +292,24 @@ class LivePipeline:
                     else:
                         out = update(s.t, s.pressures, s.base_wrench)
                         code = int(out.status)
-                    c0, c1, c2 = out.contact.tolist()
-                    f0, f1, f2, f3, f4, f5 = out.tip_wrench.tolist()
+                    contact, tipw = out.contact, out.tip_wrench
                     st.estimated += 1
                     if code:
                         st.failed += 1
                 else:
                     out = None
                     code = bad_input
-                    c0 = c1 = c2 = f0 = f1 = f2 = f3 = f4 = f5 = nan
+                    contact, tipw = nan3, nan6
                 t_ready = now_ns()
                 lat = t_ready - s.arrival_ns
-                if s.pressures is not p_arr:
-                    p_arr = s.pressures
-                    p_txt = ",".join(map(repr, p_arr.tolist()))
                 name = names.get(code)
                 if name is None:
                     name = self._status_name(code)
-                b0, b1, b2, b3, b4, b5 = s.base_wrench.tolist()
-                # the columns of LIVE_COLUMNS; !r is the shortest text that reads back to the
-                # same float (bit for bit with offline)
-                write(f"{s.t!r},{c0!r},{c1!r},{c2!r},{f0!r},{f1!r},{f2!r},{f3!r},{f4!r},{f5!r},{code},{name},"
-                      f"{s.sequence},{lat / 1e3:.1f},{s.flags},{s.pressure_age * 1e6:.1f},{p_txt},"
-                      f"{b0!r},{b1!r},{b2!r},{b3!r},{b4!r},{b5!r}\n")
+                # the columns of LIVE_COLUMNS, each float the shortest text that reads back to
+                # the same double (bit for bit with offline)
+                n = format_live_row(row, s.t, contact, tipw, code, name, s.sequence, lat, s.flags,
+                                    s.pressure_age, s.pressures, s.base_wrench, scratch)
+                write_bytes(row_view[:n])
                 done = now_ns() - s.arrival_ns
                 recent[st.rows & ring] = done / 1e3
                 st.rows += 1
