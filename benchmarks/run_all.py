@@ -1,9 +1,12 @@
 """Run every benchmark (each in its own process) and write benchmarks/results.md.
 
-    python benchmarks/run_all.py [--quick]
+    python benchmarks/run_all.py [--quick] [--in-process]
 
 The output of each benchmark is shown as it runs; results.md gets the latest figures
-and the machine, for the README.
+and the machine, for the README. ``--in-process`` (smoke runs: the test suite) runs them
+one after the other in this one interpreter, which imports numpy, numba and the kernels once
+instead of once per benchmark; the CPU affinity and the environment are put back after
+each. The figures of ``make bench`` come from a fresh process each.
 """
 
 from __future__ import annotations
@@ -33,6 +36,43 @@ def run_bench(name: str, quick: bool, tmp: Path, extra=()) -> dict | None:
     print(f"\n$ {' '.join(cmd[1:])}", flush=True)
     t0 = time.perf_counter()
     rc = subprocess.run(cmd).returncode
+    print(f"({name}: {time.perf_counter() - t0:.0f} s, exit {rc})", flush=True)
+    if rc != 0 or not out.exists():
+        return None
+    return json.loads(out.read_text())
+
+
+def run_bench_here(name: str, quick: bool, tmp: Path, extra=()) -> dict | None:
+    """:func:`run_bench` in this process: the benchmark's ``main`` called with the same
+    arguments; a failure (an exception or a non-zero return) gives None, as a failed process."""
+    import importlib
+    import os
+    import traceback
+
+    out = tmp / f"{name}.json"
+    argv = ["--json", str(out), *extra] + (["--quick"] if quick else [])
+    print(f"\n$ {name}.py {' '.join(argv)} (in process)", flush=True)
+    env, argv0 = dict(os.environ), sys.argv
+    cpus = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
+    t0 = time.perf_counter()
+    rc = 1
+    try:
+        if str(HERE) not in sys.path:
+            sys.path.insert(0, str(HERE))
+        main = importlib.import_module(name).main
+        sys.argv = [str(HERE / f"{name}.py"), *argv]  # bench_study's main reads sys.argv
+        rc = main(argv) if main.__code__.co_argcount else main()
+        rc = 0 if rc is None else int(rc)
+    except SystemExit as e:
+        rc = e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
+    except Exception:  # noqa: BLE001 - reported like a failed process, the others still run
+        traceback.print_exc()
+    finally:
+        sys.argv = argv0
+        os.environ.clear()
+        os.environ.update(env)
+        if cpus is not None:
+            os.sched_setaffinity(0, cpus)
     print(f"({name}: {time.perf_counter() - t0:.0f} s, exit {rc})", flush=True)
     if rc != 0 or not out.exists():
         return None
@@ -208,11 +248,14 @@ def main(argv=None):
     p.add_argument("--quick", action="store_true", help="pass --quick to every benchmark")
     p.add_argument("--only", nargs="*", choices=BENCHES, help="run only these")
     p.add_argument("-o", "--output", default=str(HERE / "results.md"))
+    p.add_argument("--in-process", action="store_true",
+                   help="run them all in this process (smoke runs; not for the figures of make bench)")
     args = p.parse_args(argv)
     res = {}
+    run = run_bench_here if args.in_process else run_bench
     with tempfile.TemporaryDirectory() as d:
         for name in args.only or BENCHES:
-            res[name] = run_bench(name, args.quick, Path(d))
+            res[name] = run(name, args.quick, Path(d))
     write_md(res, args.quick, Path(args.output))
     return 0 if all(res.values()) else 1
 

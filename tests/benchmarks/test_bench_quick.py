@@ -1,6 +1,11 @@
 """Every benchmark runs (``--quick``, a smoke run) and ``run_all.py`` turns its JSON into a
-row of results.md. This checks that they run, not how fast: nothing here is timed."""
+row of results.md. This checks that they run, not how fast: nothing here is timed.
 
+All of them run in one fresh interpreter (``run_all.py --in-process``), which imports numpy,
+numba and the kernels once rather than eleven times; each benchmark's exit and row are
+still checked one by one."""
+
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -25,15 +30,29 @@ def test_every_benchmark_is_in_run_all():
     assert scripts == set(BENCHES) == set(ROW)
 
 
+@pytest.fixture(scope="module")
+def quick_runs(tmp_path_factory):
+    """(results.md text, the run's output, its exit code) of every benchmark's --quick run."""
+    md = tmp_path_factory.mktemp("bench") / "results.md"
+    out = subprocess.run([sys.executable, str(BENCH / "run_all.py"), "--quick", "--in-process", "-o", str(md)],
+                         capture_output=True, text=True, timeout=1200)
+    return (md.read_text() if md.exists() else ""), out.stdout + out.stderr, out.returncode
+
+
 @pytest.mark.parametrize("name", BENCHES)
-def test_quick_run_writes_its_row(name, tmp_path):
-    md = tmp_path / "results.md"
-    out = subprocess.run([sys.executable, str(BENCH / "run_all.py"), "--quick", "--only", name, "-o", str(md)],
-                         capture_output=True, text=True, timeout=600)
-    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
-    text = md.read_text()
-    assert "(--quick: small sizes, indicative only)" in text and "Failed or skipped" not in text
+def test_quick_run_writes_its_row(name, quick_runs):
+    text, log, rc = quick_runs
+    ends = re.findall(rf"^\({name}: \d+ s, exit (-?\d+)\)$", log, flags=re.M)
+    start = log.find(f"$ {name}.py")
+    assert ends == ["0"], log[start:start + 6000] if start >= 0 else log[-6000:]
+    assert "(--quick: small sizes, indicative only)" in text
+    assert not re.search(rf"^Failed or skipped: .*\b{name}\b", text, flags=re.M), text
     assert ROW[name] in text, text
+
+
+def test_every_quick_run_passed(quick_runs):
+    text, log, rc = quick_runs
+    assert rc == 0 and "Failed or skipped" not in text, log[-3000:]
 
 
 def test_run_all_keeps_the_hand_written_history(tmp_path):
