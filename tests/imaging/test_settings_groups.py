@@ -21,8 +21,10 @@ def test_every_old_flat_key_names_an_existing_dotted_key():
     assert set(MOVED.values()) <= fields
     assert len(set(MOVED.values())) == len(MOVED)  # no two old keys share a new one
     # every grouped key that existed before is listed (covariance is the stage's own, new
-    # here; coef.by_pass came with the grouping's rule v2 of the detection, issue 17)
-    assert fields - set(MOVED.values()) == {"estimation.covariance", "coef.by_pass"}
+    # here; coef.by_pass came with the grouping's rule v2 of the detection and
+    # coef.push_scale with its rule v4, issue 17)
+    assert fields - set(MOVED.values()) == {"estimation.covariance", "coef.by_pass",
+                                            "coef.push_scale"}
 
 
 def test_a_grouped_toml_file_is_read(tmp_path):

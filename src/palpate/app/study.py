@@ -269,7 +269,8 @@ def null_calibration_toml(rows: list[dict[str, Any]], subset: str, seed: int, e)
     vals = ", ".join(f"{v:.6g}" for v in t)
     return (f"# null-phantom calibration of the matched detection (docs/imaging.md)\n"
             f"source = {json.dumps(src)}\nseed = {seed}\nphantoms = {len(t)}\n"
-            f"statistic = \"best valid matched-filter T of the C map, max over survey and second look\"\n"
+            "statistic = \"the best valid candidate T (the C map's matched filter or the excess "
+            "push U / coef.push_scale), max over survey and second look\"\n"
             f"t_null = [{vals}]\n")
 
 

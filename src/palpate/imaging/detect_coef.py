@@ -19,7 +19,15 @@ import numpy as np
 
 from .contact_coef import CoefMap, coef_map
 from .localise import Deflection, deflection_centre
-from .matched_filter import MatchedResult, matched_detect, noise_threshold, residual_map, threshold_from_nulls
+from .matched_filter import (
+    Candidate,
+    MatchedResult,
+    matched_detect,
+    noise_threshold,
+    residual_map,
+    threshold_from_nulls,
+)
+from .push_excess import PushExcess, push_excess
 from .settings import ImagingSettings
 from .types import Maps, NoduleDetection, RunProfile, Source
 
@@ -41,6 +49,41 @@ class CoefDetection:
     deflection: Deflection | None = None
     #: (x_t, y_t) m where the nut was placed (None: nothing declared)
     centre: tuple[float, float] | None = None
+    #: the excess-push channel (:mod:`.push_excess`; None: off or not measurable)
+    push: PushExcess | None = None
+
+
+#: the size label of the excess-push channel's candidate
+PUSH = "push"
+
+
+def with_push(res: MatchedResult, px: PushExcess, scale: float, radius: float) -> MatchedResult:
+    """``res`` with the excess-push candidate (T = U / ``scale``) among its candidates:
+    the phantom's statistic is the larger of the two channels' (docs/imaging.md 12a)."""
+    cand = Candidate(px.centre, px.U / scale, radius, PUSH, (math.nan, math.nan), 1.0, True)
+    cands = tuple(sorted((*res.candidates, cand), key=lambda k: -k.T))
+    best = cand if res.best is None or cand.T > res.best.T else res.best
+    return replace(res, detected=bool(best.T >= res.threshold), best=best, candidates=cands,
+                   t_max=float(best.T))
+
+
+def _push_detection(c: Candidate, res: MatchedResult, thr: float, how: str, px: PushExcess,
+                    s: ImagingSettings, name: str) -> NoduleDetection:
+    """The decision when the excess push is the phantom's best candidate."""
+    conf = 1.0 / (1.0 + math.exp(min(700.0, -(c.T - thr))))
+    text = (f"scenario {px.deep}'s tip is pushed sideways {1e3 * px.U:.1f} mm more than "
+            f"{px.kappa:.1f} × scenario {px.shallow}'s near (x_t, y_t) = ({1e3 * c.centre[0]:.1f}, "
+            f"{1e3 * c.centre[1]:.1f}) mm (a hump pushes both): T = {c.T:.1f} "
+            f"(push / {1e3 * s.coef.push_scale:.2f} mm), threshold {thr:.2f} ({how})")
+    common = dict(peak=c.centre, peak_value=math.nan, background=math.nan, noise=math.nan,
+                  contrast=math.nan, z=c.T, map_name=name, ky_peak_y=None, ky_lead=None,
+                  ky_precedes=None, centre_sigma=c.sigma,
+                  centre_sigma_method="not estimated for the excess push")
+    if not res.detected:
+        return NoduleDetection(False, None, None, conf, reason=text + ": below it, no nodule",
+                               **common)
+    return NoduleDetection(True, c.centre, (2 * c.radius, 2 * c.radius), conf,
+                           reason=text + ": a nodule", **common)
 
 
 def load_null_calibration(path: str | Path) -> dict:
@@ -106,10 +149,17 @@ def detect_matched(profiles: list[RunProfile], maps: Maps, s: ImagingSettings,
     thr, how = resolve_threshold(s, np.isfinite(Z), cm.x, cm.y, radii, win)
     res = matched_detect(Z, cm.x, cm.y, radii, s.coef.noise_corr_length, thr, how, s.detection.false_alarm_rate,
                          edge=s.coef.edge, min_coverage=s.coef.min_coverage)
-    rec = CoefDetection(cm, res, Z, b)
+    px = None
+    if s.coef.push_scale is not None:
+        px = push_excess(profiles, maps.y, scenarios=s.coef.scenarios, edge=s.coef.edge)
+        if px is not None:
+            res = with_push(res, px, s.coef.push_scale, min(radii.values()))
+    rec = CoefDetection(cm, res, Z, b, push=px)
     c = res.best
     if c is None:
         return _none(name, "no local maximum of the matched filter inside the scanned area"), rec
+    if c.size == PUSH:
+        return _push_detection(c, res, thr, how, px, s, name), rec
     conf = 1.0 / (1.0 + math.exp(min(700.0, -(c.T - thr))))
     ip = int(np.argmin(np.abs(cm.x - c.centre[0])))
     ig = int(np.argmin(np.abs(cm.y - c.centre[1])))

@@ -218,6 +218,10 @@ class CoefSettings(StrictModel):
                           "next pass's bin (off a hump's flank) rides on another strip of "
                           "surface, and one line through both would read the step as C "
                           "(imaging/contact_coef.py fit_by_pass)")
+    push_scale: float | None = Field(
+        7e-4, gt=0, description="[m] the excess push (imaging/push_excess.py) that counts as "
+        "one unit of the matched filter's T; it joins the C map's candidates as T = U / "
+        "push_scale (None = the channel off)")
     min_coverage: float = Field(0.25, ge=0, le=1, description="a matched-filter maximum "
                                 "whose disc has C values on less than this fraction of its "
                                 "cells is passed over")
