@@ -334,6 +334,11 @@ def test_answer_leads_with_the_continuum_probe_and_the_runs_table_shows_the_lane
     answer = page[page.index("<h2>Answer</h2>"):page.index("<h2>Warnings")]
     first = answer[answer.index("<p class='answer"):answer.index("</p>")]
     assert "continuum probe" in first and "rigid" not in first
+    # it names the detection that decided, not the paper's (issue 16's review)
+    if "Nodule found" in first:
+        want = ("the matched detection" if res.core.settings.detection.map == "matched"
+                else "the paper's detection")
+        assert want in first and "the paper's method" not in first
     assert answer.index("the rigid probe (the comparison)") > answer.index("</p>")
     # a run that follows the line x_t = -4 mm from a frame 19.7 mm off
     p0 = res.core.runs[0]

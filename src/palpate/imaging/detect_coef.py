@@ -77,7 +77,7 @@ def _push_detection(c: Candidate, res: MatchedResult, thr: float, how: str, px: 
             f"(push / {1e3 * s.coef.push_scale:.2f} mm), threshold {thr:.2f} ({how})")
     common = dict(peak=c.centre, peak_value=math.nan, background=math.nan, noise=math.nan,
                   contrast=math.nan, z=c.T, map_name=name, ky_peak_y=None, ky_lead=None,
-                  ky_precedes=None, centre_sigma=c.sigma,
+                  ky_precedes=None, centre_sigma=None,
                   centre_sigma_method="not estimated for the excess push")
     if not res.detected:
         return NoduleDetection(False, None, None, conf, reason=text + ": below it, no nodule",

@@ -361,8 +361,10 @@ def _answer_html(res: ImagingResult) -> str:
     # (the paper's reference) is the comparison
     if b is not None:
         if b.detected:
+            how = ("the matched detection: contact coefficient and excess push"
+                   if core.settings.detection.map == "matched" else "the paper's detection")
             head = (f"<p class='answer ok'><b>Nodule found by the continuum probe</b> (base sensor, "
-                    f"scenarios I–III, the paper's method) at (x_t, y_t) = {_mm2(b.centre_m)}"
+                    f"scenarios I–III, {how}) at (x_t, y_t) = {_mm2(b.centre_m)}"
                     + (f", {fmt(b.error_mm, 'mm')} from the true centre" if b.error_mm is not None else "")
                     + f"; confidence {b.confidence:.2f}.</p>")
         else:
