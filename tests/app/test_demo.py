@@ -58,19 +58,3 @@ def test_summary_json_keys_and_types(demo):
     assert s["elapsed_s"] >= s["simulate_s"] + s["estimate_s"] + s["imaging_s"] - 1e-6
     assert s["estimate_s"] > 0 and s["imaging_s"] > 0
 
-
-def test_paper_imaging_in_its_own_process_gives_the_same_report(demo, tmp_path):
-    # two workers: the paper preset is imaged in a second process (app/demo.py); the numbers
-    # are those of the serial demo (workers=1), the report written the same way
-    _, out1, s1 = demo
-    out2 = tmp_path / "demo2"
-    assert main(["demo", "-o", str(out2), "--passes", "1", "--repeats", "1", "--sample-rate", "10",
-                 "--no-figures", "--workers", "2", "--no-progress"]) == 0
-    s2 = json.loads((out2 / "summary.json").read_text())
-    p1, p2 = (json.dumps({k: v for k, v in s["paper"].items() if k != "report"}, sort_keys=True) for s in (s1, s2))
-    assert p1 == p2
-    timing = ("imaging_s", "elapsed_s")  # wall times, the only entries that may differ
-    i1, i2 = ({k: v for k, v in json.loads((o / "paper" / "imaging.json").read_text())["summary"].items()
-               if k not in timing} for o in (out1, out2))
-    assert i1 == i2
-    assert "INCOMPLETE" not in (out2 / "paper" / "index.html").read_text()

@@ -16,9 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import multiprocessing
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -100,8 +98,7 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
     repeats : runs per scenario and pass
     progress : progress bars on stderr
     workers : processes for the simulation (None: every core;
-        1: all in this process, the two imagings too; otherwise, with two cores, the
-        paper preset's imaging runs in a process of its own). The numbers do not depend on it.
+        1: all in this process). The numbers do not depend on it.
     sample_rate : the twin's sampling rate [Hz] (None: the phantom's, 50 Hz); with a
         lower one, fewer passes and repeats and no figures the demo is a smoke run of a
         few seconds, not the paper's statistics
@@ -114,7 +111,6 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
     from ..imaging.paper_figures import PAPER_FIG9
     from ..io.experiment import Experiment
     from ..io.manifest import manifest_from_dict
-    from ..sim.parallel import available_cores
     from .image import image_estimated
     from .simulate import simulate_experiment
 
@@ -143,23 +139,15 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
     est, warns = estimate_experiment(Experiment(man, manifest, tuple(r.record for r in exp.runs)),
                                      s_default.for_estimation)
     t_est = time.perf_counter() - t0 - t_sim
-    # the two imagings are independent: with a second core the paper one (its figures are
-    # most of its time) runs in a process of its own while this one images the defaults
-    paper_args = (list(est), man, manifest, out / "paper", warns, figures)
-    pool = None
-    if workers != 1 and available_cores() > 1:
-        pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
-    try:
-        paper = pool.submit(_paper_imaging, *paper_args) if pool is not None else None
-        img = image_estimated(list(est), man, manifest, out, s_default, progress=progress,
-                              warnings=warns, figures=figures,
-                              links=[("the same estimates imaged with the preset paper "
-                                      "(docs/model.md §9)", "paper/index.html")])
-        m = img.summary()
-        mp = paper.result() if paper is not None else _paper_imaging(*paper_args)
-    finally:
-        if pool is not None:
-            pool.shutdown(cancel_futures=True)
+    img = image_estimated(list(est), man, manifest, out, s_default, progress=progress,
+                          warnings=warns, figures=figures,
+                          links=[("the same estimates imaged with the preset paper "
+                                  "(docs/model.md §9)", "paper/index.html")])
+    m = img.summary()
+    mp = image_estimated(list(est), man, manifest, out / "paper", s_paper, progress=False,
+                         warnings=warns, figures=figures,
+                         links=[("the main report (defaults, docs/model.md §9.1)",
+                                 "../index.html")]).summary()
     head, head_p = _headline(m), _headline(mp)
     elapsed = time.perf_counter() - t0
     summary = {
@@ -190,16 +178,6 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
     write_atomic(out / "summary.json", json.dumps(summary, indent=2, default=str))
     _print(summary, out)
     return 0 if img.complete else 1
-
-
-def _paper_imaging(est, man, manifest, out: Path, warns, figures: bool) -> dict[str, Any]:
-    """The imaging with :data:`PAPER_PRESET` of the demo's estimates; its summary."""
-    from ..imaging import ImagingSettings
-    from .image import image_estimated
-
-    return image_estimated(est, man, manifest, out, ImagingSettings(**PAPER_PRESET), progress=False,
-                           warnings=warns, figures=figures,
-                           links=[("the main report (defaults, docs/model.md §9.1)", "../index.html")]).summary()
 
 
 def _print(s: dict[str, Any], out: Path) -> None:
