@@ -83,7 +83,7 @@ def test_nodule_found_within_2_mm(twin):
     assert s["nodule_error_mm"] <= 2.0
 
 
-@pytest.mark.xfail(strict=True, reason="issue 17, measured 20 Dec 2026 with rules v2 and v3: the "
+@pytest.mark.xfail(strict=True, reason="issue 17, measured 20 Dec 2026 with rules v2, v3 and v4: the "
                    "matched detection declares this small twin's nut from the continuum probe "
                    "alone but places it 5.6 mm off (rule v1: 11 mm); the demo's is 1.04 mm "
                    "off. A known miss, reported in docs/imaging.md, not a loosened tolerance")

@@ -56,12 +56,13 @@ def fig_coef_map(core: ImagingCore) -> Figure:
         ax.add_patch(Circle((1e3 * c.centre[1], 1e3 * c.centre[0]), 1e3 * c.radius, fill=False,
                             ls="-" if c.valid else ":", lw=0.8, color="k"))
     n = core.nodule
+    maps = axes[:3]  # the (y_t, x_t) panels; the push panel's y axis is u
     if n.detected and n.centre is not None and n.map_name == Source.B.key("C"):
-        for a in axes:
+        for a in maps:
             a.plot(1e3 * n.centre[1], 1e3 * n.centre[0], "o", ms=8, mfc="m", mec="k",
                    label="detected")
     if core.true_nodule is not None:
-        for a in axes:
+        for a in maps:
             a.plot(1e3 * core.true_nodule[1], 1e3 * core.true_nodule[0], "x", ms=9, mew=2,
                    color="k", label="true centre")
     best = f"best T = {res.t_max:.1f}" if np.isfinite(res.t_max) else "no candidate"
