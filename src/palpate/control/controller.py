@@ -25,6 +25,7 @@ import numpy as np
 
 from ..config import PumpConfig, RobotConfig
 from ..estimation.tare import free_reading
+from ..io.columns import TRACK_PHASE
 from .jacobian import ContactModel, dls_step_kernel
 from .settings import ControlSettings, SweepPlan
 
@@ -47,7 +48,7 @@ class Phase(IntEnum):
     MOVE = 1      #: free air, to above the next lane's start
     APPROACH = 2  #: down until contact
     SETTLE = 3    #: force ramps to the set-point at the lane start
-    TRACK = 4     #: force held, contact point along the lane
+    TRACK = TRACK_PHASE  #: 4: force held, contact point along the lane (the imaging's samples)
     LIFT = 5      #: up off the surface
     DONE = 6      #: every lane swept; vented
     VENTED = 7    #: a safety stop

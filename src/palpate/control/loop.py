@@ -59,12 +59,13 @@ class LoopTrace:
 
 
 def run_loop(controller: HybridController, plant: Plant, *, dt: float, max_time: float,
-             lost=None, after: float = 0.05, on_step=None) -> LoopTrace:
+             lost=None, after: float = 0.05, on_step=None, t0: float = 0.0) -> LoopTrace:
     """Step ``plant`` and ``controller`` every ``dt`` [s] until the sweep is done or vented
     (and ``after`` [s] more, so the trace shows the venting), at most ``max_time`` [s].
 
     ``lost(k) -> bool`` marks sample ``k`` as lost (a dropped packet); ``on_step(k)`` is
-    called after each period (progress).
+    called after each period (progress); ``t0`` [s] is the plant's clock at the start (the
+    watchdog's reference before the first sample: a plant already run reads later times).
     """
     if not dt > 0 or not max_time > 0:
         raise ValueError(f"dt ({dt} s) and max_time ({max_time} s) must be positive")
@@ -73,7 +74,7 @@ def run_loop(controller: HybridController, plant: Plant, *, dt: float, max_time:
                             "lane", "received", "ns")}
     cmd = controller.command.copy()
     end_at = None
-    controller.start(0.0)
+    controller.start(t0)
     for k in range(n):
         t, base, pres = plant.step(cmd, dt)
         got = base is not None and pres is not None and not (lost is not None and lost(k))

@@ -14,6 +14,7 @@ __all__ = [
     "CONTACT_COLUMNS", "TIP_LOAD_COLUMNS", "ESTIMATE_COLUMNS", "TIP_FRAME_COLUMNS",
     "STD_COLUMNS", "UNCERTAINTY_COLUMNS",
     "TRACKER_TIP_COLUMNS", "TRACKER_QUAT_COLUMNS", "TRACKER_BASE_COLUMNS",
+    "CONTROL_PHASE_COLUMN", "TRACK_PHASE",
 ]
 
 #: components of a wrench: force [N] then moment [N·m]
@@ -22,6 +23,12 @@ WRENCH_KEYS = ("fx", "fy", "fz", "mx", "my", "mz")
 TIME_COLUMN = "t"
 SLIDER_COLUMN = "slider_y"
 SIM_STATUS_COLUMN = "sim_status"
+#: a force-controlled sweep's phase per sample (``palpate sweep``, ``palpate control``;
+#: docs/control.md §4): an integer, :class:`palpate.control.controller.Phase`
+CONTROL_PHASE_COLUMN = "control_phase"
+#: the phase value of a sweep's tracking samples (force held, contact point along the
+#: lane): the samples the imaging uses (``Phase.TRACK`` is defined as this)
+TRACK_PHASE = 4
 #: gauge chamber pressures (unit given when reading; Pa in the twin's files)
 PRESSURE_COLUMNS = ("p1", "p2", "p3")
 #: base force/torque sensor reading, base frame, about the sensor origin
@@ -36,7 +43,7 @@ REQUIRED_COLUMNS = (TIME_COLUMN, *PRESSURE_COLUMNS, *BASE_COLUMNS)
 #: a rigid-probe run file must have these
 RIGID_REQUIRED_COLUMNS = (TIME_COLUMN, *PROBE_COLUMNS, *TIP_COLUMNS)
 #: and may have these
-OPTIONAL_COLUMNS = (*TIP_COLUMNS, SLIDER_COLUMN, SIM_STATUS_COLUMN)
+OPTIONAL_COLUMNS = (*TIP_COLUMNS, SLIDER_COLUMN, SIM_STATUS_COLUMN, CONTROL_PHASE_COLUMN)
 
 #: the twin's ground truth (contact point, tip load, stiffness, surface, indentation)
 TRUTH_COLUMNS = ("true_px", "true_py", "true_pz", "true_fx", "true_fy", "true_fz",

@@ -7,7 +7,8 @@ A run file has a header row and one row per sample. Required columns::
 (s, gauge pressure of chamber pairs 1..3, base reading: force in N and moment in N·m,
 base frame, moment about the sensor origin). Optional, recognised columns:
 ``tip_fx … tip_mz`` (tip-sensor reading, in the tip-sensor frame, N and N·m),
-``slider_y`` (phantom displacement, m) and ``sim_status`` (integer, 0 = valid sample).
+``slider_y`` (phantom displacement, m), ``sim_status`` (integer, 0 = valid sample) and
+``control_phase`` (integer, a force-controlled sweep's phase, docs/control.md §4).
 Every other column is kept as text, in order, untouched.
 """
 
@@ -23,6 +24,7 @@ import numpy as np
 from ..units import canonical_pressure_unit, pressure_factor
 from .columns import (
     BASE_COLUMNS,
+    CONTROL_PHASE_COLUMN,
     OPTIONAL_COLUMNS,
     PRESSURE_COLUMNS,
     PROBE_COLUMNS,
@@ -113,6 +115,9 @@ class RunData:
         The simulator's per-sample flag (0 = valid), when present.
     probe_position : (N, 3) float or None
         The rigid probe's contact point [m], base frame (``probe_x … probe_z``).
+    control_phase : (N,) int or None
+        A force-controlled sweep's phase per sample (docs/control.md §4; 4 =
+        :data:`~palpate.io.columns.TRACK_PHASE`, tracking), when present.
     truth : name -> (N,) float
         The twin's ground truth (:data:`~palpate.io.columns.TRUTH_COLUMNS` present).
     info
@@ -145,6 +150,7 @@ class RunData:
     slider_y: np.ndarray | None = None
     sim_status: np.ndarray | None = None
     probe_position: np.ndarray | None = None
+    control_phase: np.ndarray | None = None
     truth: Mapping[str, np.ndarray] = field(default_factory=dict)
     info: RunInfo = field(default_factory=RunInfo)
     path: Path | None = None
@@ -318,6 +324,11 @@ def read_run(path: str | Path, *, skip_bad_rows: bool = False,
     tip = block(TIP_COLUMNS) if present_tip else None
     slider = block((SLIDER_COLUMN,))[:, 0] if SLIDER_COLUMN in tab.columns else None
     probe = block(PROBE_COLUMNS) if rigid else None
+    phase = None
+    if CONTROL_PHASE_COLUMN in tab.columns:
+        vals, bad_c = parse_numeric(tab, CONTROL_PHASE_COLUMN, integer=True, check=not_ragged,
+                                    problems=problems)
+        phase = np.where(bad_c | ~np.isfinite(vals), -1, np.nan_to_num(vals)).astype(np.int64)
     # the twin's ground truth: NaN (or an empty cell) where it has none (out of contact);
     # a cell that is not a number is NaN too, and said in the notes (it is no input)
     truth, truth_problems = {}, []
@@ -352,7 +363,7 @@ def read_run(path: str | Path, *, skip_bad_rows: bool = False,
         info = RunInfo(name=tab.path.name if tab.path is not None else "")
     return RunData(
         t=t, pressures=pressures, base_wrench=base, tip_sensor=tip, slider_y=slider,
-        sim_status=sim_status, probe_position=probe, truth=truth,
+        sim_status=sim_status, probe_position=probe, control_phase=phase, truth=truth,
         info=replace(info, source=tab.path), path=tab.path, header=tuple(tab.header),
         extra=extra, lines=tab.lines, bad=bad, problems=tuple(problems), pressure_unit=unit,
         _table=tab, notes=tuple(tab.notes) + tuple(
@@ -385,11 +396,13 @@ def run_from_columns(columns: Mapping[str, np.ndarray], info: RunInfo) -> RunDat
         raw = np.asarray(columns[SIM_STATUS_COLUMN], float)
         sim_status = np.where(np.isfinite(raw), raw, -1).astype(np.int64)
     slider = columns.get(SLIDER_COLUMN)
+    phase = columns.get(CONTROL_PHASE_COLUMN)
     return RunData(
         t=np.asarray(columns[TIME_COLUMN], float), pressures=block(PRESSURE_COLUMNS),
         base_wrench=block(BASE_COLUMNS), tip_sensor=block(TIP_COLUMNS),
         slider_y=None if slider is None else np.asarray(slider, float), sim_status=sim_status,
         probe_position=block(PROBE_COLUMNS),
+        control_phase=None if phase is None else np.asarray(phase).astype(np.int64),
         truth={n: np.asarray(columns[n], float) for n in TRUTH_COLUMNS if n in columns},
         info=info, header=tuple(columns))
 
