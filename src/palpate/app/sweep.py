@@ -25,7 +25,11 @@ from .cli.argtypes import int_at_least, positive_float
 from .cli.errors import EXIT_OK, UserError
 from .cli.progress import ProgressBar
 
-__all__ = ["NAME", "HELP", "configure", "run", "sweep_experiment"]
+__all__ = ["NAME", "HELP", "configure", "run", "sweep_experiment", "DEFAULT_FORCES"]
+
+#: the default set-points [N]: two that both hold (docs/control.md §6) and whose
+#: indentations differ by more than the imaging's 0.3 mm (stiffness.min_delta_indentation)
+DEFAULT_FORCES = (0.1, 0.3)
 
 NAME = "sweep"
 HELP = "force-controlled sweeps by the appendage's pressures, on the twin (no slider)"
@@ -37,28 +41,23 @@ DESCRIPTION = (
     "See docs/control.md.")
 
 
-def _lanes(n: int, spacing: float, y_half: float, forces):
-    """Raster lanes in the base frame: x = (k - (n-1)/2) * spacing, y from -y_half to +y_half."""
-    from ..control.settings import raster_plan
+def sweep_experiment(out_dir, *, forces=DEFAULT_FORCES, lanes: int = 5, lane_spacing: float = 0.003,
+                     y_half: float = 0.008, repeats: int = 2, phantom="phantom", robot="stiff-flop",
+                     seed: int = 0, noise: bool = True, rate: float = 1000.0, reality=None,
+                     overwrite: bool = False, progress: bool = True, image: bool = True) -> dict:
+    """Run a raster sweep on the twin, image it and write it to ``out_dir``; returns
+    sweep.json's dict.
 
-    xs = (np.arange(n) - (n - 1) / 2.0) * spacing
-    return xs, raster_plan(xs, (-y_half, y_half), forces, 0.0)
-
-
-def sweep_experiment(out_dir, *, forces=(0.3,), lanes: int = 5, lane_spacing: float = 0.003,
-                     y_half: float = 0.008, phantom="phantom", robot="stiff-flop", seed: int = 0,
-                     noise: bool = True, rate: float = 1000.0, overwrite: bool = False,
-                     progress: bool = True) -> dict:
-    """Run a raster sweep on the twin and write it to ``out_dir``; returns sweep.json's dict.
-
-    Lanes run along +y (base frame; phantom ``y_t = c_y + origin_y``), ``lanes`` of them
-    ``lane_spacing`` [m] apart, each from ``-y_half`` to ``+y_half`` [m], once per force
-    of ``forces`` [N]; ``rate`` [Hz] is the loop's (plant and controller) rate.
+    Lanes run along ±y (base frame; phantom ``y_t = c_y + origin_y``), ``lanes`` of them
+    ``lane_spacing`` [m] apart, each from ``-y_half`` to ``+y_half`` [m], swept
+    ``repeats`` times at every force of ``forces`` [N] (:func:`palpate.control.sweep_lane.lane_plan`);
+    ``rate`` [Hz] is the loop's (plant and controller) rate; ``reality`` the twin's
+    ``[reality]`` (None: the phantom's; the controller and the imaging are given the
+    config). ``image``: estimate and image the runs (``imaging/``, the nodule answer).
     """
-    from ..control.controller import HybridController
-    from ..control.loop import run_loop
     from ..control.metrics import tracking_metrics
-    from ..control.settings import ControlSettings, SweepPlan
+    from ..control.settings import ControlSettings
+    from ..control.sweep_lane import lane_runs, lane_time, raster_lanes, sweep_lanes
     from ..sim import load_phantom
     from ..sim.plant import FixedPhantomPlant, PlantSetup
 
@@ -68,77 +67,139 @@ def sweep_experiment(out_dir, *, forces=(0.3,), lanes: int = 5, lane_spacing: fl
     rob = load_robot(robot) if isinstance(robot, (str, Path)) else robot
     ph = load_phantom(phantom) if isinstance(phantom, (str, Path)) else phantom
     setup = PlantSetup()
-    _, plan0 = _lanes(lanes, lane_spacing, y_half, forces)
-    plan = SweepPlan(plan0.lanes, setup.surface_height)
+    xs = (np.arange(lanes) - (lanes - 1) / 2.0) * lane_spacing
+    plan = raster_lanes(xs, (-y_half, y_half), forces, setup.surface_height, repeats=repeats)
     settings = ControlSettings()
-    plant = FixedPhantomPlant(rob, ph, setup, seed=seed, noise=noise)
-    ctl = HybridController(rob, plan, settings)
-    dt = 1.0 / rate
-    lane_time = 1.0 + sum(ln.length / settings.sweep_speed + 6.0 for ln in plan.lanes)
+    plant = FixedPhantomPlant(rob, ph, setup, seed=seed, noise=noise, reality=reality)
     bar = ProgressBar("always" if progress else "never", width=24)
-    n_max = int(np.ceil(lane_time / dt))
+    n_max = int(np.ceil(lane_time(plan.plan, settings) * rate))
     t0 = time.perf_counter()
     try:
-        trace = run_loop(ctl, plant, dt=dt, max_time=lane_time,
-                         on_step=lambda k: bar.update(k, n_max, description="sweep") if k % 200 == 0 else None)
+        rec = sweep_lanes(rob, plant, plan, settings=settings, rate=rate,
+                          on_step=lambda k: bar.update(k, n_max, description="sweep") if k % 200 == 0 else None)
         bar.finish()
     finally:
         bar.close()
+    trace = rec.trace
     cols = plant.columns()
-    n = trace.t.size
+    runs = lane_runs(rec, cols, setup.origin)
     set_fn = np.where(trace.target_kind == 3, trace.target[:, 2], np.nan)
-    cols.update(set_x=trace.target[:, 0], set_y=trace.target[:, 1], set_fn=set_fn,
-                control_phase=trace.phase.astype(np.int64))
     truth_xy = np.column_stack([cols["true_px"], cols["true_py"]])
     fn_true = plant.normal_force
     m = tracking_metrics(trace.t, trace.phase, trace.target[:, :2], set_fn, truth_xy, fn_true, trace.step_ns)
     out.mkdir(parents=True, exist_ok=True)
-    runs = []
-    for i, ln in enumerate(plan.lanes):
-        rows = trace.lane == i
-        if not rows.any():
-            continue
-        name = f"sweep-l{i + 1:02d}-F{ln.force:g}.csv"
-        write_table(out / name, {k: v[rows] for k, v in cols.items()}, force=True)
-        runs.append(ManifestRun(file=name, scenario=f"sweep-{ln.force:g}N", repeat=1, probe="continuum",
-                                pass_x=float(setup.origin[0]), line_x=float(ln.start[0] + setup.origin[0]),
-                                samples=int(rows.sum())))
+    for r in runs:
+        write_table(out / r.info.name, r.columns, force=True)
+    true_nod = (float(ph.nodule.centre[0]), float(ph.nodule.centre[1])) if ph.nodule.enabled else None
+    rdoc = _reality_doc(ph, reality)
     man = Manifest(format=MANIFEST_FORMAT, generator="palpate sweep", seed=seed, noise=noise,
                    robot=rob.model_dump(mode="json", exclude_none=True), phantom=ph.to_dict(),
                    surface_height=setup.surface_height, sample_rate=rate,
-                   nodule={"x_t": ph.nodule.centre[0], "y_t": ph.nodule.centre[1]} if ph.nodule.enabled else None,
-                   runs=runs)
+                   nodule={"x_t": true_nod[0], "y_t": true_nod[1]} if true_nod else None,
+                   **({"reality": rdoc} if rdoc else {}),
+                   runs=[ManifestRun(file=r.info.name, scenario=r.info.scenario, repeat=r.info.repeat,
+                                     probe="continuum", pass_x=r.info.pass_x, line_x=r.info.line_x,
+                                     samples=len(r.columns["t"])) for r in runs])
     write_atomic(out / "manifest.json", manifest_json(man))
     fin = lambda v: None if not np.isfinite(v) else round(float(v), 4)  # noqa: E731
     doc = {
         "strategy": "raster",
         "force_command_N": [float(f) for f in forces],
+        "repeats": repeats,
         "force_rms_error_pct": fin(m.force_rms_error_pct),
         "force_mean_error_pct": fin(m.force_mean_error_pct),
         "path_error_mm": {"mean": fin(m.path_error_mean_mm), "p95": fin(m.path_error_p95_mm)},
         "probing_time_s": fin(m.probing_time_s),
         "control_step_us": {"median": fin(m.step_median_us), "p99": fin(m.step_p99_us)},
         "tracking_samples": m.tracking_samples,
-        "lanes": len(plan.lanes), "lanes_missed": list(ctl.missed_lanes),
-        "vented": bool(trace.vented), "flags": int(ctl.flags_latched),
+        "lanes": len(plan.plan.lanes), "lanes_missed": list(rec.missed_lanes),
+        "vented": bool(trace.vented), "flags": int(rec.flags),
         "lost_samples": int((~trace.received).sum()),
-        "rate_hz": rate, "seed": seed, "noise": noise,
-        # imaging from sweeps (issue 21 item 3) is not built: no nodule answer is made up
-        "nodule": {"detected": None, "centre_m": None, "error_mm": None,
-                   "note": "imaging from sweeps is not built yet"},
-        "wall_time_s": round(time.perf_counter() - t0, 1),
-        "samples": n,
+        "rate_hz": rate, "seed": seed, "noise": noise, "reality": (rdoc or {}).get("config", {}).get("name", "none"),
+        "nodule": {"detected": None, "centre_m": None, "error_mm": None, "true_centre_m": true_nod,
+                   "note": "not imaged (image=False)"},
+        "samples": int(trace.t.size),
     }
+    core = None
+    if image:
+        core = _image(runs, rob, man, out)
+        doc["nodule"] = _nodule(core, true_nod)
+        doc["imaging_report"] = "imaging/index.html"
+    doc["wall_time_s"] = round(time.perf_counter() - t0, 1)
     write_atomic(out / "sweep.json", json.dumps(doc, indent=2) + "\n")
+    _report(out, doc, core, rec, runs, cols, set_fn, fn_true, setup.origin, true_nod)
     return doc
+
+
+def _reality_doc(ph, reality) -> dict | None:
+    """The manifest's ``reality`` record (None: the twin is the config)."""
+    from ..sim.reality import load_reality
+
+    cfg = ph.reality if reality is None else load_reality(reality)
+    return None if cfg.is_none else {"config": cfg.model_dump(mode="json", exclude_none=True)}
+
+
+def _image(runs, rob, man, out: Path):
+    """Estimate the runs (the estimation stage, the config robot) and image them
+    (``palpate image``'s job, into ``out/imaging``); returns the imaging core."""
+    from ..estimation import estimate_runs
+    from ..imaging import ImagingSettings
+    from .image import image_estimated
+
+    s = ImagingSettings()
+    est, warns = estimate_runs([r.record for r in runs], rob, s.for_estimation)
+    res = image_estimated(list(est), man, out / "manifest.json", out / "imaging", s, progress=False,
+                          warnings=warns, links=[("the sweep's report", "../index.html")])
+    return res.core
+
+
+def _nodule(core, true_nod) -> dict:
+    n = core.nodule
+    c = [float(v) for v in n.centre] if n.detected and n.centre is not None else None
+    err = (round(1e3 * float(np.hypot(c[0] - true_nod[0], c[1] - true_nod[1])), 3)
+           if c is not None and true_nod is not None else None)
+    return {"detected": bool(n.detected), "centre_m": c, "error_mm": err, "true_centre_m": true_nod,
+            "map": n.map_name, "confidence": round(float(n.confidence), 4), "reason": n.reason}
+
+
+def _report(out: Path, doc, core, rec, runs, cols, set_fn, fn_true, origin, true_nod) -> None:
+    """index.html: the answer, the paths over the maps, the force tracking (PNGs in figures/)."""
+    from ..control.controller import Phase
+    from ..plot.figures import save_figure
+    from ..plot.sweep_report import fig_force_tracking, fig_sweep_paths, sweep_html
+
+    tr = rec.trace
+    ox, oy = origin
+    trk = tr.phase == int(Phase.TRACK)
+    planned = [((ln.start[0] + ox, ln.start[1] + oy), (ln.end[0] + ox, ln.end[1] + oy)) for ln in rec.plan.plan.lanes]
+    actual, est = [], []
+    for i in range(len(rec.plan.plan.lanes)):
+        rows = trk & (tr.lane == i)
+        actual.append(np.column_stack([cols["true_px"][rows] + ox, cols["true_py"][rows] + oy]))
+        est.append(np.column_stack([tr.contact[rows, 0] + ox, tr.contact[rows, 1] + oy]))
+    found = tuple(doc["nodule"]["centre_m"]) if doc["nodule"].get("centre_m") else None
+    figs = {"paths": save_figure(fig_sweep_paths(core, planned, actual, est, true_nod, found),
+                                 out / "figures" / "sweep_paths")[0],
+            "force": save_figure(fig_force_tracking(tr.t, set_fn, fn_true, tr.force, trk),
+                                 out / "figures" / "force_tracking")[0]}
+    links = [("the imaging report of these runs (maps, k*, C, the detection)", "imaging/index.html")] if core else []
+    write_atomic(out / "index.html", sweep_html(doc, figs, links))
 
 
 def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--out", required=True, metavar="DIR", help="output directory (new or empty)")
     p.add_argument("--strategy", choices=("raster", "active"), default="raster",
                    help="raster lanes (default); active search is not built yet")
-    p.add_argument("--force", dest="forces", nargs="+", type=positive_float, default=[0.3], metavar="N",
-                   help="normal-force set-points [N]; each lane is swept at each (default 0.3)")
+    p.add_argument("--force", dest="forces", nargs="+", type=positive_float, default=list(DEFAULT_FORCES),
+                   metavar="N", help="normal-force set-points [N]; each lane is swept at each, two or more "
+                   f"give the two-force k* (default {' '.join(f'{f:g}' for f in DEFAULT_FORCES)})")
+    p.add_argument("--repeats", type=int_at_least(1, "positive"), default=2,
+                   help="sweeps per lane and set-point, alternately along +y and -y (default 2: the C map's "
+                   "standard error needs two)")
+    p.add_argument("--reality", default=None, metavar="NAME",
+                   help="the twin's [reality]: none, a preset (tmtdyn) or a TOML file (docs/simulator.md §7); "
+                   "the controller and the imaging are given the robot config")
+    p.add_argument("--no-image", dest="image", action="store_false", help="sweep only: no imaging, no nodule answer")
     p.add_argument("--lanes", type=int_at_least(1, "positive"), default=5, help="number of lanes (default 5)")
     p.add_argument("--lane-spacing", type=positive_float, default=0.003, metavar="M",
                    help="[m] between lanes (default 0.003)")
@@ -157,12 +218,24 @@ def run(args: argparse.Namespace) -> int:
     if args.strategy == "active":
         raise UserError("--strategy active is not built yet (issue 21 item 4); use --strategy raster")
     doc = sweep_experiment(args.out, forces=tuple(args.forces), lanes=args.lanes,
-                           lane_spacing=args.lane_spacing, y_half=args.half_length, phantom=args.phantom,
-                           robot=args.robot, seed=args.seed, noise=args.noise, rate=args.rate,
-                           overwrite=args.overwrite, progress=not args.quiet)
+                           lane_spacing=args.lane_spacing, y_half=args.half_length, repeats=args.repeats,
+                           phantom=args.phantom, robot=args.robot, seed=args.seed, noise=args.noise,
+                           rate=args.rate, reality=args.reality, overwrite=args.overwrite,
+                           progress=not args.quiet, image=args.image)
     if not args.quiet:
         print(f"swept {doc['lanes']} lanes in {doc['probing_time_s']} s of probing: force RMS error "
               f"{doc['force_rms_error_pct']} %, path error {doc['path_error_mm']['mean']} mm mean "
               f"({doc['path_error_mm']['p95']} mm p95), control step {doc['control_step_us']['median']} µs "
-              f"median, {doc['control_step_us']['p99']} µs p99; wrote {args.out}")
+              f"median, {doc['control_step_us']['p99']} µs p99; {_nodule_words(doc['nodule'])}; "
+              f"report: {Path(args.out) / 'index.html'}")
     return EXIT_OK
+
+
+def _nodule_words(n: dict) -> str:
+    if n.get("detected") is None:
+        return "not imaged"
+    if not n["detected"]:
+        return "no nodule found"
+    c = n["centre_m"]
+    err = f", {n['error_mm']:.2f} mm off" if n.get("error_mm") is not None else ""
+    return f"nodule at (x_t, y_t) = ({1e3 * c[0]:.1f}, {1e3 * c[1]:.1f}) mm{err}"

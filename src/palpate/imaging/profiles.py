@@ -12,6 +12,7 @@ import numpy as np
 
 from ..estimation.onset import ContactWindow, detect_contact
 from ..estimation.types import EstimatedRun
+from ..io.columns import TRACK_PHASE
 from ..notices import Notice, NoticeKind, Notices
 from .confidence import add_sigma_k, smooth_run
 from .estimates import flat_stiffness, phantom_coordinates
@@ -105,6 +106,9 @@ def _window(run: EstimatedRun, valid: np.ndarray, s: ImagingSettings) -> Contact
         i1 = int(np.searchsorted(t, b, side="right"))
         return ContactWindow(None, i0, i0, i1, "manual",
                              f"manual trim t = {a:g}–{b:g} s (settings.trim.manual)")
+    phase = run.run.control_phase
+    if phase is not None:
+        return _tracking_window(t, np.asarray(phase))
     if not s.trim.detect:
         return ContactWindow(None, 0, 0, n, "none", "contact detection off: whole run used")
     prim = run.primary
@@ -118,6 +122,19 @@ def _window(run: EstimatedRun, valid: np.ndarray, s: ImagingSettings) -> Contact
         settle_pressure_tol=s.trim.settle_pressure_tol, settle_force_tol=s.trim.settle_force_tol,
         transient_min_s=s.trim.transient_min_s, transient_extra_s=s.trim.transient_extra_s,
         trim_end_s=s.trim.end_s)
+
+
+def _tracking_window(t: np.ndarray, phase: np.ndarray) -> ContactWindow:
+    """A force-controlled sweep's run (docs/control.md §4): its tracking samples, the
+    controller's own record of when the force was held and the contact point moved along
+    the lane (the approach, the force ramp and the lift-off are no imaging data)."""
+    trk = np.flatnonzero(phase == TRACK_PHASE)
+    if trk.size == 0:
+        return ContactWindow(None, 0, 0, 0, "control_phase", "no tracking samples (control_phase): nothing kept")
+    a, b = int(trk[0]), int(trk[-1]) + 1
+    return ContactWindow(a, a, a, b, "control_phase",
+                         f"tracking samples of the sweep (control_phase = {TRACK_PHASE}): "
+                         f"t = {t[a]:.2f}–{t[b - 1]:.2f} s")
 
 
 def _truth_depth(surface: np.ndarray, h: float, mode: str) -> tuple[np.ndarray, str]:
@@ -215,9 +232,11 @@ def grid_channels(p: PreparedRun, grid: np.ndarray, s: ImagingSettings
     y_t, ch, tr = p.y_t, p.channels, p.truth
     y_inc = np.diff(y_t[np.isfinite(y_t)])
     notes = Notices()
-    if y_inc.size and (y_inc < 0).mean() > 0.01:
+    # against the run's own direction (a sweep along -y is monotonic too)
+    back = min((y_inc < 0).mean(), (y_inc > 0).mean()) if y_inc.size else 0.0
+    if back > 0.01:
         notes = Notices.one(NoticeKind.GRID, f"{p.run.name}: y_t is not monotonic in "
-                            f"{100 * (y_inc < 0).mean():.0f} % of the samples (slider stopped or "
+                            f"{100 * back:.0f} % of the samples (slider stopped or "
                             "reversed?); resampled after sorting by y_t", run=p.run.name)
     gch: dict[str, np.ndarray] = {}
     names = list(ch)

@@ -31,10 +31,24 @@ from ..io.columns import WRENCH_KEYS
 from ..rod import Status, solve, tip_sensor_reading
 from .contact import ContactLaw, surface_height_map
 from .phantom import FTSensorConfig, PhantomConfig, PressureSensorConfig
+from .reality import (
+    RealityConfig,
+    base_sensor_reality,
+    distal_mass_load,
+    draw_reality,
+    draw_run_reality,
+    load_reality,
+    pressure_reality,
+    run_noise_rng,
+    true_robot,
+)
 from .sensors import quantise
 from .truth import secant_stiffness
 
-__all__ = ["PlantSetup", "FixedPhantomPlant"]
+__all__ = ["PlantSetup", "FixedPhantomPlant", "SWEEP_RUN_KEY"]
+
+#: the run key of a sweep's run-to-run reality (one draw per sweep; RunSpec keys have 4)
+SWEEP_RUN_KEY = (21, 0, 0, 0)
 
 
 class PlantSetup(StrictModel):
@@ -128,8 +142,14 @@ class FixedPhantomPlant:
     robot : the appendage simulated (its ``pump`` table, or the default pump)
     phantom : the phantom (tissue, nodule, surface, contact law, sensor models)
     setup : where the phantom sits (:class:`PlantSetup`)
-    seed : fixes the sensor draws
+    seed : fixes the sensor draws (and the reality's: the rig's constants as for the
+        phantom of experiment ``seed``, the run-to-run part once per plant)
     noise : False gives ideal sensors
+    reality : the twin's ``[reality]`` (docs/simulator.md §7; a table, ``"none"``, a
+        preset name, a TOML file; None: the phantom's): the appendage simulated is the
+        drawn true one, the base sensor and the transmitters read through the drawn
+        gains, offsets, mount, lines' pull, sync lag and extra noise before their
+        datasheet models (as the slider twin's runs); the controller is given the config
 
     ``step(command (3,) [Pa], dt [s]) -> (t, base reading (6,), pressures (3,))``; a
     step whose equilibrium is lost repeats in 2, 4, 8 sub-steps, and if it is still lost
@@ -138,8 +158,19 @@ class FixedPhantomPlant:
     """
 
     def __init__(self, robot: RobotConfig, phantom: PhantomConfig, setup: PlantSetup | None = None, *,
-                 seed: int = 0, noise: bool = True):
+                 seed: int = 0, noise: bool = True, reality: RealityConfig | str | None = None):
         self.robot, self.phantom = robot, phantom
+        cfg = phantom.reality if reality is None else load_reality(reality)
+        self._reality = None
+        if not cfg.is_none:
+            draw = draw_reality(cfg, seed, robot)
+            run = draw_run_reality(cfg, draw, seed, SWEEP_RUN_KEY)
+            if not noise:
+                run = dataclasses.replace(run, base_bias=np.zeros(6), base_drift=np.zeros(6))
+            self._reality = (draw, run, run_noise_rng(seed, SWEEP_RUN_KEY) if noise else None)
+            robot = true_robot(robot, draw)
+        self._sim_robot = robot  # the appendage simulated (the true one under a reality)
+        self._p_hist: list[tuple[float, np.ndarray]] = []
         self.setup = setup or PlantSetup()
         self.pump = robot.pump if robot.pump is not None else PumpConfig()
         law = ContactLaw.from_phantom(phantom, robot.tip.sphere_radius, self.setup.surface_height)
@@ -151,7 +182,7 @@ class FixedPhantomPlant:
         self._pres = _Pressure(sens.pressure, rng, not noise)
         self.t = 0.0
         self.p = np.full(3, self.pump.vent_pressure)
-        free = solve(robot, self.p, tip_wrench=np.zeros(6))
+        free = solve(self._sim_robot, self.p, tip_wrench=np.zeros(6))
         if not free.converged:
             raise RuntimeError("the vented appendage has no free-hanging equilibrium")
         self._x = free.base_wrench
@@ -169,7 +200,7 @@ class FixedPhantomPlant:
         # no slip velocity: the phantom's own (velocity) friction is off, the spring is on
         bound = _StillFriction(self._law.at(slider_y=oy, pass_x=ox, tissue_velocity=(0.0, 0.0, 0.0)),
                                self._mu, self._G, self.robot.tip.sphere_radius, self._anchor)
-        return bound, solve(self.robot, p, contact_law=bound, x0=x_prev, fallback_cache=self._fallbacks)
+        return bound, solve(self._sim_robot, p, contact_law=bound, x0=x_prev, fallback_cache=self._fallbacks)
 
     def step(self, command, dt: float):
         """Apply ``command`` (3,) [Pa] for ``dt`` [s]; return (t, base (6,), pressures (3,))
@@ -204,10 +235,11 @@ class FixedPhantomPlant:
         self._x, self._c = r.base_wrench, r.contact
         ev = bound.bound.evaluate(self._c, r.tip_frame)
         self._slip(bound, ev)
-        base_m, s1 = self._base.read(self._x, self.t)
-        tip_true = tip_sensor_reading(self.robot, self._c[None], r.tip_frame[None], r.tip_wrench[None])[0]
+        base_in, p_in, tip_load = self._reality_inputs(p_new, r)
+        base_m, s1 = self._base.read(base_in, self.t)
+        tip_true = tip_sensor_reading(self.robot, self._c[None], r.tip_frame[None], tip_load[None])[0]
         tip_m, s2 = self._tip.read(tip_true, self.t)
-        p_m, s3 = self._pres.read(p_new)
+        p_m, s3 = self._pres.read(p_in)
         rows["p_meas"].append(p_m)
         rows["base"].append(base_m)
         rows["tip"].append(tip_m)
@@ -217,6 +249,30 @@ class FixedPhantomPlant:
         rows["delta"].append(max(ev.indentation, 0.0))
         rows["status"].append(int(Status.SATURATED) if (s1 or s2 or s3) else 0)
         return self.t, base_m, p_m
+
+    def _reality_inputs(self, p_true, r):
+        """(base sensor input (6,), transmitters' input (3,), the load the tip sensor
+        sees (6,)) of this step: the true ones, or through the reality (docs/simulator.md
+        §7: :func:`~palpate.sim.reality.base_sensor_reality`, the drift on the plant's
+        clock, the pressures ``sync_lag`` late from the step history)."""
+        if self._reality is None:
+            return self._x, p_true, r.tip_wrench
+        draw, run, rng = self._reality
+        t = np.array([self.t])
+        base = base_sensor_reality(self._x[None], p_true[None], t, draw, run, rng)[0] + self.t * run.base_drift
+        self._p_hist.append((self.t, p_true.copy()))
+        lag = run.sync_lag
+        while len(self._p_hist) > 2 and self._p_hist[1][0] <= self.t - abs(lag) - 1e-12:
+            self._p_hist.pop(0)  # keep the history the lag reaches back into
+        p_seen = p_true
+        if lag > 0.0:
+            th = np.array([h[0] for h in self._p_hist])
+            ph = np.array([h[1] for h in self._p_hist])
+            p_seen = np.array([np.interp(self.t - lag, th, ph[:, j]) for j in range(3)])
+        no_lag = dataclasses.replace(run, sync_lag=0.0)
+        pres = pressure_reality(p_seen[None], t, draw, no_lag, rng)[0]
+        tip = r.tip_wrench + distal_mass_load(self.robot, draw, r.tip_frame[None])[0]
+        return base, pres, tip
 
     def _slip(self, law: _StillFriction, ev) -> None:
         """The return map: anchor on first touch, slide it where the spring is past 2 μ F_n / k_t."""
