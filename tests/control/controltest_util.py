@@ -22,6 +22,10 @@ class SpringSurface:
     def depth(self, c) -> float:
         return max(float(c[2]) - self.h, 0.0)
 
+    def force(self, c) -> float:
+        """The normal force [N] at the contact point ``c``."""
+        return self.k * self.depth(c)
+
     def __call__(self, c, R) -> np.ndarray:
         F = -self.k * self.depth(c) * self.a
         return np.concatenate([F, np.cross(self.lever, F)])
@@ -30,7 +34,7 @@ class SpringSurface:
 class SpringPlant:
     """The appendage (shooting to equilibrium) on a :class:`SpringSurface`, fed by a pump:
     ideal sensors, for the controller's closed-form tests. Keeps the true contact point
-    and normal force of every step."""
+    and normal force of every step (``surface.force(c)``), and the base readings."""
 
     def __init__(self, robot, surface: SpringSurface, pump=None):
         from palpate.config import PumpConfig
@@ -43,6 +47,7 @@ class SpringPlant:
         self.contact: list[np.ndarray] = []
         self.force: list[float] = []
         self.pressure: list[np.ndarray] = []
+        self.base: list[np.ndarray] = []
 
     def step(self, command, dt):
         from palpate.rod import solve
@@ -54,6 +59,7 @@ class SpringPlant:
             raise RuntimeError(f"the spring plant lost its equilibrium at t = {self.t} s")
         self.x = r.base_wrench
         self.contact.append(r.contact.copy())
-        self.force.append(self.surface.k * self.surface.depth(r.contact))
+        self.force.append(self.surface.force(r.contact))
         self.pressure.append(self.p.copy())
+        self.base.append(self.x.copy())
         return self.t, self.x.copy(), self.p.copy()

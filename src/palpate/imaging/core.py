@@ -101,12 +101,7 @@ def process_runs(runs: Sequence[EstimatedRun], settings: ImagingSettings | None 
     """
     s = settings or ImagingSettings()
     # force-controlled sweeps: their set-points are the scenarios (docs/control.md §7)
-    sweeps = [r for r in runs if r.run.control_phase is not None and r.probe == "continuum"]
-    if sweeps:
-        dt = np.concatenate([np.diff(np.asarray(r.t, float)) for r in sweeps])
-        dt = dt[np.isfinite(dt) & (dt > 0)]
-        rate = s.experiment.sample_rate or (1.0 / float(np.median(dt)) if dt.size else None)
-        s = for_sweeps(s, [r.scenario for r in sweeps], rate)
+    s = for_sweeps(s, [r.scenario for r in runs if r.run.control_phase is not None and r.probe == "continuum"])
     h = s.experiment.surface_height if s.experiment.surface_height is not None else surface_height
     warns = Notices(warnings or ())
     # the contact point the maps use (docs/model.md §9.1: the sphere's lowest point)

@@ -100,6 +100,62 @@ def resample(y: np.ndarray, values: np.ndarray, grid: np.ndarray,
     return out.reshape((len(g),) + v.shape[1:])
 
 
+def spatial_mean(y: np.ndarray, values: np.ndarray, grid: np.ndarray, length: float,
+                 max_gap: float = np.inf) -> np.ndarray:
+    """Smoothing along ``y`` with every position weighted alike (a force-controlled
+    sweep's samples are uneven in ``y``: the tip sticks, then slips).
+
+    The finite samples in each grid cell (the grid step wide, centred on its point) are
+    averaged, then the cells' running mean over ``length`` (NaN cells left out, the
+    window cut at the ends). Grid points farther than ``max_gap`` from any finite sample,
+    or outside their range, are NaN. On a lane swept at several forces the same ``y``
+    window then averages every run over the same tissue, whatever their speeds.
+
+    Parameters
+    ----------
+    y : (N,) m;  values : (N,) or (N, C);  grid : (G,) m, evenly spaced, increasing
+    length : m, the running mean's window (at least one cell)
+    max_gap : m
+
+    Returns
+    -------
+    (G,) or (G, C) array
+    """
+    y = np.asarray(y, float)
+    v = np.asarray(values, float)
+    g = np.asarray(grid, float)
+    G = len(g)
+    flat = v.reshape(len(y), -1)
+    out = np.full((G, flat.shape[1]), np.nan)
+    if G == 0 or len(y) == 0:
+        return out.reshape((G,) + v.shape[1:])
+    step = float(np.median(np.diff(g))) if G > 1 else 1.0
+    w = max(1, int(round(length / step)))
+    h = w // 2
+    cell = np.rint((y - g[0]) / step)
+    for j in range(flat.shape[1]):
+        m = np.isfinite(y) & np.isfinite(flat[:, j]) & (cell >= 0) & (cell < G)
+        if m.sum() < 2:
+            continue
+        c = cell[m].astype(np.int64)
+        n = np.bincount(c, minlength=G).astype(float)
+        mean = np.where(n > 0, np.bincount(c, flat[m, j], minlength=G) / np.maximum(n, 1), np.nan)
+        fin = np.isfinite(mean)
+        cs = np.concatenate([[0.0], np.cumsum(np.where(fin, mean, 0.0))])
+        cn = np.concatenate([[0], np.cumsum(fin)])
+        lo, hi = np.clip(np.arange(G) - h, 0, G), np.clip(np.arange(G) + (w - h), 0, G)
+        cnt = cn[hi] - cn[lo]
+        r = np.where(cnt > 0, (cs[hi] - cs[lo]) / np.maximum(cnt, 1), np.nan)
+        yy = np.sort(y[m])
+        inside = (g >= yy[0]) & (g <= yy[-1])
+        if np.isfinite(max_gap):
+            k = np.clip(np.searchsorted(yy, g), 1, len(yy) - 1)
+            near = np.minimum(np.abs(g - yy[k - 1]), np.abs(yy[k] - g))
+            inside &= near <= max_gap
+        out[:, j] = np.where(inside, r, np.nan)
+    return out.reshape((G,) + v.shape[1:])
+
+
 @dataclass(frozen=True)
 class GridChoice:
     """The common ``y_t`` grid and which runs it could not use."""

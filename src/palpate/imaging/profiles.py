@@ -16,7 +16,7 @@ from ..io.columns import TRACK_PHASE
 from ..notices import Notice, NoticeKind, Notices
 from .confidence import add_sigma_k, smooth_run
 from .estimates import flat_stiffness, phantom_coordinates
-from .preprocess import resample, smooth
+from .preprocess import resample, smooth, spatial_mean
 from .settings import ImagingSettings
 from .types import RunProfile, Source
 
@@ -165,6 +165,8 @@ def prepare_run(run: EstimatedRun, s: ImagingSettings, h: float) -> tuple[Prepar
     w, meth, order = s.smoothing.window, s.smoothing.method, s.smoothing.savgol_order
     if meth in ("kalman", "rts"):
         meth = "moving_average"  # the channels without a covariance
+    if run.run.control_phase is not None:
+        w = 1  # a sweep is smoothed along y_t on the grid (grid_channels), not in time
 
     def sm(a):
         if a is None:
@@ -241,7 +243,9 @@ def grid_channels(p: PreparedRun, grid: np.ndarray, s: ImagingSettings
     gch: dict[str, np.ndarray] = {}
     names = list(ch)
     if names:
-        res = resample(y_t, np.stack([ch[k] for k in names], 1), grid, s.grid.max_gap)
+        X = np.stack([ch[k] for k in names], 1)
+        res = (spatial_mean(y_t, X, grid, s.smoothing.sweep_length, s.grid.max_gap)
+               if p.run.run.control_phase is not None else resample(y_t, X, grid, s.grid.max_gap))
         gch = {k: res[:, j] for j, k in enumerate(names)}
     tnames = [k for k in tr if k not in _TRUTH_NOT_RESAMPLED]
     if tnames:

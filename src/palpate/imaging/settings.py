@@ -260,27 +260,17 @@ def parse_overrides(items: list[str], base: ImagingSettings | None = None) -> Im
     return settings_from_mapping(data, "--set", base)
 
 
-#: [s] the smoothing window's duration on the slider twin (25 samples at 50 Hz): 3.5 mm
-#: of slide at the paper's 7 mm/s, the C map's noise correlation length (coef)
-SLIDER_WINDOW_S = 0.5
-
-
-def for_sweeps(s: ImagingSettings, scenarios, sample_rate: float | None = None) -> ImagingSettings:
+def for_sweeps(s: ImagingSettings, scenarios) -> ImagingSettings:
     """The settings for force-controlled sweeps whose set-points are the scenarios
     ``scenarios`` (``sweep-0.2N``, ...; docs/control.md §7): unless given explicitly, the
-    pairs for ``k*`` are every two of them, the C map fits them all, the figures show the
-    last by name, and the smoothing window (in samples) lasts as long as the slider
-    twin's default (:data:`SLIDER_WINDOW_S` at ``sample_rate`` [Hz]; a sweep logs at the
-    controller's 1 kHz, the slider at 50 Hz: the same 3.5 mm of slide at 7 mm/s). The
-    slider's scenario names (``I``, ``II``, ``III``) mean nothing to a sweep. No
+    pairs for ``k*`` are every two of them, the C map fits them all and the figures show
+    the last by name (a sweep's runs are smoothed along y_t, ``smoothing.sweep_length``,
+    in :mod:`.profiles`). The slider's scenario names (``I``, ``II``, ``III``) mean nothing to a sweep. No
     scenario: ``s`` unchanged."""
     names = sorted(set(scenarios))
     if not names:
         return s
     upd = {}
-    if "window" not in s.smoothing.model_fields_set and sample_rate is not None and sample_rate > 0:
-        w = max(1, int(round(SLIDER_WINDOW_S * sample_rate)))
-        upd["smoothing"] = s.smoothing.model_copy(update={"window": w})
     if "pairs" not in s.stiffness.model_fields_set:
         pairs = tuple((a, b) for i, a in enumerate(names) for b in names[i + 1:])
         upd["stiffness"] = s.stiffness.model_copy(update={"pairs": pairs})

@@ -78,6 +78,12 @@ class SmoothingSettings(StrictModel):
     savgol_order: int = Field(2, ge=0, le=6, description="polynomial order for savgol")
     truth: bool = Field(False, description="also smooth the ground-truth columns "
                         "(False: estimates are judged against the raw truth)")
+    sweep_length: float = Field(
+        3.5e-3, gt=0, description="[m] force-controlled sweeps (runs with control_phase, "
+        "docs/control.md §7) are smoothed along y_t, not in time: the samples of each grid "
+        "cell averaged, then a running mean over this length (the slider default's slide: "
+        "25 samples at 50 Hz and 7 mm/s; coef.noise_corr_length). The tip's uneven speed "
+        "(stick, slip) would make a window in samples cover different tissue in each run")
 
 
 class GridSettings(StrictModel):
