@@ -97,3 +97,42 @@ def test_columns_are_todays_plus_the_commands(plant):
     assert [k for k in cols if k.startswith("cmd_")] == ["cmd_p1", "cmd_p2", "cmd_p3"]
     np.testing.assert_allclose(cols["cmd_p2"], 0.1 * ATM)
     assert np.all(cols["slider_y"] == PlantSetup().origin[1])  # the phantom does not move
+
+
+def test_under_a_reality_the_plant_simulates_the_true_rig(robot, phantom):
+    """``reality=`` (docs/simulator.md §7): the appendage simulated is the drawn true one
+    and its base reading goes through the drawn sensor (mount, gains about the rest
+    wrench, the lines' pull); the pressures through the channel gains, read
+    ``sync_lag`` late. Ideal datasheet sensors (noise=False: no extra bias, drift, noise)."""
+    from palpate.sim.reality import (
+        base_sensor_reality,
+        draw_reality,
+        draw_run_reality,
+        load_reality,
+        true_robot,
+    )
+    from palpate.sim.plant import SWEEP_RUN_KEY
+
+    cfg = load_reality("tmtdyn")
+    plant = FixedPhantomPlant(robot, phantom, seed=3, noise=False, reality="tmtdyn")
+    draw = draw_reality(cfg, 3, robot)
+    run = draw_run_reality(cfg, draw, 3, SWEEP_RUN_KEY)
+    t, b, p = plant.step(np.zeros(3), 1e-3)
+    free = solve(true_robot(robot, draw), np.zeros(3), tip_wrench=np.zeros(6))
+    np.testing.assert_allclose(free.base_wrench, draw.rest, atol=1e-12)  # the tare point
+    run0 = type(run)(run.base_force_gain, run.base_moment_gain, np.zeros(6), np.zeros(6),
+                     run.pressure_offset, run.sync_lag)
+    want = base_sensor_reality(free.base_wrench[None], np.zeros((1, 3)), np.array([t]), draw, run0, None)[0]
+    np.testing.assert_allclose(b, want, atol=1e-12)
+    nominal = solve(robot, np.zeros(3), tip_wrench=np.zeros(6)).base_wrench
+    assert abs(b[2] - nominal[2]) > 0.03  # the 3.8 g cap beyond the tip sensor, unknown to the config
+    # a pressure step is read sync_lag late (or at once for a negative lag) times the gains
+    cmd = np.array([2e4, 0.0, 0.0])
+    true_p = []
+    for _ in range(60):
+        t, b, p = plant.step(cmd, 1e-3)
+        true_p.append(plant.columns()["true_p1"][-1])
+    lag = max(run.sync_lag, 0.0)
+    ts = np.arange(2, 62) * 1e-3
+    seen = np.interp(t - lag, np.concatenate([[1e-3], ts]), np.concatenate([[0.0], true_p]))
+    np.testing.assert_allclose(p[0], seen * draw.pressure_gain[0] + run.pressure_offset[0], rtol=1e-9, atol=1e-6)
