@@ -149,3 +149,37 @@ def test_resample_with_no_samples_gives_nan_of_the_right_shape():
     assert np.isnan(resample(np.empty(0), np.empty(0), grid)).all()
     out = resample(np.empty(0), np.empty((0, 3)), grid)
     assert out.shape == (5, 3) and np.isnan(out).all()
+
+
+# --- spatial_mean: a sweep's smoothing along y_t (docs/control.md §7)
+
+def test_spatial_mean_weights_every_position_alike_whatever_the_sample_density():
+    from palpate.imaging.preprocess import spatial_mean
+
+    grid = np.arange(0.0, 0.020001, 0.25e-3)
+    # a tip that sticks: 20x more samples in the first half than in the second
+    y = np.concatenate([np.linspace(0.0, 0.010, 4000, endpoint=False), np.linspace(0.010, 0.020, 200)])
+    v = 1.0 + 100.0 * y  # linear in y: a y-uniform running mean gives it back (interior)
+    out = spatial_mean(y, v, grid, 3.5e-3)
+    inner = (grid > 2e-3) & (grid < 18e-3)
+    np.testing.assert_allclose(out[inner], 1.0 + 100.0 * grid[inner], atol=2e-3)
+    # a sample-weighted window would lean to the dense side near y = 10 mm: not here
+    k = np.argmin(np.abs(grid - 0.010))
+    np.testing.assert_allclose(out[k], 2.0, atol=2e-3)
+
+
+def test_spatial_mean_skips_nan_and_leaves_gaps_and_the_outside_nan():
+    from palpate.imaging.preprocess import spatial_mean
+
+    grid = np.arange(0.0, 0.010001, 0.25e-3)
+    y = np.concatenate([np.linspace(0.002, 0.004, 300), np.linspace(0.0075, 0.009, 300)])
+    v = np.stack([np.full(600, 3.0), np.where(np.arange(600) % 7 == 0, np.nan, 5.0)], 1)
+    out = spatial_mean(y, v, grid, 1e-3, max_gap=1e-3)
+    have = np.isfinite(out[:, 0])
+    np.testing.assert_allclose(out[have, 0], 3.0)
+    fin1 = np.isfinite(out[:, 1])
+    np.testing.assert_allclose(out[fin1, 1], 5.0)  # its NaN samples left out, not averaged in
+    assert fin1.sum() >= have.sum() - 1
+    assert not have[grid < 0.002 - 1e-9].any() and not have[grid > 0.009 + 1e-9].any()
+    gap = (grid > 0.0052) & (grid < 0.0063)  # farther than 1 mm from any sample
+    assert not have[gap].any() and have[(grid > 0.0025) & (grid < 0.0035)].all()

@@ -41,8 +41,8 @@ DESCRIPTION = (
     "See docs/control.md.")
 
 
-def sweep_experiment(out_dir, *, forces=DEFAULT_FORCES, lanes: int = 5, lane_spacing: float = 0.003,
-                     y_half: float = 0.008, repeats: int = 2, phantom="phantom", robot="stiff-flop",
+def sweep_experiment(out_dir, *, forces=DEFAULT_FORCES, lanes: int = 5, lane_spacing: float = 0.004,
+                     y_half: float = 0.016, repeats: int = 2, phantom="phantom", robot="stiff-flop",
                      seed: int = 0, noise: bool = True, rate: float = 1000.0, reality=None,
                      overwrite: bool = False, progress: bool = True, image: bool = True) -> dict:
     """Run a raster sweep on the twin, image it and write it to ``out_dir``; returns
@@ -201,10 +201,11 @@ def configure(p: argparse.ArgumentParser) -> None:
                    "the controller and the imaging are given the robot config")
     p.add_argument("--no-image", dest="image", action="store_false", help="sweep only: no imaging, no nodule answer")
     p.add_argument("--lanes", type=int_at_least(1, "positive"), default=5, help="number of lanes (default 5)")
-    p.add_argument("--lane-spacing", type=positive_float, default=0.003, metavar="M",
-                   help="[m] between lanes (default 0.003)")
-    p.add_argument("--half-length", type=positive_float, default=0.008, metavar="M",
-                   help="[m] each lane runs from -M to +M along y (default 0.008)")
+    p.add_argument("--lane-spacing", type=positive_float, default=0.004, metavar="M",
+                   help="[m] between lanes (default 0.004)")
+    p.add_argument("--half-length", type=positive_float, default=0.016, metavar="M",
+                   help="[m] each lane runs from -M to +M along y (default 0.016: past the nut's "
+                   "7 mm radius by more than its width, the matched filter's background)")
     p.add_argument("--phantom", default="phantom", help="phantom config (default: the built-in)")
     p.add_argument("--robot", default="stiff-flop", help="robot config (default stiff-flop)")
     p.add_argument("--seed", type=int_at_least(0, "non-negative"), default=0)

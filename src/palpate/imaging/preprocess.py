@@ -107,7 +107,7 @@ def spatial_mean(y: np.ndarray, values: np.ndarray, grid: np.ndarray, length: fl
 
     The finite samples in each grid cell (the grid step wide, centred on its point) are
     averaged, then the cells' running mean over ``length`` (NaN cells left out, the
-    window cut at the ends). Grid points farther than ``max_gap`` from any finite sample,
+    window cut at the ends; an even number of cells uses one fewer, centred). Grid points farther than ``max_gap`` from any finite sample,
     or outside their range, are NaN. On a lane swept at several forces the same ``y``
     window then averages every run over the same tissue, whatever their speeds.
 
@@ -131,6 +131,7 @@ def spatial_mean(y: np.ndarray, values: np.ndarray, grid: np.ndarray, length: fl
         return out.reshape((G,) + v.shape[1:])
     step = float(np.median(np.diff(g))) if G > 1 else 1.0
     w = max(1, int(round(length / step)))
+    w -= 1 - w % 2  # centred: an even window uses window - 1 cells (as :func:`smooth`)
     h = w // 2
     cell = np.rint((y - g[0]) / step)
     for j in range(flat.shape[1]):
@@ -143,7 +144,7 @@ def spatial_mean(y: np.ndarray, values: np.ndarray, grid: np.ndarray, length: fl
         fin = np.isfinite(mean)
         cs = np.concatenate([[0.0], np.cumsum(np.where(fin, mean, 0.0))])
         cn = np.concatenate([[0], np.cumsum(fin)])
-        lo, hi = np.clip(np.arange(G) - h, 0, G), np.clip(np.arange(G) + (w - h), 0, G)
+        lo, hi = np.clip(np.arange(G) - h, 0, G), np.clip(np.arange(G) + h + 1, 0, G)
         cnt = cn[hi] - cn[lo]
         r = np.where(cnt > 0, (cs[hi] - cs[lo]) / np.maximum(cnt, 1), np.nan)
         yy = np.sort(y[m])

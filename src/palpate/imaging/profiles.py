@@ -236,7 +236,7 @@ def grid_channels(p: PreparedRun, grid: np.ndarray, s: ImagingSettings
     notes = Notices()
     # against the run's own direction (a sweep along -y is monotonic too)
     back = min((y_inc < 0).mean(), (y_inc > 0).mean()) if y_inc.size else 0.0
-    if back > 0.01:
+    if back > 0.01 and p.run.run.control_phase is None:  # a sweep's samples are binned in y_t
         notes = Notices.one(NoticeKind.GRID, f"{p.run.name}: y_t is not monotonic in "
                             f"{100 * back:.0f} % of the samples (slider stopped or "
                             "reversed?); resampled after sorting by y_t", run=p.run.name)
