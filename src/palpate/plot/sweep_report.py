@@ -58,12 +58,27 @@ def _background(core: ImagingCore | None):
     return None
 
 
+def _running_mean(P: np.ndarray, w: int) -> np.ndarray:
+    """(M, 2) centred running mean over ``w`` rows (cut at the ends), NaN rows left out."""
+    P = np.asarray(P, float)
+    if len(P) == 0:
+        return P
+    ok = np.isfinite(P).all(1)
+    cs = np.concatenate([np.zeros((1, 2)), np.cumsum(np.where(ok[:, None], P, 0.0), 0)])
+    cn = np.concatenate([[0], np.cumsum(ok)])
+    i = np.arange(len(P))
+    lo, hi = np.clip(i - w // 2, 0, len(P)), np.clip(i + w // 2 + 1, 0, len(P))
+    n = (cn[hi] - cn[lo])[:, None]
+    return np.where(n > 0, (cs[hi] - cs[lo]) / np.maximum(n, 1), np.nan)
+
+
 def fig_sweep_paths(core: ImagingCore | None, planned: Sequence[tuple[tuple[float, float], tuple[float, float]]],
                     actual: Sequence[np.ndarray], estimated: Sequence[np.ndarray],
                     true_nodule: tuple[float, float] | None,
                     found: tuple[float, float] | None) -> Figure:
-    """The planned lanes (dashed), the true contact paths while tracking (solid) and the
-    controller's estimated ones (dotted) over the first usable map (C, k*_z, k_z).
+    """The planned lanes (dashed), the true contact paths while tracking (red) and the
+    controller's estimated ones (dark, a 0.1 s running mean at 1 kHz) over the first
+    usable map (C, k*_z, k_z).
 
     planned : per lane ((x_t, y_t) start, end) [m]; actual, estimated : per lane (M, 2)
     phantom (x_t, y_t) [m]; true_nodule, found : (x_t, y_t) [m] or None.
@@ -78,15 +93,16 @@ def fig_sweep_paths(core: ImagingCore | None, planned: Sequence[tuple[tuple[floa
         m = ax.pcolormesh(ye, xe, np.ma.masked_invalid(V), cmap="viridis", shading="flat",
                           vmin=lo, vmax=hi if hi > lo else lo + 1.0)
         fig.colorbar(m, ax=ax, label=label, shrink=0.9)
-    for i, (a, b) in enumerate(planned):
-        ax.plot([1e3 * a[1], 1e3 * b[1]], [1e3 * a[0], 1e3 * b[0]], "--", color="w", lw=1.0,
-                label="planned" if i == 0 else None)
+    for i, P in enumerate(estimated):  # the per-sample estimate, its 0.1 s running mean shown
+        Q = _running_mean(P, 101)
+        ax.plot(1e3 * Q[:, 1], 1e3 * Q[:, 0], "-", color="0.15", lw=0.6, alpha=0.7,
+                label="estimated (base reading, 0.1 s mean)" if i == 0 else None)
     for i, P in enumerate(actual):
-        ax.plot(1e3 * P[:, 1], 1e3 * P[:, 0], "-", color="tab:red", lw=0.8, alpha=0.8,
+        ax.plot(1e3 * P[:, 1], 1e3 * P[:, 0], "-", color="tab:red", lw=0.9,
                 label="actual (twin's truth)" if i == 0 else None)
-    for i, P in enumerate(estimated):
-        ax.plot(1e3 * P[:, 1], 1e3 * P[:, 0], ":", color="k", lw=0.8,
-                label="estimated (base reading)" if i == 0 else None)
+    for i, (a, b) in enumerate(planned):
+        ax.plot([1e3 * a[1], 1e3 * b[1]], [1e3 * a[0], 1e3 * b[0]], "--", color="tab:cyan", lw=1.0,
+                label="planned" if i == 0 else None)
     if true_nodule is not None:
         ax.plot(1e3 * true_nodule[1], 1e3 * true_nodule[0], "o", mfc="none", mec="r", ms=14, mew=1.5,
                 label="true nodule")
@@ -172,8 +188,9 @@ def sweep_html(doc: Mapping[str, Any], figures: Mapping[str, Path], links: Seque
     kv = "<table>" + "".join(f"<tr><th class='l'>{html.escape(k)}</th><td class='l'>{html.escape(v)}</td></tr>"
                              for k, v in rows) + "</table>"
     figs = "".join(f"<figure>{_img(p)}<figcaption>{html.escape(cap)}</figcaption></figure>"
-                   for name, cap in (("paths", "Planned (dashed) and actual (solid: the twin's true contact; "
-                                      "dotted: the controller's estimate) contact paths over the map."),
+                   for name, cap in (("paths", "Planned (dashed) and actual (red: the twin's true contact; "
+                                      "dark: the controller's estimate, 0.1 s running mean) contact paths "
+                                      "over the map."),
                                      ("force", "The normal force: set-point, truth and estimate; the error "
                                       "while tracking."))
                    if (p := figures.get(name)) is not None)
