@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from palpate.app.cli.main import main
-from palpate.io import read_run
 from palpate.app.sweep import DEFAULT_FORCES
+from palpate.io import read_run
 from palpate.io.columns import CONTINUUM_COLUMNS, TRACK_PHASE
 from palpate.io.manifest import read_manifest
 
@@ -68,6 +68,7 @@ def test_palpate_image_reads_a_sweep(swept, tmp_path):
     d = json.loads((tmp_path / "img" / "imaging.json").read_text())
     assert {r["trim_method"] for r in d["runs"]} == {"control_phase"}  # the tracking samples
     assert d["settings"]["stiffness"]["pairs"] == [["sweep-0.1N", "sweep-0.3N"]]
+    assert d["settings"]["detection"]["localise"] == "filter"  # no free sideways push on a sweep
     assert "sweep-0.1N-sweep-0.3N" in d["summary"]["stiffness_error_pct_by_scenario"]
 
 

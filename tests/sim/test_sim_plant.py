@@ -104,6 +104,7 @@ def test_under_a_reality_the_plant_simulates_the_true_rig(robot, phantom):
     and its base reading goes through the drawn sensor (mount, gains about the rest
     wrench, the lines' pull); the pressures through the channel gains, read
     ``sync_lag`` late. Ideal datasheet sensors (noise=False: no extra bias, drift, noise)."""
+    from palpate.sim.plant import SWEEP_RUN_KEY
     from palpate.sim.reality import (
         base_sensor_reality,
         draw_reality,
@@ -111,7 +112,6 @@ def test_under_a_reality_the_plant_simulates_the_true_rig(robot, phantom):
         load_reality,
         true_robot,
     )
-    from palpate.sim.plant import SWEEP_RUN_KEY
 
     cfg = load_reality("tmtdyn")
     plant = FixedPhantomPlant(robot, phantom, seed=3, noise=False, reality="tmtdyn")

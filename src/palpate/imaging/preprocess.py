@@ -107,8 +107,9 @@ def spatial_mean(y: np.ndarray, values: np.ndarray, grid: np.ndarray, length: fl
 
     The finite samples in each grid cell (the grid step wide, centred on its point) are
     averaged, then the cells' running mean over ``length`` (NaN cells left out, the
-    window cut at the ends; an even number of cells uses one fewer, centred). Grid points farther than ``max_gap`` from any finite sample,
-    or outside their range, are NaN. On a lane swept at several forces the same ``y``
+    window cut at the ends; an even number of cells uses one fewer, centred). Grid
+    points farther than ``max_gap`` from any finite sample, or outside their range, are
+    NaN. On a lane swept at several forces the same ``y``
     window then averages every run over the same tissue, whatever their speeds.
 
     Parameters

@@ -263,8 +263,10 @@ def parse_overrides(items: list[str], base: ImagingSettings | None = None) -> Im
 def for_sweeps(s: ImagingSettings, scenarios) -> ImagingSettings:
     """The settings for force-controlled sweeps whose set-points are the scenarios
     ``scenarios`` (``sweep-0.2N``, ...; docs/control.md §7): unless given explicitly, the
-    pairs for ``k*`` are every two of them, the C map fits them all and the figures show
-    the last by name (a sweep's runs are smoothed along y_t, ``smoothing.sweep_length``,
+    pairs for ``k*`` are every two of them, the C map fits them all, the nut is placed at
+    the matched filter's centre (``detection.localise = "filter"``: the controller holds
+    the contact point on its lane, so there is no free sideways push to read) and the
+    figures show the last by name (a sweep's runs are smoothed along y_t, ``smoothing.sweep_length``,
     in :mod:`.profiles`). The slider's scenario names (``I``, ``II``, ``III``) mean nothing to a sweep. No
     scenario: ``s`` unchanged."""
     names = sorted(set(scenarios))
@@ -276,6 +278,11 @@ def for_sweeps(s: ImagingSettings, scenarios) -> ImagingSettings:
         upd["stiffness"] = s.stiffness.model_copy(update={"pairs": pairs})
     if "scenarios" not in s.coef.model_fields_set:
         upd["coef"] = s.coef.model_copy(update={"scenarios": tuple(names)})
+    if "localise" not in s.detection.model_fields_set:
+        # the push localisation reads the tip's free sideways deflection (a slider run's);
+        # a sweep's controller servoes the contact point onto its lane, so what is left of
+        # the push is its tracking error: the matched filter's own centre places the nut
+        upd["detection"] = s.detection.model_copy(update={"localise": "filter"})
     if "example_scenario" not in s.output.model_fields_set:
         upd["output"] = s.output.model_copy(update={"example_scenario": names[-1]})
     return s.model_copy(update=upd) if upd else s
