@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from palpate.io import PressureUnitWarning, check_pressure_units
 from palpate.io.plausibility import warn_pressure_units
@@ -98,3 +100,38 @@ def test_a_modulus_in_kpa_written_as_pa_is_refused(tmp_path):
 @pytest.mark.parametrize("name", ["stiff-flop", "tmtdyn-authors", "tmtdyn-stiff-flop"])
 def test_shipped_robots_are_plausible(name):
     load_robot(name)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**16), cuts=st.lists(st.integers(0, 400), max_size=5),
+       scale=st.sampled_from([1.0, 1e-4, 1e4]))
+def test_tallies_added_block_by_block_give_the_whole_runs_notes(seed, cuts, scale):
+    """Notes made from tallies of blocks, added up, are the notes of the whole array."""
+    from palpate.config import load_robot
+    from palpate.io.plausibility import (
+        PressureTally,
+        WrenchTally,
+        base_wrench_notes,
+        check_base_wrench,
+        check_pressure_units,
+        pressure_notes,
+        tally_base_wrench,
+        tally_pressures,
+    )
+
+    robot = load_robot("stiff-flop")
+    rng = np.random.default_rng(seed)
+    n = 400
+    p = rng.uniform(0, 5e4, (n, 3)) * scale
+    p[rng.random(n) < 0.05, 1] = np.nan
+    w = rng.normal(0, 1, (n, 6)) * np.where(rng.random((n, 6)) < 0.01, 1e5, 1.0)
+    names = np.where(rng.random(n) < rng.random(), "no_stretch_root", "ok")
+    rows = np.arange(1, n + 1)
+    edges = [0, *sorted(cuts), n]
+    pt, wt = PressureTally(), WrenchTally()
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        pt = pt + tally_pressures(p[lo:hi], no_root=int(np.count_nonzero(names[lo:hi] == "no_stretch_root")))
+        wt = wt + tally_base_wrench(w[lo:hi], robot, rows=rows[lo:hi], lines=rows[lo:hi] + 1)
+    assert pressure_notes(pt, source="f", robot=robot) == check_pressure_units(p, names, source="f", robot=robot)
+    assert base_wrench_notes(wt, robot, source="f") == check_base_wrench(w, robot, source="f", rows=rows,
+                                                                          lines=rows + 1)

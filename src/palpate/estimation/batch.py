@@ -17,10 +17,18 @@ import numpy as np
 from ..config import RobotConfig
 from ..io.atomic import check_writable
 from ..io.estimates import write_estimate, write_shape
-from ..io.plausibility import warn_base_wrench, warn_pressure_units
+from ..io.plausibility import (
+    PressureUnitWarning,
+    base_wrench_notes,
+    pressure_notes,
+    tally_base_wrench,
+    tally_pressures,
+    warn_notes,
+)
 from ..io.runs import RunData, read_run
 from ..io.table import check_input_file
 from ..notices import NoticeKind, Notices
+from ..rod.state import Status
 from . import stream
 from .kernel import (
     DEFAULT_CHUNK,
@@ -124,7 +132,7 @@ def estimate_file(run_path: str | Path, out_path: str | Path | None,
         # larger than memory may be: block by block, the same bytes (docs/numerics.md)
         streamed = stream.estimate_file_blocks(run_path, out_path, robot, rtol=rtol, atol=atol,
                                                pressure_unit=pressure_unit, tip_frame=tip_frame, force=force,
-                                               chunk_size=chunk_size, progress=progress)
+                                               progress=progress, block_bytes=stream.BLOCK_BYTES)
         if streamed is not None:
             return streamed
     preload = 0.0
@@ -152,7 +160,7 @@ def estimate_file(run_path: str | Path, out_path: str | Path | None,
                                   lag=smooth_lag, covariance_path=covariance_path, force=force,
                                   rtol=rtol, atol=atol, chunk_size=chunk_size)
 
-    codes, inverse, counts = np.unique(res.status, return_inverse=True, return_counts=True)
+    codes, counts = np.unique(res.status, return_counts=True)
     names = {int(c): status_name(int(c)) for c in codes}
     if out_path is not None:
         write_estimate(
@@ -162,13 +170,15 @@ def estimate_file(run_path: str | Path, out_path: str | Path | None,
             extra=extra, force=force)
     if shape_path is not None:
         write_shape(shape_path, res.shape_s, res.shape, t=run.t, status=res.status, force=force)
-    row_names = np.array([names[int(c)] for c in codes])[inverse.reshape(-1)]
     valid = run.valid
-    notes = Notices.wrap(NoticeKind.INPUT, run.notes) + Notices.wrap(NoticeKind.PLAUSIBILITY, warn_pressure_units(
-        run.pressures[valid], row_names[valid], unit=pressure_unit, source=str(run_path), robot=robot))
-    notes += Notices.wrap(NoticeKind.PLAUSIBILITY, warn_base_wrench(
-        run.base_wrench[valid], robot, source=str(run_path), rows=np.flatnonzero(valid) + 1,
-        lines=np.asarray(run.lines)[valid]))
+    src = str(run_path)
+    no_root = int(np.count_nonzero(res.status[valid] == int(Status.NO_STRETCH_ROOT)))
+    notes = Notices.wrap(NoticeKind.INPUT, run.notes) + Notices.wrap(NoticeKind.PLAUSIBILITY, warn_notes(
+        pressure_notes(tally_pressures(run.pressures[valid], no_root=no_root), unit=pressure_unit, source=src,
+                       robot=robot), PressureUnitWarning))
+    notes += Notices.wrap(NoticeKind.PLAUSIBILITY, warn_notes(base_wrench_notes(tally_base_wrench(
+        run.base_wrench[valid], robot, rows=np.flatnonzero(valid) + 1, lines=np.asarray(run.lines)[valid]),
+        robot, source=src)))
     return EstimateSummary(
         n_samples=run.n_samples,
         n_estimated=int(np.count_nonzero(run.valid)),

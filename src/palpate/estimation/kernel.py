@@ -54,6 +54,9 @@ class EstimateSummary:
         (``PLAUSIBILITY``: a wrong pressure unit, a base reading beyond any load the module
         carries), the latter also issued as
         :class:`~palpate.io.plausibility.PlausibilityWarning`.
+    stages
+        CPU seconds of each stage where the file was streamed (``parse``, ``estimate``,
+        ``format``: summed over the threads); empty otherwise.
     """
 
     n_samples: int
@@ -66,6 +69,7 @@ class EstimateSummary:
     problems: tuple[str, ...] = ()
     startup_time: float = 0.0
     warnings: Notices = field(default_factory=Notices)
+    stages: dict[str, float] = field(default_factory=dict)
 
     @property
     def n_ok(self) -> int:

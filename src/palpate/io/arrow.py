@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["is_parquet", "ArrowColumns", "fast_csv", "read_parquet", "to_float",
-           "labels_column", "write_arrow_table"]
+           "labels_column", "write_arrow_table", "csv_header"]
 
 _STRUCTURAL = r'[,"\r\n]'
 #: rows per block of a CSV written on several threads (each block formatted apart, in order)
@@ -222,6 +222,13 @@ def _write_csv_compiled(f, header: bytes, arrays) -> bool:
     return True
 
 
+def csv_header(names) -> bytes:
+    """The header line of a CSV file with columns ``names``, as the writers here write it."""
+    head = io.StringIO()
+    csv.writer(head, lineterminator="\n").writerow(list(names))
+    return head.getvalue().encode("utf-8")
+
+
 def write_arrow_table(f, columns: Mapping[str, object], *, parquet: bool, header: bool = True) -> None:
     """Write named columns (numpy arrays, pyarrow arrays or sequences of str) to the binary
     file ``f`` as CSV (header row unless ``header`` is false, shortest round-trip floats)
@@ -234,10 +241,7 @@ def write_arrow_table(f, columns: Mapping[str, object], *, parquet: bool, header
     names = list(columns)
     if not parquet:
         _check_lengths(names, [columns[n] for n in names])
-        head = io.StringIO()
-        if header:
-            csv.writer(head, lineterminator="\n").writerow(names)
-        if _write_csv_compiled(f, head.getvalue().encode("utf-8"), [columns[n] for n in names]):
+        if _write_csv_compiled(f, csv_header(names) if header else b"", [columns[n] for n in names]):
             return
     arrays = [_arrow_column(n, columns[n]) for n in names]
     _check_lengths(names, arrays)
@@ -248,9 +252,7 @@ def write_arrow_table(f, columns: Mapping[str, object], *, parquet: bool, header
         pq.write_table(table, f)
         return
     if header:
-        head = io.StringIO()
-        csv.writer(head, lineterminator="\n").writerow(names)
-        f.write(head.getvalue().encode("utf-8"))
+        f.write(csv_header(names))
     if table.num_rows == 0:
         return
     needs_quotes = any(pa.types.is_string(a.type) and pc.any(pc.match_substring_regex(a, _STRUCTURAL)).as_py()

@@ -20,7 +20,7 @@ import numpy as np
 from .arrow import write_arrow_table
 from .atomic import atomic_output
 
-__all__ = ["NotPlain", "numeric_blocks", "CsvBlockWriter", "BLOCK_BYTES"]
+__all__ = ["NotPlain", "numeric_blocks", "plain_header", "raw_blocks", "parse_block", "CsvBlockWriter", "BLOCK_BYTES"]
 
 #: bytes of the file parsed per block (about 100,000 rows of a run file)
 BLOCK_BYTES = 16 << 20
@@ -53,20 +53,29 @@ def numeric_blocks(path: str | Path, names: Sequence[str], *,
         As soon as the file is not plain (before or between blocks; a caller that wrote
         output from earlier blocks discards it).
     """
-    import pyarrow as pa
-    import pyarrow.csv as pcsv
+    header = plain_header(path, names)
+    for chunk in raw_blocks(path, block_bytes=block_bytes):
+        out = parse_block(chunk, header, names)
+        if out[names[0]].size:
+            yield out
 
-    p = Path(path)
-    header = _header(p)
+
+def plain_header(path: str | Path, names: Sequence[str]) -> list[str]:
+    """The header of a plain CSV file whose columns are exactly ``names`` (in any order);
+    raises :class:`NotPlain` otherwise."""
+    header = _header(Path(path))
     if sorted(header) != sorted(names) or len(set(header)) != len(header):
         raise NotPlain("columns")
-    # blocks cut by hand at a line end and parsed one at a time: pyarrow's streaming reader
-    # reads ahead without bound while the consumer (the estimation) is slower
-    read = pcsv.ReadOptions(column_names=header, use_threads=True)
-    parse = pcsv.ParseOptions(newlines_in_values=False, ignore_empty_lines=False)
-    convert = pcsv.ConvertOptions(column_types=dict.fromkeys(header, pa.float64()),
-                                  strings_can_be_null=False, quoted_strings_can_be_null=False)
-    with open(p, "rb") as f:
+    return header
+
+
+def raw_blocks(path: str | Path, *, block_bytes: int = BLOCK_BYTES) -> Iterator[bytes]:
+    """The data lines of a CSV file (after its header line) in blocks of about
+    ``block_bytes``, each cut at a line end (the last one given one): memory is one block
+    whatever the file's length. Blocks cut by hand and parsed one at a time
+    (:func:`parse_block`): pyarrow's streaming reader reads ahead without bound while the
+    consumer (the estimation) is slower."""
+    with open(path, "rb") as f:
         f.readline()
         rest = b""
         while True:
@@ -74,33 +83,46 @@ def numeric_blocks(path: str | Path, names: Sequence[str], *,
             chunk = rest + data
             if not data:
                 if chunk:
-                    if not chunk.endswith(b"\n"):
-                        chunk += b"\n"
-                else:
-                    return
-                rest = b""
-            else:
-                cut = chunk.rfind(b"\n") + 1
-                if cut == 0:
-                    rest = chunk
-                    continue
-                chunk, rest = chunk[:cut], chunk[cut:]
-            try:
-                table = pcsv.read_csv(pa.BufferReader(chunk), read_options=read, parse_options=parse,
-                                      convert_options=convert)
-            except (pa.ArrowInvalid, pa.ArrowNotImplementedError, pa.ArrowTypeError) as err:
-                raise NotPlain(str(err)) from None
-            out = {}
-            for name in names:
-                col = table.column(name)
-                if col.null_count:
-                    raise NotPlain("empty cell")
-                out[name] = np.asarray(col.to_numpy(), dtype=np.float64)
-            del table, chunk
-            if out[names[0]].size:
-                yield out
-            if not data:
+                    yield chunk if chunk.endswith(b"\n") else chunk + b"\n"
                 return
+            cut = chunk.rfind(b"\n") + 1
+            if cut == 0:
+                rest = chunk
+                continue
+            rest = chunk[cut:]
+            yield chunk[:cut]
+
+
+def parse_block(chunk: bytes, header: Sequence[str], names: Sequence[str], *,
+                threads: bool = True) -> dict[str, np.ndarray]:
+    """The float64 columns ``names`` of a block of whole data lines (:func:`raw_blocks`) of
+    a file with columns ``header``: name -> (rows,) array. pyarrow parses it without the
+    GIL (``threads``: on its own thread pool too).
+
+    Raises
+    ------
+    NotPlain
+        A cell that is empty or not a number, a ragged row, a blank line.
+    """
+    import pyarrow as pa
+    import pyarrow.csv as pcsv
+
+    read = pcsv.ReadOptions(column_names=list(header), use_threads=threads)
+    parse = pcsv.ParseOptions(newlines_in_values=False, ignore_empty_lines=False)
+    convert = pcsv.ConvertOptions(column_types=dict.fromkeys(header, pa.float64()),
+                                  strings_can_be_null=False, quoted_strings_can_be_null=False)
+    try:
+        table = pcsv.read_csv(pa.BufferReader(chunk), read_options=read, parse_options=parse,
+                              convert_options=convert)
+    except (pa.ArrowInvalid, pa.ArrowNotImplementedError, pa.ArrowTypeError) as err:
+        raise NotPlain(str(err)) from None
+    out = {}
+    for name in names:
+        col = table.column(name)
+        if col.null_count:
+            raise NotPlain("empty cell")
+        out[name] = np.asarray(col.to_numpy(), dtype=np.float64)
+    return out
 
 
 class CsvBlockWriter:

@@ -16,7 +16,7 @@ from ._jit import kernel, nogil_kernel
 from .floatfmt import MAX_FLOAT_CHARS, _n_digits, _put_digits, format_float
 from .ordered_write import write_blocks_in_order
 
-__all__ = ["write_csv_rows", "plan_rows", "write_plan", "BLOCK_ROWS", "MIN_ROWS"]
+__all__ = ["write_csv_rows", "plan_rows", "write_plan", "format_rows", "BLOCK_ROWS", "MIN_ROWS"]
 
 #: rows formatted per block (the buffer is about BLOCK_ROWS * row width bytes)
 BLOCK_ROWS = 65_536
@@ -131,23 +131,26 @@ def write_plan(f, plan) -> None:
     formatted on all cores (the kernel runs without the GIL), written in order."""
     import os
 
+    n = plan[0]
+    starts = range(0, n, BLOCK_ROWS)
+    write_blocks_in_order(f, lambda lo: format_rows(plan, lo, min(n, lo + BLOCK_ROWS)), starts,
+                          min(os.cpu_count() or 1, len(starts)))
+
+
+def format_rows(plan, lo: int, hi: int) -> memoryview:
+    """Rows ``lo:hi`` of a :func:`plan_rows` plan as CSV bytes (no header), formatted in
+    compiled code without the GIL: threads may format disjoint ranges at once, and the
+    ranges written in order are :func:`write_plan`'s bytes."""
     n, width, kinds, slots, floats, ints, codes, lab_bytes, lab_off = plan
     kinds_a = np.array(kinds, dtype=np.int64)
     slots_a = np.array(slots, dtype=np.int64)
     lab_b = np.frombuffer(bytes(lab_bytes) or b"\0", dtype=np.uint8)
     lab_o = np.array(lab_off, dtype=np.int64)
-    row_bytes = width + len(kinds)
-
-    def block(lo: int) -> memoryview:
-        hi = min(n, lo + BLOCK_ROWS)
-        F = _block(floats, lo, hi, np.float64)
-        buf = np.empty((hi - lo) * row_bytes, dtype=np.uint8)
-        nb = _format_rows(kinds_a, slots_a, F, F.view(np.uint64), _block(ints, lo, hi, np.int64),
-                          _block(codes, lo, hi, np.int64), lab_b, lab_o, buf)
-        return memoryview(buf)[:nb]
-
-    starts = range(0, n, BLOCK_ROWS)
-    write_blocks_in_order(f, block, starts, min(os.cpu_count() or 1, len(starts)))
+    F = _block(floats, lo, hi, np.float64)
+    buf = np.empty((hi - lo) * (width + len(kinds)), dtype=np.uint8)
+    nb = _format_rows(kinds_a, slots_a, F, F.view(np.uint64), _block(ints, lo, hi, np.int64),
+                      _block(codes, lo, hi, np.int64), lab_b, lab_o, buf)
+    return memoryview(buf)[:nb]
 
 
 def write_csv_rows(f, columns: list) -> bool:

@@ -11,10 +11,10 @@ from numba import prange  # noqa: F401 - prange is re-exported for the parallel 
 from numba.core import cgutils, types
 from numba.extending import intrinsic
 
-from ..io._jit import KeyedCache, cached_njit, dependencies, kernel, source_key  # noqa: F401 - re-exported
+from ..io._jit import KeyedCache, cached_njit, dependencies, kernel, nogil_kernel, source_key  # noqa: F401 - re-exported
 
-__all__ = ["kernel", "inner_kernel", "parallel_kernel", "borrowed", "prange", "source_key", "dependencies",
-           "KeyedCache"]
+__all__ = ["kernel", "nogil_kernel", "inner_kernel", "parallel_kernel", "borrowed", "prange", "source_key",
+           "dependencies", "KeyedCache"]
 
 #: the setting for the kernels of the integrator's inner loop, which allocate nothing:
 #: without numba's runtime (NRT) they make no reference-count calls at all

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..config import RobotConfig
-from ._jit import borrowed, kernel, parallel_kernel, prange
+from ._jit import borrowed, kernel, nogil_kernel, parallel_kernel, prange
 from .integrators import integrate_adaptive
 from .model import base_state, orthonormalize_frame, pressure_terms, tip_outputs
 from .params import L_M, breakpoints, pack_params
@@ -23,7 +23,7 @@ from .stretch import LAM_WORK, prepare_stretch
 from .tolerances import DEFAULT_ATOL, DEFAULT_RTOL
 from .validate import batch_inputs, check_tolerances, copy_sample, shape_points_s
 
-__all__ = ["estimate", "Estimator", "EstimateResult", "SampleEstimate", "EstimationError",
+__all__ = ["estimate", "Estimator", "EstimateResult", "SampleEstimate", "EstimationError", "RowKernel",
            "DEFAULT_RTOL", "DEFAULT_ATOL", "WORK_SIZE"]
 
 
@@ -128,6 +128,16 @@ def forward_batch_parallel(P, bp, chambered, out_index, pressures, wrenches, rto
         hi = min(n, lo + size)
         _forward_range(P, bp, chambered, out_index, pressures, wrenches, rtol, atol, contact,
                        tip_wrench, frame, shape, status, nsteps, lo, hi)
+
+
+
+@nogil_kernel
+def forward_rows(P, bp, chambered, out_index, pressures, wrenches, rtol, atol,
+                 contact, tip_wrench, frame, shape, status, nsteps, lo, hi):
+    """Samples ``lo:hi`` of a batch (arrays as :func:`forward_batch`) without the GIL: for a
+    caller that shares the rows of a batch out over its own threads (:class:`RowKernel`)."""
+    _forward_range(P, bp, chambered, out_index, pressures, wrenches, rtol, atol, contact,
+                   tip_wrench, frame, shape, status, nsteps, lo, hi)
 
 
 #: below this many samples a batch runs on one thread (starting threads costs more)
@@ -246,6 +256,42 @@ def estimate(robot: RobotConfig, base_wrench: ArrayLike, pressures: ArrayLike, *
         names = ", ".join(f"{i}: {Status.describe(status[i])}" for i in bad[:10])
         raise EstimationError(f"{len(bad)} of {n} samples failed ({names}{', …' if len(bad) > 10 else ''})")
     return res
+
+
+class RowKernel:
+    """The batch kernel of :func:`estimate` prepared once for a robot and tolerances, run
+    on row ranges of a batch from the caller's own threads (it releases the GIL): the same
+    serial kernel, so the numbers are :func:`estimate`'s bit for bit. No shape points.
+
+    Examples
+    --------
+    >>> k = RowKernel(load_robot("stiff-flop"))
+    >>> out = k.outputs(len(W))
+    >>> k.run(W, Pr, out, 0, len(W))  # W (N, 6), Pr (N, 3): C-contiguous float64
+    """
+
+    def __init__(self, robot: RobotConfig, *, rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL):
+        check_tolerances(rtol, atol)
+        self.rtol, self.atol = float(rtol), float(atol)
+        self._P = pack_params(robot)
+        self._bp, self._ch, self._oi = breakpoints(self._P, None)
+
+    @staticmethod
+    def outputs(n: int) -> EstimateResult:
+        """Uninitialised outputs for ``n`` samples (filled by :meth:`run`)."""
+        return EstimateResult(np.empty((n, 3)), np.empty((n, 6)), np.empty((n, 3, 3)),
+                              np.empty(n, dtype=np.int8), np.empty(n, dtype=np.int64),
+                              np.empty((n, 0, 3)))
+
+    def run(self, base_wrench: np.ndarray, pressures: np.ndarray, out: EstimateResult, lo: int, hi: int) -> None:
+        """Estimate rows ``lo:hi`` of ``base_wrench`` (N, 6) [N, N·m] and ``pressures`` (N, 3)
+        [Pa] (C-contiguous float64) into the same rows of ``out`` (from :meth:`outputs`).
+        Threads may run disjoint ranges of one batch at once."""
+        if not (0 <= lo <= hi <= len(out.status) == base_wrench.shape[0] == pressures.shape[0]):
+            raise ValueError(f"rows {lo}:{hi} out of a batch of {len(out.status)}")
+        forward_rows(self._P, self._bp, self._ch, self._oi, pressures, base_wrench, self.rtol, self.atol,
+                     out.contact, out.tip_wrench, out.tip_frame.reshape(-1, 9), out.shape, out.status,
+                     out.n_steps, lo, hi)
 
 
 @dataclass(frozen=True)

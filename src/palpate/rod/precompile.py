@@ -40,11 +40,13 @@ def precompile(groups=GROUPS) -> dict[str, float]:
 
 
 def _estimate(robot) -> None:
-    from .forward import PARALLEL_MIN_SAMPLES, estimate
+    from .forward import PARALLEL_MIN_SAMPLES, RowKernel, estimate
 
     n = PARALLEL_MIN_SAMPLES
     estimate(robot, np.zeros((n, 6)), np.zeros((n, 3)))  # the all-core batch
     estimate(robot, np.zeros((n, 6)), np.zeros((n, 3)), workers=1)  # the serial batch
+    k = RowKernel(robot)  # the rows of a streamed file (palpate.estimation.stream)
+    k.run(np.zeros((1, 6)), np.zeros((1, 3)), k.outputs(1), 0, 1)
 
 
 def _stream(robot) -> None:
