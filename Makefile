@@ -16,7 +16,7 @@ VALIDATION_OUT ?= validation-output
 CALIBRATION_OUT ?= calibration-output
 TMTDYN_INSTANTS := 8.7 15.15 21.7 26.2 31.1 35.1 39.2 44.6 50.9
 
-.PHONY: install demo live-demo control-demo test test-realtime lint bench clean-cache help validate-real calibrate-real
+.PHONY: install demo live-demo control-demo test test-realtime lint bench bench-full clean-cache help validate-real calibrate-real
 
 help:
 	@echo "make demo   - simulate the paper's experiment, image it, write $(DEMO_OUT)/index.html"
@@ -84,6 +84,10 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run_all.py
+
+# make bench plus the long cases (a 10,000,000-row estimate: peak memory; a few minutes more)
+bench-full: $(STAMP)
+	$(BIN)/python benchmarks/run_all.py --full
 
 # empty numba's on-disk cache (not needed after an edit: entries are keyed on the sources, docs/numerics.md)
 clean-cache:

@@ -1,6 +1,6 @@
 """Run every benchmark (each in its own process) and write benchmarks/results.md.
 
-    python benchmarks/run_all.py [--quick]
+    python benchmarks/run_all.py [--quick] [--full]
 
 The output of each benchmark is shown as it runs; results.md gets the latest figures
 and the machine, for the README.
@@ -117,10 +117,18 @@ def write_md(res: dict, quick: bool, path: Path) -> None:
                  f"**{st['cli']['warm_s']:.2f} s** (first ever: {st['cli']['cold_s']:.1f} s) | about 1 s | – | – |")
     e2e = res.get("bench_estimate_e2e")
     if e2e:
-        L.append(f"| `palpate estimate` end to end, {e2e['settings']['rows']:,}-row CSV, all cores "
-                 f"({e2e['threads']} threads) | **{e2e['rate']:,.0f} samples/s** ({e2e['wall_s']:.1f} s; "
-                 f"estimation {e2e['estimate_s']:.1f} s, read + write {e2e['io_s']:.1f} s) | ≥ 100,000 | "
-                 f"{e2e['baseline_rate']:,.0f} samples/s (no I/O) | {e2e['ratio']:,.0f}× (≥ 1000×) |")
+        st = e2e.get("stages_cpu_s") or {}
+        cpu = ", ".join(f"{k} {v:.1f}" for k, v in st.items())
+        L.append(f"| `palpate estimate` end to end, {e2e['settings']['rows']:,}-row CSV, fresh process, all cores "
+                 f"({e2e['threads']} threads) | **{e2e['rate']:,.0f} samples/s** ({e2e['wall_s']:.1f} s, "
+                 f"{e2e.get('cpu_s', float('nan')):.1f} s of CPU; CPU s by stage: {cpu or 'n/a'}); peak memory "
+                 f"{e2e['peak_mb']:,.0f} MB | ≥ 200,000 | {e2e['baseline_rate']:,.0f} samples/s (no I/O) "
+                 f"| {e2e['ratio']:,.0f}× (≥ 1500×) |")
+        fu = e2e.get("full")
+        if fu:
+            L.append(f"| the same, {fu['rows']:,}-row CSV ({fu['csv_bytes'] / 1e9:.1f} GB, `--full`) | "
+                     f"**{fu['rate']:,.0f} samples/s** ({fu['wall_s']:.0f} s); peak memory **{fu['peak_mb']:,.0f} MB** "
+                     f"| ≤ 1 GB, same throughput | – | – |")
     cf = res.get("bench_csv_format")
     if cf:
         w = cf["writer_wall"]
@@ -207,12 +215,15 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="pass --quick to every benchmark")
     p.add_argument("--only", nargs="*", choices=BENCHES, help="run only these")
+    p.add_argument("--full", action="store_true",
+                   help="also the long cases: bench_estimate_e2e on a 10,000,000-row file (peak memory; minutes)")
     p.add_argument("-o", "--output", default=str(HERE / "results.md"))
     args = p.parse_args(argv)
     res = {}
     with tempfile.TemporaryDirectory() as d:
         for name in args.only or BENCHES:
-            res[name] = run_bench(name, args.quick, Path(d))
+            extra = ("--full",) if args.full and name == "bench_estimate_e2e" else ()
+            res[name] = run_bench(name, args.quick, Path(d), extra)
     write_md(res, args.quick, Path(args.output))
     return 0 if all(res.values()) else 1
 

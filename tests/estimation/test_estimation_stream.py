@@ -161,25 +161,33 @@ def test_the_notes_are_the_whole_runs(tmp_path):
 
 def test_blocks_in_flight_are_bounded(tmp_path, monkeypatch):
     """Memory by construction: never more than max_blocks_in_flight blocks read and not yet
-    written, however long the file (here 60 blocks)."""
+    written, however long the file (here 60 blocks), and no more read buffers than that."""
     run = _run_file(tmp_path / "run.csv", n=3000)
-    state = {"read": 0, "written": 0, "most": 0}
-    real_blocks, real_write = stream.raw_blocks, stream._Run._write
+    state = {"read": 0, "written": 0, "most": 0, "buffers": 0}
+    real_write = stream._Run._write
 
-    def blocks_(*a, **k):
-        for chunk in real_blocks(*a, **k):
-            state["read"] += 1
-            state["most"] = max(state["most"], state["read"] - state["written"])
-            yield chunk
+    class Reader(blocks.BlockReader):
+        def read(self):
+            view = super().read()
+            if view is not None:
+                state["read"] += 1
+                state["most"] = max(state["most"], state["read"] - state["written"])
+            return view
+
+        def _buffer(self, size):
+            fresh = not any(len(b) >= size for b in self._free)
+            state["buffers"] += fresh
+            return super()._buffer(size)
 
     def write_(self, b):
         real_write(self, b)
         state["written"] += 1
 
-    monkeypatch.setattr(stream, "raw_blocks", blocks_)
+    monkeypatch.setattr(stream, "BlockReader", Reader)
     monkeypatch.setattr(stream._Run, "_write", write_)
     got = stream.estimate_file_blocks(run, tmp_path / "s.csv", batch.resolve_robot("stiff-flop"), rtol=None,
                                       atol=None, pressure_unit="Pa", tip_frame=False, force=True,
                                       block_bytes=10_000, workers=2)
     assert got.n_samples == 3000 and state["read"] == state["written"] >= 50
     assert state["most"] <= stream.max_blocks_in_flight(2)
+    assert state["buffers"] <= stream.max_blocks_in_flight(2) + 1

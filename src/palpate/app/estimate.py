@@ -116,7 +116,14 @@ def run(args: argparse.Namespace) -> int:
 
 
 def speed_line(s: EstimateSummary) -> str:
-    """The estimation rate, apart from start-up (loading the kernel) and file work."""
+    """The estimation rate, apart from start-up (loading the kernel) and file work; for a
+    file streamed in blocks (reading, estimating and writing overlap), the rate end to end
+    and the CPU seconds of each stage."""
+    if s.stages:
+        rate = s.n_estimated / s.elapsed if s.elapsed > 0 else 0.0
+        cpu = ", ".join(f"{k} {v:.3g} s" for k, v in s.stages.items())
+        return (f"{s.n_estimated} samples in {s.elapsed:.3g} s ({rate:,.0f} samples/s, file work overlapped "
+                f"with the estimation); start-up {s.startup_time:.3g} s; CPU by stage: {cpu}")
     rate = s.n_estimated / s.estimate_time if s.estimate_time > 0 else 0.0
     other = max(s.elapsed - s.estimate_time - s.startup_time, 0.0)
     return (f"{s.n_estimated} samples estimated in {s.estimate_time:.3g} s ({rate:,.0f} samples/s); "

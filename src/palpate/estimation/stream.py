@@ -34,9 +34,9 @@ import numpy as np
 
 from ..config import RobotConfig
 from ..io.atomic import atomic_output
-from ..io.blocks import NotPlain, parse_block, plain_header, raw_blocks
+from ..io.blocks import BlockReader, NotPlain, parse_block, plain_header
 from ..io.columns import BASE_COLUMNS, PRESSURE_COLUMNS, REQUIRED_COLUMNS, TIME_COLUMN
-from ..io.estimates import estimate_columns
+from ..io.estimates import STATUS_NAME_COLUMN, estimate_columns
 from ..io.plausibility import (
     PlausibilityWarning,
     PressureTally,
@@ -110,12 +110,16 @@ def _timed(cpu: dict, stage: str, fn, *args):
         cpu[stage] = cpu.get(stage, 0.0) + time.thread_time() - c0
 
 
-def _parse(chunk: bytes, header, factor: float, robot: RobotConfig):
-    """(t, pressures as read [Pa], base reading as read, model base reading, model pressures)
-    of a block, or NotPlain."""
+def _parse(reader: BlockReader, chunk: memoryview, header, factor: float, robot: RobotConfig):
+    """(t, model base reading, model pressures, pressure tally, base-reading tally with the
+    block's own row numbers) of a block, or NotPlain; the block's buffer goes back to
+    ``reader``."""
     from ..calibration.setup import raw_to_model
 
-    cols = parse_block(chunk, header, REQUIRED_COLUMNS, threads=False)
+    try:
+        cols = parse_block(chunk, header, REQUIRED_COLUMNS, threads=False)
+    finally:
+        reader.release(chunk)
     t = cols[TIME_COLUMN]
     P = np.column_stack([cols[c] for c in PRESSURE_COLUMNS]) * factor
     W = np.column_stack([cols[c] for c in BASE_COLUMNS])
@@ -124,7 +128,9 @@ def _parse(chunk: bytes, header, factor: float, robot: RobotConfig):
     if t.size > 1 and not np.all(np.diff(t) > 0):
         raise NotPlain("time does not increase")
     Wm, Pm = raw_to_model(robot, W, P)
-    return t, P, W, np.ascontiguousarray(Wm, dtype=np.float64), np.ascontiguousarray(Pm, dtype=np.float64)
+    rows = np.arange(1, len(t) + 1)
+    return (t, np.ascontiguousarray(Wm, dtype=np.float64), np.ascontiguousarray(Pm, dtype=np.float64),
+            tally_pressures(P, no_root=0), tally_base_wrench(W, robot, rows=rows, lines=rows + 1))
 
 
 def estimate_file_blocks(run_path: str | Path, out_path: str | Path, robot: RobotConfig, *,
@@ -151,13 +157,13 @@ def estimate_file_blocks(run_path: str | Path, out_path: str | Path, robot: Robo
     pool = ThreadPoolExecutor(workers, thread_name_prefix="palpate-estimate")
     try:
         with atomic_output(out_path, force=force, binary=True) as f:
-            run = _Run(pool, workers, f, robot, header, factor, tip_frame, progress, size)
-            chunks = raw_blocks(run_path, block_bytes=block_bytes or BLOCK_BYTES)
-            run.feed(chunks, STARTUP_AHEAD)  # parsing starts while the kernels load
-            t_up = time.perf_counter()
-            run.load_kernels(rtol, atol)
-            startup = time.perf_counter() - t_up
-            run.drive(chunks)
+            with BlockReader(run_path, block_bytes=block_bytes or BLOCK_BYTES) as chunks:
+                run = _Run(pool, workers, f, robot, header, factor, tip_frame, progress, size)
+                run.feed(chunks, STARTUP_AHEAD)  # parsing starts while the kernels load
+                t_up = time.perf_counter()
+                run.load_kernels(rtol, atol)
+                startup = time.perf_counter() - t_up
+                run.drive(chunks)
     except NotPlain:
         return None
     finally:
@@ -187,6 +193,8 @@ class _Run:
         self.tip_frame, self.progress, self.size = tip_frame, progress, size
         self.workers = workers
         self.names = {int(s): status_name(int(s)) for s in Status}
+        self.codes = np.array(sorted(self.names), dtype=np.int64)
+        self.labels = [self.names[int(c)] for c in self.codes]
         self.no_root = int(Status.NO_STRETCH_ROOT)
         self.parsing: deque[_Block] = deque()
         self.estimating: deque[_Block] = deque()
@@ -201,17 +209,19 @@ class _Run:
         self.kernel = None
         self.first = True
 
-    def feed(self, chunks, ahead: int | None = None) -> None:
+    def feed(self, chunks: BlockReader, ahead: int | None = None) -> None:
         """Hand out the parse of the next blocks, up to ``ahead`` (default one a thread) ahead
         of the estimation."""
         ahead = self.workers + 1 if ahead is None else ahead
         while not self.exhausted and len(self.parsing) < ahead:
-            chunk = next(chunks, None)
+            chunk = chunks.read()
             if chunk is None:
                 self.exhausted = True
                 return
-            task = self.pool.submit(_timed, self.cpu, "parse", _parse, chunk, self.header, self.factor, self.robot)
-            self.parsing.append(_Block(task, len(chunk)))
+            size = len(chunk)  # the task gives the buffer back when done with it
+            task = self.pool.submit(_timed, self.cpu, "parse", _parse, chunks, chunk, self.header, self.factor,
+                                    self.robot)
+            self.parsing.append(_Block(task, size))
 
     def load_kernels(self, rtol, atol) -> None:
         """Import numba and load the compiled kernels (from the cache), on this thread."""
@@ -244,7 +254,7 @@ class _Run:
             raise NotPlain("no data rows")  # the whole-file reader says so
 
     def _estimate(self, b: _Block) -> None:
-        t, P, W, Wm, Pm = b.task.result()
+        t, Wm, Pm, pressures, wrenches = b.task.result()
         self.bytes_parsed += b.size
         n = len(t)
         if n == 0:
@@ -253,28 +263,36 @@ class _Run:
             raise NotPlain("time does not increase across blocks")
         self.t_last = t[-1]
         b.start, b.n, self.rows = self.rows, n, self.rows + n
-        rows = np.arange(b.start + 1, b.start + 1 + n)
-        self.wrenches = self.wrenches + tally_base_wrench(W, self.robot, rows=rows, lines=rows + 1)
-        b.inputs, b.out = (t, P), self.kernel.outputs(n)
+        self.pressures = self.pressures + pressures
+        if wrenches.first is not None:  # the block's row numbers -> the file's
+            row, line, k, value = wrenches.first
+            wrenches = WrenchTally(wrenches.rows, (row + b.start, line + b.start, k, value))
+        self.wrenches = self.wrenches + wrenches
+        b.inputs, b.out = t, self.kernel.outputs(n)
         run = self.kernel.run
         b.tasks = [self.pool.submit(_timed, self.cpu, "estimate", run, Wm, Pm, b.out, lo, min(n, lo + TASK_ROWS))
                    for lo in range(0, n, TASK_ROWS)]
         self.estimating.append(b)
 
     def _format(self, b: _Block) -> None:
-        from ..io.csvfast import format_rows, plan_rows
+        from ..io.csvfast import Labels, format_rows, plan_rows
 
         for task in b.tasks:
             task.result()
-        t, P = b.inputs
-        out = b.out
+        t, out = b.inputs, b.out
         codes, k = np.unique(out.status, return_counts=True)
         for c, m in zip(codes.tolist(), k.tolist()):
             self.counts[c] = self.counts.get(c, 0) + m
-        self.pressures = self.pressures + tally_pressures(
-            P, no_root=int(np.count_nonzero(out.status == self.no_root)))
-        cols = estimate_columns(t, out.contact, out.tip_wrench, out.status, status_names=self.names,
-                                tip_frame=out.tip_frame if self.tip_frame else None)
+        self.pressures = self.pressures + PressureTally(no_root=self.counts_of(codes, k, self.no_root))
+        # the status names as their dictionary (what labels_column gives, without pyarrow)
+        status = out.status.astype(np.int64)
+        plain = estimate_columns(t, out.contact, out.tip_wrench, status,
+                                 tip_frame=out.tip_frame if self.tip_frame else None)
+        cols = {}
+        for name, col in plain.items():
+            cols[name] = col
+            if name == "status":
+                cols[STATUS_NAME_COLUMN] = Labels(np.searchsorted(self.codes, status), self.labels)
         if self.first:
             from ..io.arrow import csv_header
 
@@ -288,6 +306,11 @@ class _Run:
                    for lo in range(0, n, FORMAT_ROWS)]
         b.inputs = b.out = None
         self.formatting.append(b)
+
+    @staticmethod
+    def counts_of(codes: np.ndarray, counts: np.ndarray, code: int) -> int:
+        hit = codes == code
+        return int(counts[hit][0]) if hit.any() else 0
 
     def _write(self, b: _Block) -> None:
         for task in b.tasks:

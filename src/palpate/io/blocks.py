@@ -20,7 +20,8 @@ import numpy as np
 from .arrow import write_arrow_table
 from .atomic import atomic_output
 
-__all__ = ["NotPlain", "numeric_blocks", "plain_header", "raw_blocks", "parse_block", "CsvBlockWriter", "BLOCK_BYTES"]
+__all__ = ["NotPlain", "numeric_blocks", "plain_header", "raw_blocks", "BlockReader", "parse_block", "CsvBlockWriter",
+           "BLOCK_BYTES"]
 
 #: bytes of the file parsed per block (about 100,000 rows of a run file)
 BLOCK_BYTES = 16 << 20
@@ -70,27 +71,96 @@ def plain_header(path: str | Path, names: Sequence[str]) -> list[str]:
 
 
 def raw_blocks(path: str | Path, *, block_bytes: int = BLOCK_BYTES) -> Iterator[bytes]:
+    """The blocks of :class:`BlockReader` as bytes (each a copy: for a caller that keeps them)."""
+    with BlockReader(path, block_bytes=block_bytes) as reader:
+        while (view := reader.read()) is not None:
+            chunk = bytes(view)
+            reader.release(view)
+            yield chunk
+
+
+class BlockReader:
     """The data lines of a CSV file (after its header line) in blocks of about
-    ``block_bytes``, each cut at a line end (the last one given one): memory is one block
-    whatever the file's length. Blocks cut by hand and parsed one at a time
+    ``block_bytes``, each cut at a line end (the last one given one), read into buffers that
+    are used again once :meth:`release` gives them back: memory is the blocks not yet
+    released whatever the file's length, and no block costs fresh pages (a first touch of
+    8 MB costs more than reading it). Blocks are cut by hand and parsed one at a time
     (:func:`parse_block`): pyarrow's streaming reader reads ahead without bound while the
-    consumer (the estimation) is slower."""
-    with open(path, "rb") as f:
-        f.readline()
-        rest = b""
-        while True:
-            data = f.read(block_bytes)
-            chunk = rest + data
-            if not data:
-                if chunk:
-                    yield chunk if chunk.endswith(b"\n") else chunk + b"\n"
-                return
-            cut = chunk.rfind(b"\n") + 1
-            if cut == 0:
-                rest = chunk
+    consumer (the estimation) is slower.
+
+    ``with BlockReader(path) as r: while (view := r.read()) is not None: …; r.release(view)``
+    """
+
+    #: spare room of a buffer for the part line carried over from the block before
+    SPARE = 1 << 16
+
+    def __init__(self, path: str | Path, *, block_bytes: int = BLOCK_BYTES):
+        self.block_bytes = int(block_bytes)
+        self._f = open(path, "rb")
+        self._f.readline()
+        self._rest = b""
+        self._eof = False
+        self._free: list[bytearray] = []
+
+    def __enter__(self) -> BlockReader:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self._f.close()
+        self._free.clear()
+
+    def _buffer(self, size: int) -> bytearray:
+        for k, buf in enumerate(self._free):
+            if len(buf) >= size:
+                return self._free.pop(k)
+        return bytearray(max(size, self.block_bytes + self.SPARE))
+
+    def _fill(self, view: memoryview) -> int:
+        got = 0
+        while got < len(view):
+            k = self._f.readinto(view[got:])
+            if not k:
+                break
+            got += k
+        return got
+
+    def read(self) -> memoryview | None:
+        """The next block (a view of one of the buffers), or None after the last."""
+        while not self._eof:
+            k = len(self._rest)
+            need = k + self.block_bytes
+            buf = self._buffer(need + 1)
+            buf[:k] = self._rest
+            got = self._fill(memoryview(buf)[k:need])
+            end = k + got
+            if got == 0:
+                self._eof = True
+                self._rest = b""
+                if end == 0:
+                    self._free.append(buf)
+                    return None
+                if buf[end - 1] != 10:
+                    buf[end] = 10  # the last line, given its end
+                    end += 1
+                return memoryview(buf)[:end]
+            cut = buf.rfind(b"\n", 0, end) + 1
+            if cut == 0:  # no line end yet: carry it all into a bigger block
+                self._rest = bytes(buf[:end])
+                self._free.append(buf)
                 continue
-            rest = chunk[cut:]
-            yield chunk[:cut]
+            self._rest = bytes(buf[cut:end])
+            return memoryview(buf)[:cut]
+        return None
+
+    def release(self, view: memoryview) -> None:
+        """Give the buffer of a block from :meth:`read` back (the block is not used after)."""
+        buf = view.obj
+        view.release()
+        if isinstance(buf, bytearray):
+            self._free.append(buf)
 
 
 def parse_block(chunk: bytes, header: Sequence[str], names: Sequence[str], *,

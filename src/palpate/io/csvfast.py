@@ -10,13 +10,15 @@ per row. It returns False, writing nothing, for what it does not do the same as 
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from ._jit import kernel, nogil_kernel
 from .floatfmt import MAX_FLOAT_CHARS, _n_digits, _put_digits, format_float
 from .ordered_write import write_blocks_in_order
 
-__all__ = ["write_csv_rows", "plan_rows", "write_plan", "format_rows", "BLOCK_ROWS", "MIN_ROWS"]
+__all__ = ["write_csv_rows", "plan_rows", "write_plan", "format_rows", "Labels", "BLOCK_ROWS", "MIN_ROWS"]
 
 #: rows formatted per block (the buffer is about BLOCK_ROWS * row width bytes)
 BLOCK_ROWS = 65_536
@@ -27,6 +29,14 @@ MIN_ROWS = 50_000
 MAX_LABELS = 4096
 _FLOAT, _INT, _LABEL = 0, 1, 2
 _STRUCTURAL = (",", '"', "\r", "\n")
+
+
+class Labels(NamedTuple):
+    """A string column given as its dictionary: row i is ``labels[codes[i]]`` (codes (N,)
+    int64); written as pyarrow writes the strings (none may need quotes)."""
+
+    codes: np.ndarray
+    labels: list[str]
 
 
 @kernel
@@ -108,7 +118,14 @@ def plan_rows(columns: list):
                 ints.append(col.astype(np.int64, copy=False))
                 width += 20
             continue
-        lab = _labels(col)
+        if isinstance(col, Labels):
+            if any(ch in s for s in col.labels for ch in _STRUCTURAL):
+                return None
+            lab = np.asarray(col.codes, dtype=np.int64).reshape(-1), list(col.labels)
+            if lab[0].size and not (0 <= lab[0].min() and lab[0].max() < len(lab[1])):
+                raise ValueError(f"label codes outside 0..{len(lab[1]) - 1}")
+        else:
+            lab = _labels(col)
         if lab is None:
             return None
         c, labels = lab
@@ -120,8 +137,9 @@ def plan_rows(columns: list):
             lab_bytes += b
             lab_off.append(len(lab_bytes))
         width += max((len(b) for b in enc), default=0)
-    n = len(columns[0]) if columns else 0
-    if n == 0 or any(len(c) != n for c in columns):
+    lengths = [len(c.codes) if isinstance(c, Labels) else len(c) for c in columns]
+    n = lengths[0] if lengths else 0
+    if n == 0 or any(k != n for k in lengths):
         return None
     return n, width, kinds, slots, floats, ints, codes, lab_bytes, lab_off
 
