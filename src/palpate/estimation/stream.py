@@ -65,7 +65,7 @@ TASK_ROWS = 2048
 #: rows per formatting task
 FORMAT_ROWS = 8192
 #: blocks parsed ahead while the kernels load (one core loads them, the others parse)
-STARTUP_AHEAD = 6
+STARTUP_AHEAD = 12
 
 
 def _cores() -> int:

@@ -102,22 +102,10 @@ def _forward_range(P, bp, chambered, out_index, pressures, wrenches, rtol, atol,
             shape[i, :, :] = np.nan
 
 
-@kernel
-def forward_batch(P, bp, chambered, out_index, pressures, wrenches, rtol, atol,
-                  contact, tip_wrench, frame, shape, status, nsteps):
-    """Batch forward problem, serial loop over samples in compiled code.
-
-    pressures (N,3), wrenches (N,6) in; contact (N,3), tip_wrench (N,6), frame (N,9),
-    shape (N,M,3), status (N,), nsteps (N,) out. Failed samples get NaN outputs.
-    """
-    _forward_range(P, bp, chambered, out_index, pressures, wrenches, rtol, atol, contact,
-                   tip_wrench, frame, shape, status, nsteps, 0, pressures.shape[0])
-
-
 @parallel_kernel
 def forward_batch_parallel(P, bp, chambered, out_index, pressures, wrenches, rtol, atol,
                            contact, tip_wrench, frame, shape, status, nsteps, nblocks):
-    """:func:`forward_batch` on all cores: ``nblocks`` contiguous blocks of samples, one
+    """:func:`forward_rows` on all cores: ``nblocks`` contiguous blocks of samples, one
     per thread (``prange``), each a serial loop of the same single-sample kernel with its
     own work arrays. Samples are independent, so the numbers are the serial ones bit for bit.
     """
@@ -134,8 +122,13 @@ def forward_batch_parallel(P, bp, chambered, out_index, pressures, wrenches, rto
 @nogil_kernel
 def forward_rows(P, bp, chambered, out_index, pressures, wrenches, rtol, atol,
                  contact, tip_wrench, frame, shape, status, nsteps, lo, hi):
-    """Samples ``lo:hi`` of a batch (arrays as :func:`forward_batch`) without the GIL: for a
-    caller that shares the rows of a batch out over its own threads (:class:`RowKernel`)."""
+    """Batch forward problem, serial loop over the samples ``lo:hi`` in compiled code, without
+    the GIL (the one-thread batch, and :class:`RowKernel` for a caller that shares the rows
+    of a batch out over its own threads).
+
+    pressures (N,3), wrenches (N,6) in; contact (N,3), tip_wrench (N,6), frame (N,9),
+    shape (N,M,3), status (N,), nsteps (N,) out. Failed samples get NaN outputs.
+    """
     _forward_range(P, bp, chambered, out_index, pressures, wrenches, rtol, atol, contact,
                    tip_wrench, frame, shape, status, nsteps, lo, hi)
 
@@ -247,8 +240,8 @@ def estimate(robot: RobotConfig, base_wrench: ArrayLike, pressures: ArrayLike, *
         finally:
             numba.set_num_threads(before)
     else:
-        forward_batch(P, bp, chambered, out_index, Pr, W, float(rtol), float(atol),
-                      contact, wrench, frame, shape, status, nsteps)
+        forward_rows(P, bp, chambered, out_index, Pr, W, float(rtol), float(atol),
+                     contact, wrench, frame, shape, status, nsteps, 0, n)
     res = EstimateResult(contact, wrench, frame.reshape(n, 3, 3), status, nsteps,
                          shape if s_out is not None else None, s_out)
     if throw and np.any(status != 0):

@@ -44,9 +44,10 @@ def _estimate(robot) -> None:
 
     n = PARALLEL_MIN_SAMPLES
     estimate(robot, np.zeros((n, 6)), np.zeros((n, 3)))  # the all-core batch
-    estimate(robot, np.zeros((n, 6)), np.zeros((n, 3)), workers=1)  # the serial batch
-    k = RowKernel(robot)  # the rows of a streamed file (palpate.estimation.stream)
-    k.run(np.zeros((1, 6)), np.zeros((1, 3)), k.outputs(1), 0, 1)
+    # the serial batch: the same entry as the rows of a streamed file (palpate.estimation.stream)
+    estimate(robot, np.zeros((n, 6)), np.zeros((n, 3)), workers=1)
+    k = RowKernel(robot)
+    k.run(np.zeros((1, 6)), np.zeros((1, 3)), k.outputs(1), 0, 1)  # loads, compiles nothing more
 
 
 def _stream(robot) -> None:
