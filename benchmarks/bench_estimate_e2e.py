@@ -1,6 +1,6 @@
 """`palpate estimate` end to end on a large run CSV (read, estimate on all cores, write), vs scipy.
 
-A run file of 1,000,000 rows (``--quick``: 20,000) is made from realistic base readings
+A run file of 1,000,000 rows (``--quick``: 50,000) is made from realistic base readings
 (shot from random tip loads, tiled), then ``palpate estimate RUN -o OUT`` is timed as a
 fresh process, start to finish (the numba cache is warmed first by a small file), with its
 peak memory (the child's own maximum resident set). The breakdown (CPU seconds of parsing,
@@ -71,7 +71,7 @@ def main(argv=None):
     from palpate.estimation.stream import STREAM_MIN_BYTES
     from palpate.io import write_run
 
-    n = args.rows or (20_000 if args.quick else 1_000_000)
+    n = args.rows or (50_000 if args.quick else 1_000_000)  # quick: still the pipeline (>= 8 MB)
     rob = cm.robot()
     W, P, _, dropped = cm.realistic_inputs(rob, 300, args.seed)
     env = dict(os.environ)

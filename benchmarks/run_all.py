@@ -117,8 +117,8 @@ def write_md(res: dict, quick: bool, path: Path) -> None:
                  f"**{st['cli']['warm_s']:.2f} s** (first ever: {st['cli']['cold_s']:.1f} s) | about 1 s | – | – |")
     e2e = res.get("bench_estimate_e2e")
     if e2e:
-        st = e2e.get("stages_cpu_s") or {}
-        cpu = ", ".join(f"{k} {v:.1f}" for k, v in st.items())
+        stages = e2e.get("stages_cpu_s") or {}
+        cpu = ", ".join(f"{k} {v:.1f}" for k, v in stages.items())
         L.append(f"| `palpate estimate` end to end, {e2e['settings']['rows']:,}-row CSV, fresh process, all cores "
                  f"({e2e['threads']} threads) | **{e2e['rate']:,.0f} samples/s** ({e2e['wall_s']:.1f} s, "
                  f"{e2e.get('cpu_s', float('nan')):.1f} s of CPU; CPU s by stage: {cpu or 'n/a'}); peak memory "
