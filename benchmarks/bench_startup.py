@@ -86,7 +86,7 @@ def main(argv=None):
     args = p.parse_args(argv)
     info = cm.start(args, "bench_startup: compile time and CLI start-up")
     reps = 1 if args.quick else 5
-    n_rows = 500
+    n_rows = 801  # issue 20's first-run figure
     tmp = Path(tempfile.mkdtemp(prefix="palpate-bench-"))
     try:
         cache = tmp / "numba-cache"
@@ -137,6 +137,21 @@ def main(argv=None):
               f"(runs " + ", ".join(f"{x:.2f}" for x in cli_runs) + f"); {cli_cold:.2f} s the first "
               f"time (no cache); 'palpate --help' {wall_help:.2f} s")
         print(f"  target about 1 s once compiled: {'PASS' if cli_warm <= 1.5 else 'FAIL'}")
+        installed = None
+        if not args.quick:
+            # what a user gets: `make install` compiles the kernels (palpate.rod.precompile) into an
+            # empty cache, then the first `palpate estimate` loads them
+            cache3 = tmp / "numba-cache-installed"
+            env3 = dict(os.environ, NUMBA_CACHE_DIR=str(cache3))
+            install_s, _ = run([sys.executable, "-c", "from palpate.rod.precompile import precompile; precompile()"],
+                               env3)
+            size_mb = sum(f.stat().st_size for f in cache3.rglob("*") if f.is_file()) / 1e6
+            first_s, _ = run(cmd, env3)
+            installed = dict(precompile_s=install_s, cache_mb=size_mb, first_s=first_s)
+            print(f"installed (make install's precompile: {install_s:.1f} s, {size_mb:.1f} MB of cache): the first "
+                  f"palpate estimate ({n_rows} samples) {first_s:.2f} s (target <= 3 s: "
+                  f"{'PASS' if first_s <= 3.0 else 'FAIL'}); with no precompile (a plain pip install) "
+                  f"{cli_cold:.1f} s")
 
         # baseline: plain scipy reference, fresh process to first result
         b_runs = []
@@ -154,7 +169,7 @@ def main(argv=None):
         cm.write_json(args, dict(bench="startup", machine=info, quick=args.quick, python_start_s=wall_py,
                                  no_cache=cold, cache=warm, compile_s=compile_s,
                                  cli=dict(rows=n_rows, warm_s=cli_warm, runs=cli_runs, cold_s=cli_cold,
-                                          help_s=wall_help),
+                                          help_s=wall_help, installed=installed),
                                  baseline=base, ratio=ratio))
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

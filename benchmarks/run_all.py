@@ -115,6 +115,12 @@ def write_md(res: dict, quick: bool, path: Path) -> None:
                  f"| {st['baseline']['wall_s']:.2f} s to one reference sample | {st['ratio']:.2f}× |")
         L.append(f"| `palpate estimate` on {st['cli']['rows']} samples, start to finish | "
                  f"**{st['cli']['warm_s']:.2f} s** (first ever: {st['cli']['cold_s']:.1f} s) | about 1 s | – | – |")
+        inst = st["cli"].get("installed")
+        if inst:
+            L.append(f"| first `palpate estimate` on {st['cli']['rows']} samples after `make install` (kernels "
+                     f"compiled at install: {inst['precompile_s']:.0f} s, {inst['cache_mb']:.1f} MB) | "
+                     f"**{inst['first_s']:.2f} s** (a plain pip install, nothing compiled: "
+                     f"{st['cli']['cold_s']:.1f} s) | ≤ 3 s | – | – |")
     e2e = res.get("bench_estimate_e2e")
     if e2e:
         stages = e2e.get("stages_cpu_s") or {}
