@@ -116,3 +116,20 @@ def test_small_tables_are_left_to_pyarrow(monkeypatch):
     assert not called
     write_arrow_table(io.BytesIO(), {"x": np.zeros(csvfast.MIN_ROWS)}, parquet=False)
     assert called
+
+
+@settings(max_examples=30, deadline=None)
+@given(codes=st.lists(st.integers(0, 3), min_size=1, max_size=300), seed=st.integers(0, 2**16))
+def test_labels_given_as_their_dictionary_are_pyarrows_bytes(codes, seed):
+    """csvfast.Labels (codes + names, no pyarrow array) writes the rows pyarrow writes for the
+    strings (a table this small goes to pyarrow's own writer)."""
+    names = ["ok", "no_stretch_root", "bad_input", "x y"]
+    c = np.array(codes, dtype=np.int64)
+    x = np.random.default_rng(seed).normal(size=len(c))
+    want = io.BytesIO()
+    write_arrow_table(want, {"x": x, "s": labels_column(c, dict(enumerate(names)))}, parquet=False, header=False)
+    plan = plan_rows([x, csvfast.Labels(c, names)])
+    got = bytes(csvfast.format_rows(plan, 0, len(c)))
+    assert got == want.getvalue()
+    with pytest.raises(ValueError, match="label codes"):
+        plan_rows([x, csvfast.Labels(c + 4, names)])

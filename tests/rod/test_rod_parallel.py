@@ -46,3 +46,23 @@ def test_small_batches_and_bad_workers(batch):
     for bad in (0, -1, 1.5, True):
         with pytest.raises(ValueError, match="workers"):
             estimate(robot, W[:100], P[:100], workers=bad)
+
+
+def test_row_kernel_on_threads_equals_one_core(batch):
+    """RowKernel (the streamed file's kernel, GIL released) run on uneven row ranges from
+    several threads at once gives estimate's numbers bit for bit, failed samples too."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from palpate.rod.forward import RowKernel
+
+    robot, W, P = batch
+    one = estimate(robot, W, P, workers=1)
+    k = RowKernel(robot)
+    out = k.outputs(len(W))
+    edges = [0, 1, 40, 41, 150, 260, len(W)]
+    with ThreadPoolExecutor(3) as pool:
+        list(pool.map(lambda lohi: k.run(W, P, out, *lohi), zip(edges[:-1], edges[1:])))
+    for name in ("contact", "tip_wrench", "tip_frame", "status", "n_steps"):
+        np.testing.assert_array_equal(getattr(one, name), getattr(out, name), err_msg=name)
+    with pytest.raises(ValueError, match="out of a batch"):
+        k.run(W, P, out, 10, len(W) + 1)

@@ -40,7 +40,8 @@ class EstimateSummary:
     elapsed
         Wall time of reading, estimating and writing [s].
     estimate_time
-        Time in the estimator alone [s], without ``startup_time``.
+        Time in the estimator alone [s], without ``startup_time``; for a file streamed in
+        blocks (where it overlaps the file work) the kernel's CPU seconds over the threads.
     output, shape_output
         Files written.
     problems

@@ -1,8 +1,10 @@
 """Files larger than memory: numeric CSV columns read block by block, CSV output written block by block.
 
-:func:`numeric_blocks` reads a plain CSV file (one header line, numbers in every cell,
-no quotes) with pyarrow's streaming reader: memory is a few blocks whatever the file's
-length. It raises :class:`NotPlain` at the first thing the exact readers of
+:class:`BlockReader` cuts the data lines of a CSV file into blocks at line ends, in read
+buffers that are used again; :func:`parse_block` parses one block of a plain CSV file (one
+header line, numbers in every cell, no quotes) with pyarrow, without the GIL;
+:func:`numeric_blocks` is the two in a loop. Memory is a few blocks whatever the file's
+length. :class:`NotPlain` is raised at the first thing the exact readers of
 :mod:`palpate.io.table` would treat specially (an empty or non-numeric cell, a ragged
 row, a blank line, a byte-order mark, other columns); the caller then uses the
 whole-file reader, which names the line. :class:`CsvBlockWriter` writes one header and
