@@ -40,7 +40,8 @@ class EstimateSummary:
     elapsed
         Wall time of reading, estimating and writing [s].
     estimate_time
-        Time in the estimator alone [s], without ``startup_time``.
+        Time in the estimator alone [s], without ``startup_time``; for a file streamed in
+        blocks (where it overlaps the file work) the kernel's CPU seconds over the threads.
     output, shape_output
         Files written.
     problems
@@ -54,6 +55,9 @@ class EstimateSummary:
         (``PLAUSIBILITY``: a wrong pressure unit, a base reading beyond any load the module
         carries), the latter also issued as
         :class:`~palpate.io.plausibility.PlausibilityWarning`.
+    stages
+        CPU seconds of each stage where the file was streamed (``parse``, ``estimate``,
+        ``format``: summed over the threads); empty otherwise.
     """
 
     n_samples: int
@@ -66,6 +70,7 @@ class EstimateSummary:
     problems: tuple[str, ...] = ()
     startup_time: float = 0.0
     warnings: Notices = field(default_factory=Notices)
+    stages: dict[str, float] = field(default_factory=dict)
 
     @property
     def n_ok(self) -> int:
