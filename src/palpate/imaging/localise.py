@@ -27,7 +27,7 @@ import numpy as np
 
 from .types import RunProfile
 
-__all__ = ["Deflection", "deflection_centre"]
+__all__ = ["Deflection", "deflection_centre", "line_deflections"]
 
 
 @dataclass(frozen=True)
@@ -70,24 +70,31 @@ def deflection_centre(profiles: list[RunProfile], grid: np.ndarray, near: tuple[
     deep = max(depth, key=lambda k: float(np.nanmedian(depth[k])))
     runs = [r for r in cont if r.run.scenario == deep]
     G = len(runs[0].channels["x"])
-    by_pass: dict[int, list[np.ndarray]] = {}
-    line_x: dict[int, list[float]] = {}
+    lines = line_deflections(runs)
+    if not lines:
+        return None
+    return _locate({p: v[1] for p, v in lines.items()}, {p: v[0] for p, v in lines.items()}, G,
+                   near, window, min_peak, deep, np.asarray(grid, float))
+
+
+def line_deflections(runs: list[RunProfile]) -> dict[int, tuple[float, np.ndarray]]:
+    """{pass index: (line x_t [m], repeat-mean lateral deflection δ (G,) [m])} of ``runs``
+    (one scenario): each run's ``x_t − median x_t``, averaged over the pass's runs; the
+    line is the mean of their medians. Runs without a finite x_t are left out."""
+    import warnings
+
+    by: dict[int, list[np.ndarray]] = {}
+    at: dict[int, list[float]] = {}
     for r in runs:
         x = np.asarray(r.channels["x"], float)
         if not np.isfinite(x).any():
             continue
         med = float(np.nanmedian(x))
-        by_pass.setdefault(r.pass_index, []).append(x - med)
-        line_x.setdefault(r.pass_index, []).append(med)
-    if not by_pass:
-        return None
-    import warnings
-
+        by.setdefault(r.pass_index, []).append(x - med)
+        at.setdefault(r.pass_index, []).append(med)
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        D = {p: np.nanmean(np.stack(v), 0) for p, v in by_pass.items()}
-    return _locate(D, {p: float(np.mean(v)) for p, v in line_x.items()}, G, near, window,
-                   min_peak, deep, np.asarray(grid, float))
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns stay NaN
+        return {p: (float(np.mean(at[p])), np.nanmean(np.stack(v), 0)) for p, v in by.items()}
 
 
 def _locate(D, lx, G, near, window, min_peak, deep, y) -> Deflection | None:

@@ -28,12 +28,11 @@ one statistic per phantom is calibrated on null phantoms (docs/imaging.md step 1
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
-from .localise import deflection_centre
+from .localise import deflection_centre, line_deflections
 from .types import RunProfile
 
 __all__ = ["PushExcess", "push_excess"]
@@ -59,22 +58,6 @@ class PushExcess:
     shallow: str
     lines: np.ndarray
     u: np.ndarray
-
-
-def _line_means(runs: list[RunProfile]) -> dict[int, tuple[float, np.ndarray]]:
-    """{pass index: (line x_t, repeat-mean deflection (G,))}."""
-    by: dict[int, list[np.ndarray]] = {}
-    at: dict[int, list[float]] = {}
-    for r in runs:
-        x = np.asarray(r.channels["x"], float)
-        if not np.isfinite(x).any():
-            continue
-        med = float(np.nanmedian(x))
-        by.setdefault(r.pass_index, []).append(x - med)
-        at.setdefault(r.pass_index, []).append(med)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns stay NaN
-        return {p: (float(np.mean(at[p])), np.nanmean(np.stack(v), 0)) for p, v in by.items()}
 
 
 def _smooth(v: np.ndarray, w: int) -> np.ndarray:
@@ -121,8 +104,8 @@ def push_excess(profiles: list[RunProfile], grid: np.ndarray, *,
         return None
     order = sorted(depth, key=lambda k: float(np.median(depth[k])))
     deep, shallow = order[-1], order[-2]
-    D = _line_means([r for r in cont if r.run.scenario == deep])
-    S = _line_means([r for r in cont if r.run.scenario == shallow])
+    D = line_deflections([r for r in cont if r.run.scenario == deep])
+    S = line_deflections([r for r in cont if r.run.scenario == shallow])
     common = sorted(set(D) & set(S), key=lambda p: D[p][0])
     if not common or len(grid) != len(D[common[0]][1]):
         return None
