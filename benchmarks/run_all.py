@@ -1,6 +1,6 @@
 """Run every benchmark (each in its own process) and write benchmarks/results.md.
 
-    python benchmarks/run_all.py [--quick] [--in-process]
+    python benchmarks/run_all.py [--quick] [--full] [--in-process]
 
 The output of each benchmark is shown as it runs; results.md gets the latest figures
 and the machine, for the README. ``--in-process`` (smoke runs: the test suite) runs them
@@ -155,12 +155,26 @@ def write_md(res: dict, quick: bool, path: Path) -> None:
                  f"| {st['baseline']['wall_s']:.2f} s to one reference sample | {st['ratio']:.2f}× |")
         L.append(f"| `palpate estimate` on {st['cli']['rows']} samples, start to finish | "
                  f"**{st['cli']['warm_s']:.2f} s** (first ever: {st['cli']['cold_s']:.1f} s) | about 1 s | – | – |")
+        inst = st["cli"].get("installed")
+        if inst:
+            L.append(f"| first `palpate estimate` on {st['cli']['rows']} samples after `make install` (kernels "
+                     f"compiled at install: {inst['precompile_s']:.0f} s, {inst['cache_mb']:.1f} MB) | "
+                     f"**{inst['first_s']:.2f} s** (a plain pip install, nothing compiled: "
+                     f"{st['cli']['cold_s']:.1f} s) | ≤ 3 s | – | – |")
     e2e = res.get("bench_estimate_e2e")
     if e2e:
-        L.append(f"| `palpate estimate` end to end, {e2e['settings']['rows']:,}-row CSV, all cores "
-                 f"({e2e['threads']} threads) | **{e2e['rate']:,.0f} samples/s** ({e2e['wall_s']:.1f} s; "
-                 f"estimation {e2e['estimate_s']:.1f} s, read + write {e2e['io_s']:.1f} s) | ≥ 100,000 | "
-                 f"{e2e['baseline_rate']:,.0f} samples/s (no I/O) | {e2e['ratio']:,.0f}× (≥ 1000×) |")
+        stages = e2e.get("stages_cpu_s") or {}
+        cpu = ", ".join(f"{k} {v:.1f}" for k, v in stages.items())
+        L.append(f"| `palpate estimate` end to end, {e2e['settings']['rows']:,}-row CSV, fresh process, all cores "
+                 f"({e2e['threads']} threads) | **{e2e['rate']:,.0f} samples/s** ({e2e['wall_s']:.1f} s, "
+                 f"{e2e.get('cpu_s', float('nan')):.1f} s of CPU; CPU s by stage: {cpu or 'n/a'}); peak memory "
+                 f"{e2e['peak_mb']:,.0f} MB | ≥ 200,000 | {e2e['baseline_rate']:,.0f} samples/s (no I/O) "
+                 f"| {e2e['ratio']:,.0f}× (≥ 1500×) |")
+        fu = e2e.get("full")
+        if fu:
+            L.append(f"| the same, {fu['rows']:,}-row CSV ({fu['csv_bytes'] / 1e9:.1f} GB, `--full`) | "
+                     f"**{fu['rate']:,.0f} samples/s** ({fu['wall_s']:.0f} s); peak memory **{fu['peak_mb']:,.0f} MB** "
+                     f"| ≤ 1 GB, same throughput | – | – |")
     cf = res.get("bench_csv_format")
     if cf:
         w = cf["writer_wall"]
@@ -247,6 +261,8 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="pass --quick to every benchmark")
     p.add_argument("--only", nargs="*", choices=BENCHES, help="run only these")
+    p.add_argument("--full", action="store_true",
+                   help="also the long cases: bench_estimate_e2e on a 10,000,000-row file (peak memory; minutes)")
     p.add_argument("-o", "--output", default=str(HERE / "results.md"))
     p.add_argument("--in-process", action="store_true",
                    help="run them all in this process (smoke runs; not for the figures of make bench)")
@@ -255,7 +271,8 @@ def main(argv=None):
     run = run_bench_here if args.in_process else run_bench
     with tempfile.TemporaryDirectory() as d:
         for name in args.only or BENCHES:
-            res[name] = run(name, args.quick, Path(d))
+            extra = ("--full",) if args.full and name == "bench_estimate_e2e" else ()
+            res[name] = run(name, args.quick, Path(d), extra)
     write_md(res, args.quick, Path(args.output))
     return 0 if all(res.values()) else 1
 
