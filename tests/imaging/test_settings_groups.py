@@ -22,9 +22,10 @@ def test_every_old_flat_key_names_an_existing_dotted_key():
     assert len(set(MOVED.values())) == len(MOVED)  # no two old keys share a new one
     # every grouped key that existed before is listed (covariance is the stage's own, new
     # here; coef.by_pass came with the grouping's rule v2 of the detection and
-    # coef.push_scale with its rule v4, issue 17)
+    # coef.push_scale with its rule v4, issue 17; smoothing.sweep_length with the sweeps'
+    # imaging, issue 21)
     assert fields - set(MOVED.values()) == {"estimation.covariance", "coef.by_pass",
-                                            "coef.push_scale"}
+                                            "coef.push_scale", "smoothing.sweep_length"}
 
 
 def test_a_grouped_toml_file_is_read(tmp_path):
