@@ -41,6 +41,15 @@ DESCRIPTION = (
     "See docs/control.md.")
 
 
+def _lanes(n: int, spacing: float, y_half: float, forces):
+    """Raster lanes in the base frame (``palpate control``'s plan): x = (k - (n-1)/2) *
+    spacing, each along +y from -y_half to +y_half, once per force."""
+    from ..control.settings import raster_plan
+
+    xs = (np.arange(n) - (n - 1) / 2.0) * spacing
+    return xs, raster_plan(xs, (-y_half, y_half), forces, 0.0)
+
+
 def sweep_experiment(out_dir, *, forces=DEFAULT_FORCES, lanes: int = 5, lane_spacing: float = 0.004,
                      y_half: float = 0.016, repeats: int = 2, phantom="phantom", robot="stiff-flop",
                      seed: int = 0, noise: bool = True, rate: float = 1000.0, reality=None,
