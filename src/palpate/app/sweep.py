@@ -136,9 +136,13 @@ def sweep_experiment(out_dir, *, forces=(0.3,), lanes: int = 5, lane_spacing: fl
 def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--out", required=True, metavar="DIR", help="output directory (new or empty)")
     p.add_argument("--strategy", choices=("raster", "active"), default="raster",
-                   help="raster lanes (default); active search is not built yet")
+                   help="raster lanes (default), or active: two-force presses chosen by a GP search "
+                        "(docs/control.md §9)")
     p.add_argument("--force", dest="forces", nargs="+", type=positive_float, default=[0.3], metavar="N",
-                   help="normal-force set-points [N]; each lane is swept at each (default 0.3)")
+                   help="normal-force set-points [N]; each lane is swept at each (default 0.3); active: "
+                        "F_LOW F_HIGH of each press (default 0.1 0.3)")
+    p.add_argument("--budget", type=positive_float, default=30.0, metavar="S",
+                   help="active: probing time [s] after which the search says 'no nodule' (default 30)")
     p.add_argument("--lanes", type=int_at_least(1, "positive"), default=5, help="number of lanes (default 5)")
     p.add_argument("--lane-spacing", type=positive_float, default=0.003, metavar="M",
                    help="[m] between lanes (default 0.003)")
@@ -155,7 +159,7 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     if args.strategy == "active":
-        raise UserError("--strategy active is not built yet (issue 21 item 4); use --strategy raster")
+        return _run_active(args)
     doc = sweep_experiment(args.out, forces=tuple(args.forces), lanes=args.lanes,
                            lane_spacing=args.lane_spacing, y_half=args.half_length, phantom=args.phantom,
                            robot=args.robot, seed=args.seed, noise=args.noise, rate=args.rate,
@@ -165,4 +169,23 @@ def run(args: argparse.Namespace) -> int:
               f"{doc['force_rms_error_pct']} %, path error {doc['path_error_mm']['mean']} mm mean "
               f"({doc['path_error_mm']['p95']} mm p95), control step {doc['control_step_us']['median']} µs "
               f"median, {doc['control_step_us']['p99']} µs p99; wrote {args.out}")
+    return EXIT_OK
+
+
+def _run_active(args: argparse.Namespace) -> int:
+    from .sweep_active import active_experiment
+
+    forces = tuple(args.forces) if args.forces != [0.3] else (0.1, 0.3)
+    if len(forces) != 2 or not forces[0] < forces[1]:
+        raise UserError(f"--force: the active search needs two set-points F_LOW < F_HIGH, got {list(forces)}")
+    doc = active_experiment(args.out, forces=forces, budget=args.budget, phantom=args.phantom, robot=args.robot,
+                            seed=args.seed, noise=args.noise, rate=args.rate, overwrite=args.overwrite,
+                            progress=not args.quiet)
+    if not args.quiet:
+        nod = doc["nodule"]
+        answer = (f"nodule at {nod['centre_m']} m (centre σ {nod['centre_sigma_mm']} mm)" if nod["detected"]
+                  else "no nodule")
+        print(f"active search: {answer} after {doc['presses']} presses in {doc['probing_time_s']} s of "
+              f"probing (stop: {doc['stop']}); force RMS error {doc['force_rms_error_pct']} %, path error "
+              f"{doc['path_error_mm']['mean']} mm mean; wrote {args.out}")
     return EXIT_OK
