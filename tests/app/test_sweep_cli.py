@@ -46,6 +46,25 @@ def test_runs_keep_todays_columns_plus_commands(swept):
     assert cmd.size == run.t.size and np.all(np.isfinite(cmd)) and np.all(cmd >= 0.0)
 
 
-def test_active_strategy_is_refused_not_faked(tmp_path, capsys):
-    assert main(["sweep", "-o", str(tmp_path / "x"), "--strategy", "active"]) == 1
-    assert "not built" in capsys.readouterr().err
+def test_active_strategy_writes_the_same_keys_and_its_points(tmp_path):
+    out = tmp_path / "active"
+    rc = main(["sweep", "-o", str(out), "--strategy", "active", "--budget", "2", "--no-noise", "-q"])
+    assert rc == 0
+    doc = json.loads((out / "sweep.json").read_text())
+    for k in KEYS:
+        assert k in doc
+    assert doc["strategy"] == "active" and doc["force_command_N"] == [0.1, 0.3]
+    assert doc["stop"] == "budget" and doc["probing_time_s"] >= 2.0 and not doc["vented"]
+    assert set(doc["nodule"]) >= {"detected", "centre_m", "error_mm"}
+    pts = doc["points"]
+    assert len(pts) == doc["presses"] >= 2 and pts[0]["target_m"] == [0.0, 0.1]
+    assert all(p["k_N_per_m"] > 0 for p in pts)
+    man, _ = read_manifest(out)
+    assert len(man.runs) == len(pts)  # one run file per press
+    run = read_run(out / man.runs[0].file)
+    assert run.t.size == man.runs[0].samples
+
+
+def test_active_strategy_needs_two_forces(tmp_path, capsys):
+    assert main(["sweep", "-o", str(tmp_path / "x"), "--strategy", "active", "--force", "0.3", "0.1"]) == 1
+    assert "F_LOW < F_HIGH" in capsys.readouterr().err

@@ -1,6 +1,6 @@
 """The GP over ln k* (docs/control.md §9): the Cholesky posterior against the textbook
 formulas solved directly (Rasmussen & Williams 2006, eqs. 2.23-2.24 with a constant
-added to the kernel, §2.7), interpolation, and its draws."""
+added to the kernel, §2.7), interpolation, the prior far away."""
 
 from __future__ import annotations
 
@@ -55,18 +55,6 @@ def test_no_data_is_the_prior():
     mu, sd = post.predict(np.array([[0.0, 0.0], [0.01, 0.0]]))
     np.testing.assert_allclose(mu, 6.0)
     np.testing.assert_allclose(sd, np.hypot(0.3, 0.5))
-
-
-def test_draws_have_the_posterior_mean_and_covariance():
-    X, y = _data()
-    post = fit_gp(X, y, PRIOR)
-    Xs = np.array([[0.0, 0.0], [0.002, 0.0], [0.01, 0.01]])
-    d = post.sample(Xs, 40000, np.random.default_rng(1))
-    mu, _ = post.predict(Xs)
-    C = post.cov(Xs, Xs)
-    se = np.sqrt(np.diag(C) / d.shape[0])
-    assert np.all(np.abs(d.mean(axis=0) - mu) < 5 * se)
-    np.testing.assert_allclose(np.cov(d.T), C, atol=0.03 * np.max(C))
 
 
 @pytest.mark.parametrize("bad", [dict(length_scale=0.0), dict(noise_std=-1.0), dict(baseline_mean=np.nan)])

@@ -51,7 +51,7 @@ def _field(c, r=0.005, amp=0.6, k0=340.0):
 def _search(field, s=S, noise=0.03, seed=0):
     """Run the searcher on a field; each press costs 1.1 s plus the move at 10 mm/s."""
     rng = np.random.default_rng(seed)
-    se = Searcher(s, seed=seed)
+    se = Searcher(s)
     res, t, p, here = [], 0.0, s.first, s.first
     for _ in range(200):
         t += 1.1 + math.hypot(p[0] - here[0], p[1] - here[1]) / 0.01

@@ -61,7 +61,7 @@ def active_experiment(out_dir, *, forces=(0.1, 0.3), budget: float = 30.0, phant
     s = dataclasses.replace(s, force_low=f_lo, force_high=f_hi, budget=float(budget))
     setup = PlantSetup()
     settings = active_control_settings()
-    searcher = Searcher(s, seed=seed)
+    searcher = Searcher(s)
     decide_wall = [0.0]
 
     def choose(results, t):
@@ -133,7 +133,7 @@ def _document(ctl, searcher, trace, m, ph, setup, s, forces) -> dict:
     detected = bool(st is not None and st.detected)
     centre = None
     err = None
-    if detected and st.localised:
+    if detected and st.footprint is not None:
         centre = [round(st.centre[0] + ox, 6), round(st.centre[1] + oy, 6)]
         if ph.nodule.enabled:
             err = round(1e3 * math.hypot(centre[0] - ph.nodule.centre[0], centre[1] - ph.nodule.centre[1]), 3)
@@ -152,7 +152,8 @@ def _document(ctl, searcher, trace, m, ph, setup, s, forces) -> dict:
         "scored_samples": m.tracking_samples,
         "nodule": {"detected": detected, "centre_m": centre, "error_mm": err,
                    "centre_sigma_mm": None if st is None else _fin(1e3 * st.centre_sigma, 3),
-                   "presence": None if st is None else _fin(st.presence, 3),
+                   "footprint_radius_mm": None if st is None or st.footprint is None
+                   else _fin(1e3 * st.footprint.theta[4], 3),
                    "contrast_lcb": None if st is None else _fin(st.lcb_max, 4),
                    "baseline_k_N_per_m": None if st is None else _fin(st.baseline_k, 1),
                    "peak_k_N_per_m": None if st is None else _fin(st.peak_k, 1)},

@@ -47,8 +47,9 @@ def se_kernel(a, b, length_scale: float, signal_std: float) -> np.ndarray:
     """Squared-exponential covariance ``σ_f² exp(-|a_i - b_j|²/2ℓ²)``: a (n, 2), b (m, 2) [m] -> (n, m)."""
     a = np.asarray(a, float).reshape(-1, 2)
     b = np.asarray(b, float).reshape(-1, 2)
-    d2 = ((a[:, None, :] - b[None, :, :]) ** 2).sum(axis=2)
-    return signal_std ** 2 * np.exp(-0.5 * d2 / length_scale ** 2)
+    a, b = a / length_scale, b / length_scale
+    d2 = np.maximum((a * a).sum(axis=1)[:, None] + (b * b).sum(axis=1)[None, :] - 2.0 * (a @ b.T), 0.0)
+    return signal_std ** 2 * np.exp(-0.5 * d2)
 
 
 @dataclass(frozen=True)
@@ -100,16 +101,6 @@ class GPPosterior:
         v = _tri(self.chol, kb)
         return (float(p.baseline_mean + kb @ self.alpha),
                 float(np.sqrt(max(p.baseline_std ** 2 - v @ v, 0.0))))
-
-    def sample(self, Xs, n: int, rng: np.random.Generator) -> np.ndarray:
-        """``n`` joint draws of f over ``Xs`` (m, 2) [m] from the posterior: (n, m)."""
-        Xs = np.asarray(Xs, float).reshape(-1, 2)
-        mean, _ = self.predict(Xs)
-        C = self.cov(Xs, Xs)
-        # jitter: the SE kernel's Gram matrix on a fine grid is numerically singular
-        C[np.diag_indices_from(C)] += (1e-4 * self.prior.signal_std) ** 2
-        L = np.linalg.cholesky(C)
-        return mean + rng.standard_normal((n, len(Xs))) @ L.T
 
 
 def _tri(L, B, trans: bool = False):

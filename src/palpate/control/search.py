@@ -6,15 +6,16 @@ Pure functions of the presses so far (:class:`~palpate.control.press.PressResult
 * **Detection**: the nodule is there when the lower confidence bound of the contrast,
   ``max_x (μ_g(x) - z_d σ_g(x))``, exceeds ``ln(1 + detect_contrast)``: somewhere the
   surface is stiffer than the block by that ratio, with confidence.
-* **Localisation**: ``samples`` joint posterior draws of ``g`` on the grid; in each, the
-  region above half its peak contrast (the connected part around the peak) stands for
-  the nodule's footprint, and its centroid for the centre. The centre's σ is the square
-  root of the largest eigenvalue of those centroids' covariance.
+* **Localisation**: a stiff disc (:mod:`.footprint`: centre, radius, edge, contrast,
+  baseline) fitted to the presses; the centre's σ is the largest principal axis of its
+  Gauss–Newton covariance. The GP's flexible prior cannot say where a plateau's middle
+  is from a dozen presses (its draws wander in every gap); the disc's compact shape can.
 * **Acquisition**: before a detection, the upper confidence bound ``μ + β σ``
   (Srinivas et al., ICML 2010): go where a nodule could most be. After it, the press
-  that most reduces the centre's variance per second of probing (:func:`centre_gain`,
-  from the same draws); while fewer than 20 draws hold a nodule, the straddle rule
-  ``z_s σ - |μ - h|`` at the half-contrast level ``h`` (Bryan et al., NIPS 2005). Ties
+  that most reduces the centre's variance per second of probing (the disc's linearised
+  update, :func:`.footprint.centre_gain`); until the disc can be fitted (8 presses), the
+  straddle rule ``z_s σ - |μ - h|`` at the half-contrast level ``h`` (Bryan et al.,
+  NIPS 2005). Ties
   (a flat prior) go to the nearest grid point.
 * **Stop**: detected and centre σ ≤ ``centre_sigma``; or the probing time has reached
   ``budget``: then the answer is "no nodule" unless the detection holds.
@@ -26,8 +27,8 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import ndimage
 
+from .footprint import FootprintFit, centre_gain, fit_footprint
 from .gp import GPPosterior, GPPrior, fit_gp
 from .press import PressResult
 
@@ -41,8 +42,8 @@ class SearchSettings:
     Ranges are the contact point's in the base frame [m]; forces [N]; times [s].
     """
 
-    x_range: tuple[float, float] = (-0.006, 0.006)
-    y_range: tuple[float, float] = (-0.010, 0.010)
+    x_range: tuple[float, float] = (-0.009, 0.009)
+    y_range: tuple[float, float] = (-0.012, 0.012)
     grid_step: float = 0.0005
     force_low: float = 0.1
     force_high: float = 0.3
@@ -53,8 +54,6 @@ class SearchSettings:
     detect_z: float = 2.0         #: ... at this many σ (the lower confidence bound)
     centre_sigma: float = 0.001   #: [m] localised when the centre's σ is at most this
     budget: float = 30.0          #: [s] of probing, then stop
-    samples: int = 200            #: posterior draws for the centre
-    smoothing: float = 0.0025     #: [m] σ of the Gaussian that finds a footprint's middle
     first: tuple[float, float] = (0.0, 0.0)
     press_time: float = 1.1       #: [s] one press, lift-off and approach (the acquisition's cost)
     move_speed: float = 0.010     #: [m/s] the free-air move (the controller's free_speed)
@@ -71,8 +70,6 @@ class SearchSettings:
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"SearchSettings.{name}: must be positive, got {v}")
-        if self.samples < 10:
-            raise ValueError(f"SearchSettings.samples: at least 10, got {self.samples}")
 
     def grid(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(xs (nx,), ys (ny,), points (ny·nx, 2)) [m], row-major in y."""
@@ -88,26 +85,24 @@ class SearchState:
 
     detected : the contrast's lower confidence bound passes the threshold somewhere
     lcb_max : that bound's maximum over the grid [ln units]
-    centre : (2,) [m] mean of the posterior draws' centroids (base frame), NaN if none
-    centre_sigma : [m] the centre's σ (largest principal axis), NaN if none
-    presence : fraction of draws whose peak contrast passes the threshold
+    centre : (2,) [m] the fitted disc's centre (base frame), NaN before a fit
+    centre_sigma : [m] its σ (largest principal axis), inf/NaN when not pinned
     baseline_k : [N/m] posterior mean k* at the reference spot (the pressed point of
         lowest posterior mean: the block away from the nodule)
     peak_k : [N/m] k* at the posterior mean's peak
     n : the presses used
+    footprint : the fitted disc, or None
     """
 
     detected: bool
     lcb_max: float
     centre: tuple[float, float]
     centre_sigma: float
-    presence: float
     baseline_k: float
     peak_k: float
     n: int
     posterior: GPPosterior
-    draws: np.ndarray | None = None    #: (m, grid) the posterior draws that hold a nodule
-    centres: np.ndarray | None = None  #: (m, 2) [m] their centres
+    footprint: FootprintFit | None = None
 
     @property
     def localised(self) -> bool:
@@ -127,28 +122,7 @@ def _reference(post: GPPosterior) -> np.ndarray:
     return post.X[[int(np.argmin(mu))]]
 
 
-def _centroids(post: GPPosterior, ref, s: SearchSettings, rng):
-    """Posterior draws over the grid that hold a nodule (m, grid), their footprint centres
-    (m, 2) [m], and the presence (the fraction of draws that hold one)."""
-    xs, ys, pts = s.grid()
-    draws = post.sample(np.vstack([pts, ref]), s.samples, rng)
-    thr = math.log1p(s.detect_contrast)
-    keep, out = [], []
-    sm = s.smoothing / s.grid_step
-    for i, d in enumerate(draws):
-        g, f0 = d[:-1].reshape(len(ys), len(xs)), d[-1]
-        if g.max() - f0 < thr:
-            continue
-        # the footprint's centre: the peak of the draw smoothed by a Gaussian (a plateau's
-        # smoothed indicator peaks at its middle)
-        h = ndimage.gaussian_filter(g - f0, sm, mode="nearest")
-        iy, ix = np.unravel_index(int(np.argmax(h)), h.shape)
-        keep.append(i)
-        out.append((float(xs[ix]), float(ys[iy])))
-    return draws[keep, :-1], np.array(out, float).reshape(-1, 2), len(out) / s.samples
-
-
-def assess(results: list[PressResult], s: SearchSettings, seed: int = 0) -> SearchState:
+def assess(results: list[PressResult], s: SearchSettings) -> SearchState:
     """The belief after ``results`` (the failed presses are left out)."""
     X, y = _data(results)
     post = fit_gp(X, y, s.prior)
@@ -160,42 +134,25 @@ def assess(results: list[PressResult], s: SearchSettings, seed: int = 0) -> Sear
     sdd = np.sqrt(np.maximum(sd ** 2 + sd0[0] ** 2 - 2.0 * post.cov(pts, ref)[:, 0], 0.0))
     lcb = float(np.max(mu - mu0[0] - s.detect_z * sdd)) if len(y) else -math.inf
     detected = lcb > math.log1p(s.detect_contrast)
-    centre, csig, presence, D, c = (math.nan, math.nan), math.nan, 0.0, None, None
+    fit, centre, csig = None, (math.nan, math.nan), math.nan
     if detected:
-        D, c, presence = _centroids(post, ref, s, np.random.default_rng(seed))
-        if len(c) >= 2:
-            centre = (float(c[:, 0].mean()), float(c[:, 1].mean()))
-            csig = float(np.sqrt(max(np.linalg.eigvalsh(np.cov(c.T)).max(), 0.0)))
-    return SearchState(bool(detected), lcb, centre, csig, presence, float(np.exp(mu0[0])),
-                       float(np.exp(mu.max())), len(y), post, D, c)
-
-
-def centre_gain(state: SearchState, noise_std: float) -> np.ndarray:
-    """Expected reduction of the centre's variance [m²] from one press at each grid point.
-
-    The linear-Gaussian update of the ensemble (the draws holding a nodule and their
-    centres; as an ensemble Kalman filter): observing ``f(x)`` with noise σ_n reduces
-    the centre's covariance by ``c cᵀ / (var f(x) + σ_n²)``, ``c = cov(centre, f(x))``;
-    its trace, per grid point (grid,)."""
-    D, C = state.draws, state.centres
-    Dc = D - D.mean(axis=0)
-    Cc = C - C.mean(axis=0)
-    cov = Cc.T @ Dc / (len(C) - 1)                      # (2, grid)
-    var = np.sum(Dc * Dc, axis=0) / (len(C) - 1)
-    return np.sum(cov * cov, axis=0) / (var + noise_std ** 2)
+        j = int(np.argmax(mu))
+        fit = fit_footprint(X, y, pts[j], float(mu0[0]), s.prior.noise_std)
+        if fit is not None:
+            centre = fit.centre
+            # a disc without the contrast is no footprint of this nodule
+            csig = fit.centre_sigma if fit.theta[1] > math.log1p(s.detect_contrast) else math.inf
+    return SearchState(bool(detected), lcb, centre, csig, float(np.exp(mu0[0])), float(np.exp(mu.max())),
+                       len(y), post, fit)
 
 
 def next_point(state: SearchState, s: SearchSettings, here) -> tuple[float, float]:
-    """The acquisition's choice (2,) [m] on the grid; ``here`` (2,) [m] breaks ties (nearest).
-
-    Before a detection: UCB. After it: the centre's expected variance reduction per second
-    of probing (a press costs ``press_time`` plus the move at ``move_speed``), or the
-    straddle rule while fewer than 20 draws hold a nodule."""
+    """The acquisition's choice (2,) [m] on the grid; ``here`` (2,) [m] breaks ties (nearest)."""
     _, _, pts = s.grid()
     mu, sd = state.posterior.predict(pts)
     d = np.hypot(*(pts - np.asarray(here, float)).T)
-    if state.detected and state.centres is not None and len(state.centres) >= 20:
-        a = centre_gain(state, s.prior.noise_std) / (s.press_time + d / s.move_speed)
+    if state.detected and state.footprint is not None and np.isfinite(state.centre_sigma):
+        a = centre_gain(state.footprint, pts, s.prior.noise_std) / (s.press_time + d / s.move_speed)
     elif state.detected:
         a = s.straddle_z * sd - np.abs(mu - 0.5 * (mu.max() + math.log(state.baseline_k)))
     else:
@@ -210,17 +167,16 @@ class Searcher:
     each press, assess; stop when localised or out of budget, else the next point.
     Keeps every state (``states``) and the points chosen (``chosen``)."""
 
-    def __init__(self, s: SearchSettings | None = None, seed: int = 0):
+    def __init__(self, s: SearchSettings | None = None):
         self.s = s or SearchSettings()
-        self.seed = seed
         self.states: list[SearchState] = []
         self.chosen: list[tuple[float, float]] = [self.s.first]
         self.stop_reason: str | None = None
 
     def __call__(self, results: list[PressResult], t: float):
-        st = assess(results, self.s, self.seed + len(results))
+        st = assess(results, self.s)
         self.states.append(st)
-        if st.detected and st.localised and st.centre_sigma <= self.s.centre_sigma:
+        if st.detected and st.centre_sigma <= self.s.centre_sigma:
             self.stop_reason = "localised"
             return None
         if t >= self.s.budget:
