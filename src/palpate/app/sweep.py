@@ -4,7 +4,8 @@ The twin's fixed-phantom plant (:mod:`palpate.sim.plant`) and the hybrid control
 (:mod:`palpate.control`) run in one loop at ``--rate``; the controller sees only the
 noisy base reading and pressures. Writes one run file per lane (today's continuum
 columns plus the pump commands and the set-points), ``manifest.json`` and
-``sweep.json`` (the figures, scored against the twin's truth).
+``sweep.json`` (the figures, scored against the twin's truth). ``--strategy active``
+runs the active search instead (:mod:`.sweep_active`).
 """
 
 from __future__ import annotations
