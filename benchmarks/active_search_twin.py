@@ -8,7 +8,8 @@ phantom without its nut, sensor seed 0: the runs the rule was built on.
 fresh: the study's random phantoms (configs/study.toml: nut or none, M6/M8/M10, depth
 1-4 mm, rotation, modulus ±20 %, hump or none) of study seed ``FRESH_SEED``, phantoms
 0..``FRESH_N``-1, sensor seed 1000 + i. The seed was fixed in the commit that added this
-script, before any of them was run. Writes each search to OUT_DIR/<name>/ (palpate sweep
+script, before any of them was run. fresh-nut: the first ``NUT_N`` phantoms with a nut
+of study seed ``NUT_SEED`` (fixed before they were run). Writes each search to OUT_DIR/<name>/ (palpate sweep
 --strategy active's files) and prints a Markdown table; machine and load first.
 """
 
@@ -24,6 +25,10 @@ from pathlib import Path
 
 FRESH_SEED = 2127
 FRESH_N = 8
+#: fresh-nut: the first NUT_N phantoms of study seed NUT_SEED that hold a nut (fixed, like
+#: FRESH_SEED, in a commit before any was run: FRESH_SEED's eight held only two nuts)
+NUT_SEED = 2128
+NUT_N = 4
 
 
 def _cases(which: str):
@@ -42,10 +47,13 @@ def _cases(which: str):
                 ("demo-no-nut", validate_config(PhantomConfig, d, "demo without its nut"), 0, "none, hump")]
     cfg = load_study_config("study")
     out = []
-    for i in range(FRESH_N):
-        dr = draw_phantom(cfg, FRESH_SEED, i, base.tissue.youngs_modulus)
+    seed, idx = FRESH_SEED, list(range(FRESH_N))
+    if which == "fresh-nut":
+        seed, idx = NUT_SEED, [i for i in range(100) if draw_phantom(cfg, NUT_SEED, i, 1.0).nodule][:NUT_N]
+    for i in idx:
+        dr = draw_phantom(cfg, seed, i, base.tissue.youngs_modulus)
         what = (f"{dr.size} {1e3 * dr.depth:.1f} mm" if dr.nodule else "none") + (", hump" if dr.hump else "")
-        out.append((f"fresh-{FRESH_SEED}-{i}", build_phantom(base, dr), 1000 + i, what))
+        out.append((f"fresh-{seed}-{i}", build_phantom(base, dr), 1000 + i, what))
     return out
 
 
@@ -66,7 +74,7 @@ def _one(args):
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("out")
-    ap.add_argument("--set", choices=("dev", "fresh"), default="dev")
+    ap.add_argument("--set", choices=("dev", "fresh", "fresh-nut"), default="dev")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--only", type=int, nargs="*", help="case indices to run")
     a = ap.parse_args()
