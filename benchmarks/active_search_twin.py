@@ -1,5 +1,5 @@
 """The active search on the twin: the demo phantoms (dev) and random phantoms it was not
-tuned on (fresh), docs/control.md §9.
+tuned on (fresh), docs/control.md §10.
 
 Usage: python benchmarks/active_search_twin.py OUT_DIR [--set dev|fresh] [--workers 2] [--only I ...]
 

@@ -1,9 +1,12 @@
 """Run every benchmark (each in its own process) and write benchmarks/results.md.
 
-    python benchmarks/run_all.py [--quick]
+    python benchmarks/run_all.py [--quick] [--full] [--in-process]
 
 The output of each benchmark is shown as it runs; results.md gets the latest figures
-and the machine, for the README.
+and the machine, for the README. ``--in-process`` (smoke runs: the test suite) runs them
+one after the other in this one interpreter, which imports numpy, numba and the kernels once
+instead of once per benchmark; the CPU affinity and the environment are put back after
+each. The figures of ``make bench`` come from a fresh process each.
 """
 
 from __future__ import annotations
@@ -33,6 +36,43 @@ def run_bench(name: str, quick: bool, tmp: Path, extra=()) -> dict | None:
     print(f"\n$ {' '.join(cmd[1:])}", flush=True)
     t0 = time.perf_counter()
     rc = subprocess.run(cmd).returncode
+    print(f"({name}: {time.perf_counter() - t0:.0f} s, exit {rc})", flush=True)
+    if rc != 0 or not out.exists():
+        return None
+    return json.loads(out.read_text())
+
+
+def run_bench_here(name: str, quick: bool, tmp: Path, extra=()) -> dict | None:
+    """:func:`run_bench` in this process: the benchmark's ``main`` called with the same
+    arguments; a failure (an exception or a non-zero return) gives None, as a failed process."""
+    import importlib
+    import os
+    import traceback
+
+    out = tmp / f"{name}.json"
+    argv = ["--json", str(out), *extra] + (["--quick"] if quick else [])
+    print(f"\n$ {name}.py {' '.join(argv)} (in process)", flush=True)
+    env, argv0 = dict(os.environ), sys.argv
+    cpus = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
+    t0 = time.perf_counter()
+    rc = 1
+    try:
+        if str(HERE) not in sys.path:
+            sys.path.insert(0, str(HERE))
+        main = importlib.import_module(name).main
+        sys.argv = [str(HERE / f"{name}.py"), *argv]  # bench_study's main reads sys.argv
+        rc = main(argv) if main.__code__.co_argcount else main()
+        rc = 0 if rc is None else int(rc)
+    except SystemExit as e:
+        rc = e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
+    except Exception:  # noqa: BLE001 - reported like a failed process, the others still run
+        traceback.print_exc()
+    finally:
+        sys.argv = argv0
+        os.environ.clear()
+        os.environ.update(env)
+        if cpus is not None:
+            os.sched_setaffinity(0, cpus)
     print(f"({name}: {time.perf_counter() - t0:.0f} s, exit {rc})", flush=True)
     if rc != 0 or not out.exists():
         return None
@@ -115,12 +155,26 @@ def write_md(res: dict, quick: bool, path: Path) -> None:
                  f"| {st['baseline']['wall_s']:.2f} s to one reference sample | {st['ratio']:.2f}× |")
         L.append(f"| `palpate estimate` on {st['cli']['rows']} samples, start to finish | "
                  f"**{st['cli']['warm_s']:.2f} s** (first ever: {st['cli']['cold_s']:.1f} s) | about 1 s | – | – |")
+        inst = st["cli"].get("installed")
+        if inst:
+            L.append(f"| first `palpate estimate` on {st['cli']['rows']} samples after `make install` (kernels "
+                     f"compiled at install: {inst['precompile_s']:.0f} s, {inst['cache_mb']:.1f} MB) | "
+                     f"**{inst['first_s']:.2f} s** (a plain pip install, nothing compiled: "
+                     f"{st['cli']['cold_s']:.1f} s) | ≤ 3 s | – | – |")
     e2e = res.get("bench_estimate_e2e")
     if e2e:
-        L.append(f"| `palpate estimate` end to end, {e2e['settings']['rows']:,}-row CSV, all cores "
-                 f"({e2e['threads']} threads) | **{e2e['rate']:,.0f} samples/s** ({e2e['wall_s']:.1f} s; "
-                 f"estimation {e2e['estimate_s']:.1f} s, read + write {e2e['io_s']:.1f} s) | ≥ 100,000 | "
-                 f"{e2e['baseline_rate']:,.0f} samples/s (no I/O) | {e2e['ratio']:,.0f}× (≥ 1000×) |")
+        stages = e2e.get("stages_cpu_s") or {}
+        cpu = ", ".join(f"{k} {v:.1f}" for k, v in stages.items())
+        L.append(f"| `palpate estimate` end to end, {e2e['settings']['rows']:,}-row CSV, fresh process, all cores "
+                 f"({e2e['threads']} threads) | **{e2e['rate']:,.0f} samples/s** ({e2e['wall_s']:.1f} s, "
+                 f"{e2e.get('cpu_s', float('nan')):.1f} s of CPU; CPU s by stage: {cpu or 'n/a'}); peak memory "
+                 f"{e2e['peak_mb']:,.0f} MB | ≥ 200,000 | {e2e['baseline_rate']:,.0f} samples/s (no I/O) "
+                 f"| {e2e['ratio']:,.0f}× (≥ 1500×) |")
+        fu = e2e.get("full")
+        if fu:
+            L.append(f"| the same, {fu['rows']:,}-row CSV ({fu['csv_bytes'] / 1e9:.1f} GB, `--full`) | "
+                     f"**{fu['rate']:,.0f} samples/s** ({fu['wall_s']:.0f} s); peak memory **{fu['peak_mb']:,.0f} MB** "
+                     f"| ≤ 1 GB, same throughput | – | – |")
     cf = res.get("bench_csv_format")
     if cf:
         w = cf["writer_wall"]
@@ -207,12 +261,18 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="pass --quick to every benchmark")
     p.add_argument("--only", nargs="*", choices=BENCHES, help="run only these")
+    p.add_argument("--full", action="store_true",
+                   help="also the long cases: bench_estimate_e2e on a 10,000,000-row file (peak memory; minutes)")
     p.add_argument("-o", "--output", default=str(HERE / "results.md"))
+    p.add_argument("--in-process", action="store_true",
+                   help="run them all in this process (smoke runs; not for the figures of make bench)")
     args = p.parse_args(argv)
     res = {}
+    run = run_bench_here if args.in_process else run_bench
     with tempfile.TemporaryDirectory() as d:
         for name in args.only or BENCHES:
-            res[name] = run_bench(name, args.quick, Path(d))
+            extra = ("--full",) if args.full and name == "bench_estimate_e2e" else ()
+            res[name] = run(name, args.quick, Path(d), extra)
     write_md(res, args.quick, Path(args.output))
     return 0 if all(res.values()) else 1
 

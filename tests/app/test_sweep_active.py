@@ -1,4 +1,4 @@
-"""The active search on the twin (docs/control.md §9): on the shipped phantom (seeded
+"""The active search on the twin (docs/control.md §10): on the shipped phantom (seeded
 sensors) it finds the embedded nut within 2 mm and stops when localised; on the same
 phantom without its nut it ends by its budget with "no nodule". Scored against the
 phantom's nut, which the search never reads."""

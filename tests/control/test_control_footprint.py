@@ -1,4 +1,4 @@
-"""The nodule's footprint disc (docs/control.md §9): its Jacobian against central
+"""The nodule's footprint disc (docs/control.md §10): its Jacobian against central
 differences, the fit recovering a known disc, the Gauss–Newton centre σ against the
 spread of refits under noise, and where one more press helps most."""
 

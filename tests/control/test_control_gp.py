@@ -1,4 +1,4 @@
-"""The GP over ln k* (docs/control.md §9): the Cholesky posterior against the textbook
+"""The GP over ln k* (docs/control.md §10): the Cholesky posterior against the textbook
 formulas solved directly (Rasmussen & Williams 2006, eqs. 2.23-2.24 with a constant
 added to the kernel, §2.7), interpolation, the prior far away."""
 

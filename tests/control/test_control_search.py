@@ -1,4 +1,4 @@
-"""The active search's decisions on synthetic stiffness fields (docs/control.md §9): the
+"""The active search's decisions on synthetic stiffness fields (docs/control.md §10): the
 acquisition on a flat prior, detection, localisation and the stop rules, and the press's
 k* from a press's estimates (a hump cannot fake it)."""
 

@@ -1,4 +1,4 @@
-"""``palpate sweep --strategy active``: the active search on the twin (docs/control.md §9).
+"""``palpate sweep --strategy active``: the active search on the twin (docs/control.md §10).
 
 The twin's fixed-phantom plant and :class:`~palpate.control.press.PressController` run in
 one loop; after each two-force press the search (:mod:`palpate.control.search`: a GP over
@@ -119,7 +119,7 @@ def active_experiment(out_dir, *, forces=(0.1, 0.3), budget: float = 30.0, phant
 
 
 def active_control_settings():
-    """The controller's settings for presses (frozen with the search, docs/control.md §9):
+    """The controller's settings for presses (frozen with the search, docs/control.md §10):
     1 mm clearance above the last contact height and 1 mm lift, a 0.25 s ramp, a 0.05 s hold."""
     from ..control.settings import ControlSettings
 

@@ -1,4 +1,4 @@
-"""The detected nodule's footprint: a stiff disc fitted to the presses (docs/control.md §9).
+"""The detected nodule's footprint: a stiff disc fitted to the presses (docs/control.md §10).
 
 Over a nodule the log tangent stiffness rises from the block's ``b`` by ``A`` across an
 edge of width ``w`` at the radius ``R`` from the centre ``c``:

@@ -1,4 +1,4 @@
-"""A Gaussian-process model of the log tangent stiffness over the surface (docs/control.md §9).
+"""A Gaussian-process model of the log tangent stiffness over the surface (docs/control.md §10).
 
 The measured ``y = ln k*`` at a surface point ``x`` (base frame (x, y) [m]) is modelled as
 

@@ -1,4 +1,4 @@
-"""Two-force presses at points chosen one at a time (docs/control.md §9).
+"""Two-force presses at points chosen one at a time (docs/control.md §10).
 
 :class:`PressController` is the hybrid controller of :mod:`.controller` with one cycle per
 point: move in free air above it, approach until contact, ramp the normal force from

@@ -1,4 +1,4 @@
-"""The active search's decisions: where to press next, and when to stop (docs/control.md §9).
+"""The active search's decisions: where to press next, and when to stop (docs/control.md §10).
 
 Pure functions of the presses so far (:class:`~palpate.control.press.PressResult`) and
 :class:`SearchSettings`; the GP is :mod:`.gp`'s, over ``ln k*``.
@@ -37,7 +37,7 @@ __all__ = ["SearchSettings", "SearchState", "assess", "next_point", "Searcher"]
 
 @dataclass(frozen=True)
 class SearchSettings:
-    """The active search's rule and thresholds (frozen before scoring; docs/control.md §9).
+    """The active search's rule and thresholds (frozen before scoring; docs/control.md §10).
 
     Ranges are the contact point's in the base frame [m]; forces [N]; times [s].
     """
