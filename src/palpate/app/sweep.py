@@ -4,7 +4,8 @@ The twin's fixed-phantom plant (:mod:`palpate.sim.plant`) and the hybrid control
 (:mod:`palpate.control`) run in one loop at ``--rate``; the controller sees only the
 noisy base reading and pressures. Writes one run file per lane (today's continuum
 columns plus the pump commands and the set-points), ``manifest.json`` and
-``sweep.json`` (the figures, scored against the twin's truth).
+``sweep.json`` (the figures, scored against the twin's truth). ``--strategy active``
+runs the active search instead (:mod:`.sweep_active`).
 """
 
 from __future__ import annotations
@@ -198,10 +199,14 @@ def _report(out: Path, doc, core, rec, runs, cols, set_fn, fn_true, origin, true
 def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--out", required=True, metavar="DIR", help="output directory (new or empty)")
     p.add_argument("--strategy", choices=("raster", "active"), default="raster",
-                   help="raster lanes (default); active search is not built yet")
+                   help="raster lanes (default), or active: two-force presses chosen by a GP search "
+                        "(docs/control.md §10)")
     p.add_argument("--force", dest="forces", nargs="+", type=positive_float, default=list(DEFAULT_FORCES),
                    metavar="N", help="normal-force set-points [N]; each lane is swept at each, two or more "
-                   f"give the two-force k* (default {' '.join(f'{f:g}' for f in DEFAULT_FORCES)})")
+                   f"give the two-force k* (default {' '.join(f'{f:g}' for f in DEFAULT_FORCES)}); active: "
+                   "F_LOW F_HIGH of each press")
+    p.add_argument("--budget", type=positive_float, default=30.0, metavar="S",
+                   help="active: probing time [s] after which the search says 'no nodule' (default 30)")
     p.add_argument("--repeats", type=int_at_least(1, "positive"), default=2,
                    help="sweeps per lane and set-point, alternately along +y and -y (default 2: the C map's "
                    "standard error needs two)")
@@ -226,7 +231,7 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     if args.strategy == "active":
-        raise UserError("--strategy active is not built yet (issue 21 item 4); use --strategy raster")
+        return _run_active(args)
     doc = sweep_experiment(args.out, forces=tuple(args.forces), lanes=args.lanes,
                            lane_spacing=args.lane_spacing, y_half=args.half_length, repeats=args.repeats,
                            phantom=args.phantom, robot=args.robot, seed=args.seed, noise=args.noise,
@@ -238,6 +243,25 @@ def run(args: argparse.Namespace) -> int:
               f"({doc['path_error_mm']['p95']} mm p95), control step {doc['control_step_us']['median']} µs "
               f"median, {doc['control_step_us']['p99']} µs p99; {_nodule_words(doc['nodule'])}; "
               f"report: {Path(args.out) / 'index.html'}")
+    return EXIT_OK
+
+
+def _run_active(args: argparse.Namespace) -> int:
+    from .sweep_active import active_experiment
+
+    forces = tuple(args.forces)
+    if len(forces) != 2 or not forces[0] < forces[1]:
+        raise UserError(f"--force: the active search needs two set-points F_LOW < F_HIGH, got {list(forces)}")
+    doc = active_experiment(args.out, forces=forces, budget=args.budget, phantom=args.phantom, robot=args.robot,
+                            seed=args.seed, noise=args.noise, rate=args.rate, overwrite=args.overwrite,
+                            progress=not args.quiet)
+    if not args.quiet:
+        nod = doc["nodule"]
+        answer = (f"nodule at {nod['centre_m']} m (centre σ {nod['centre_sigma_mm']} mm)" if nod["detected"]
+                  else "no nodule")
+        print(f"active search: {answer} after {doc['presses']} presses in {doc['probing_time_s']} s of "
+              f"probing (stop: {doc['stop']}); force RMS error {doc['force_rms_error_pct']} %, path error "
+              f"{doc['path_error_mm']['mean']} mm mean; wrote {args.out}")
     return EXIT_OK
 
 
