@@ -115,3 +115,16 @@ def test_repeat_noise_leaves_a_small_excess_on_a_flat_phantom():
     # 20 µm of independent noise per sample, two repeats, a 5-cell mean: σ ≈ 7 µm; the
     # largest of ~700 cells stays under 5σ
     assert px.U < 5 * 2e-5 / math.sqrt(2 * 5) * math.sqrt(1 + 1.0 ** 2)
+
+
+def test_sweeps_turn_the_channel_off_unless_asked():
+    from palpate.imaging import ImagingSettings
+    from palpate.imaging.settings import for_sweeps
+
+    names = ["sweep-0.1N", "sweep-0.3N"]
+    assert ImagingSettings().coef.push_scale == 7e-4
+    # a sweep's controller holds the contact point on its lane: no free push to read
+    assert for_sweeps(ImagingSettings(), names).coef.push_scale is None
+    asked = ImagingSettings(coef={"push_scale": 1e-3})
+    assert for_sweeps(asked, names).coef.push_scale == 1e-3
+    assert for_sweeps(asked, names).coef.scenarios == tuple(names)

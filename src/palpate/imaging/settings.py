@@ -265,7 +265,8 @@ def for_sweeps(s: ImagingSettings, scenarios) -> ImagingSettings:
     ``scenarios`` (``sweep-0.2N``, ...; docs/control.md §7): unless given explicitly, the
     pairs for ``k*`` are every two of them, the C map fits them all, the nut is placed at
     the matched filter's centre (``detection.localise = "filter"``: the controller holds
-    the contact point on its lane, so there is no free sideways push to read) and the
+    the contact point on its lane, so there is no free sideways push to read; for the same
+    reason the excess-push channel is off, ``coef.push_scale = None``) and the
     figures show the last by name (a sweep's runs are smoothed along y_t, ``smoothing.sweep_length``,
     in :mod:`.profiles`). The slider's scenario names (``I``, ``II``, ``III``) mean nothing to a sweep. No
     scenario: ``s`` unchanged."""
@@ -276,8 +277,15 @@ def for_sweeps(s: ImagingSettings, scenarios) -> ImagingSettings:
     if "pairs" not in s.stiffness.model_fields_set:
         pairs = tuple((a, b) for i, a in enumerate(names) for b in names[i + 1:])
         upd["stiffness"] = s.stiffness.model_copy(update={"pairs": pairs})
+    coef = {}
     if "scenarios" not in s.coef.model_fields_set:
-        upd["coef"] = s.coef.model_copy(update={"scenarios": tuple(names)})
+        coef["scenarios"] = tuple(names)
+    if "push_scale" not in s.coef.model_fields_set:
+        # the excess push (rule v4) reads the free sideways push too: on a sweep it would
+        # read the controller's tracking error, and it has no null calibration there
+        coef["push_scale"] = None
+    if coef:
+        upd["coef"] = s.coef.model_copy(update=coef)
     if "localise" not in s.detection.model_fields_set:
         # the push localisation reads the tip's free sideways deflection (a slider run's);
         # a sweep's controller servoes the contact point onto its lane, so what is left of

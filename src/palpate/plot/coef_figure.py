@@ -38,6 +38,11 @@ def fig_coef_map(core: ImagingCore) -> Figure:
     px = rec.push
     axes = fig.subplots(3 + (px is not None), 1, sharex=True)
     for ax, (_, V, title, cmap, lim) in zip(axes, rows):
+        if V is None:  # no σ (one repeat): no residual map
+            ax.text(0.5, 0.5, "no Z: the C map has no standard error (two repeats are needed)",
+                    ha="center", va="center", transform=ax.transAxes)
+            ax.set_title(title, fontsize=9)
+            continue
         fin = np.isfinite(V)
         kw = {}
         if lim is not None:
