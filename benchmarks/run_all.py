@@ -28,6 +28,10 @@ BENCHES = ["bench_estimate", "bench_stream", "bench_shooting", "bench_startup", 
            "bench_uncertainty", "bench_simulate", "bench_study", "bench_csv_format", "bench_control"]
 
 
+#: the benchmarks that launch numba's thread pool on more than one thread
+THREADED = ("bench_estimate_e2e",)
+
+
 def run_bench(name: str, quick: bool, tmp: Path, extra=()) -> dict | None:
     out = tmp / f"{name}.json"
     cmd = [sys.executable, str(HERE / f"{name}.py"), "--json", str(out), *extra]
@@ -270,7 +274,12 @@ def main(argv=None):
     res = {}
     run = run_bench_here if args.in_process else run_bench
     with tempfile.TemporaryDirectory() as d:
-        for name in args.only or BENCHES:
+        names = list(args.only or BENCHES)
+        if args.in_process:
+            # numba's thread pool, once launched by the 2-thread end-to-end benchmark, refuses
+            # any later compile under another NUMBA_NUM_THREADS: run it last
+            names.sort(key=lambda n: n in THREADED)
+        for name in names:
             extra = ("--full",) if args.full and name == "bench_estimate_e2e" else ()
             res[name] = run(name, args.quick, Path(d), extra)
     write_md(res, args.quick, Path(args.output))

@@ -16,7 +16,6 @@ import socket
 import subprocess
 import sys
 import threading
-import time
 
 import numpy as np
 import pyarrow.csv as pacsv
@@ -161,9 +160,12 @@ def test_control_without_a_sensor_says_so(tmp_path, capsys):
     from palpate.app.cli.main import main
 
     (pres,) = _free_ports(1)
-    t0 = time.monotonic()
     rc = main(["control", "--netft", "127.0.0.1:9", "--pressure-udp", f"127.0.0.1:{pres}",
                "--pressure-out", "127.0.0.1:9", "-o", str(tmp_path / "c.csv"), "--start-timeout", "0.5"])
-    assert rc != 0 and time.monotonic() - t0 < 10
-    assert "no sample came" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert rc != 0 and "no sample came" in err
+    # the wait is bounded by --start-timeout (the loop's own clock: the command's start-up,
+    # imports and kernel loading, is not the wait, and on a loaded machine took 13 s)
+    waited = float(re.search(r"waited ([0-9.]+) s", err).group(1))
+    assert 0.5 <= waited < 2.5, err
     assert not (tmp_path / "c.csv").exists()

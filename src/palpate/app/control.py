@@ -162,7 +162,8 @@ def control_live(args: argparse.Namespace, stop: threading.Event | None = None) 
         sink.close()
     if st.stop_reason == "no sample":
         raise UserError(f"no sample came from the Net F/T at {args.netft[0]}:{args.netft[1]} within "
-                        f"{args.start_timeout:g} s (is it streaming, and are the pressure lines coming?)"
+                        f"{args.start_timeout:g} s (waited {st.elapsed:.2f} s; is it streaming, and are the "
+                        "pressure lines coming?)"
                         + (f"; {out} holds the {sink.rows} rows that came without pressures" if sink.rows
                            else "; nothing was written"))
     ss = source.stats
