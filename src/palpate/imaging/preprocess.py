@@ -91,13 +91,19 @@ def resample(y: np.ndarray, values: np.ndarray, grid: np.ndarray,
             continue
         yy, vv = ys[m], vs[m, j]
         r = np.interp(g, yy, vv)
-        inside = (g >= yy[0]) & (g <= yy[-1])
-        if np.isfinite(max_gap):
-            k = np.clip(np.searchsorted(yy, g), 1, len(yy) - 1)
-            near = np.minimum(np.abs(g - yy[k - 1]), np.abs(yy[k] - g))
-            inside &= near <= max_gap
-        out[:, j] = np.where(inside, r, np.nan)
+        out[:, j] = np.where(_covered(g, yy, max_gap), r, np.nan)
     return out.reshape((len(g),) + v.shape[1:])
+
+
+def _covered(g: np.ndarray, yy: np.ndarray, max_gap: float) -> np.ndarray:
+    """(G,) bool: grid points inside the sorted samples' range ``yy`` and, with a finite
+    ``max_gap`` [m], no farther than it from the nearest sample."""
+    inside = (g >= yy[0]) & (g <= yy[-1])
+    if np.isfinite(max_gap):
+        k = np.clip(np.searchsorted(yy, g), 1, len(yy) - 1)
+        near = np.minimum(np.abs(g - yy[k - 1]), np.abs(yy[k] - g))
+        inside &= near <= max_gap
+    return inside
 
 
 def spatial_mean(y: np.ndarray, values: np.ndarray, grid: np.ndarray, length: float,
@@ -148,13 +154,7 @@ def spatial_mean(y: np.ndarray, values: np.ndarray, grid: np.ndarray, length: fl
         lo, hi = np.clip(np.arange(G) - h, 0, G), np.clip(np.arange(G) + h + 1, 0, G)
         cnt = cn[hi] - cn[lo]
         r = np.where(cnt > 0, (cs[hi] - cs[lo]) / np.maximum(cnt, 1), np.nan)
-        yy = np.sort(y[m])
-        inside = (g >= yy[0]) & (g <= yy[-1])
-        if np.isfinite(max_gap):
-            k = np.clip(np.searchsorted(yy, g), 1, len(yy) - 1)
-            near = np.minimum(np.abs(g - yy[k - 1]), np.abs(yy[k] - g))
-            inside &= near <= max_gap
-        out[:, j] = np.where(inside, r, np.nan)
+        out[:, j] = np.where(_covered(g, np.sort(y[m]), max_gap), r, np.nan)
     return out.reshape((G,) + v.shape[1:])
 
 
