@@ -46,6 +46,16 @@ def run_bench(name: str, quick: bool, tmp: Path, extra=()) -> dict | None:
     return json.loads(out.read_text())
 
 
+def _pin_numba_threads() -> None:
+    """Once numba's thread pool is launched (by any earlier benchmark), every later compile
+    re-reads ``NUMBA_NUM_THREADS`` and refuses another value: hold it at the pool's size."""
+    par = sys.modules.get("numba.np.ufunc.parallel")
+    if par is not None and getattr(par, "_is_initialized", False):
+        import os
+
+        os.environ["NUMBA_NUM_THREADS"] = str(par.get_thread_count())
+
+
 def run_bench_here(name: str, quick: bool, tmp: Path, extra=()) -> dict | None:
     """:func:`run_bench` in this process: the benchmark's ``main`` called with the same
     arguments; a failure (an exception or a non-zero return) gives None, as a failed process."""
@@ -61,6 +71,7 @@ def run_bench_here(name: str, quick: bool, tmp: Path, extra=()) -> dict | None:
     t0 = time.perf_counter()
     rc = 1
     try:
+        _pin_numba_threads()
         if str(HERE) not in sys.path:
             sys.path.insert(0, str(HERE))
         main = importlib.import_module(name).main
