@@ -30,9 +30,15 @@ help:
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[test]'
+	@# --no-compile: pip would compile the packages' bytecode on one core (~27 s of CPU);
+	@# it is compiled below on the other core while this one compiles the kernels
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-compile -e '.[test]'
 	@# compile the kernels now, not on the first run (docs/numerics.md, "Compilation")
-	$(BIN)/python -c "from palpate.rod.precompile import precompile; precompile()"
+	@set -e; $(BIN)/python -m compileall -qq -j 1 src "$$($(BIN)/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')" \
+	    >/dev/null 2>&1 & bytecode=$$!; \
+	echo '$(BIN)/python -c "from palpate.rod.precompile import precompile; precompile()"'; \
+	$(BIN)/python -c "from palpate.rod.precompile import precompile; precompile()"; \
+	wait $$bytecode || true
 	@touch $(STAMP)
 
 install: $(STAMP)
@@ -71,9 +77,11 @@ control-demo: $(STAMP)
 	    --duration 30 --realtime -o $(CONTROL_OUT)/control.csv --overwrite; \
 	wait $$plant 2>/dev/null || true
 
+# two workers, one test file each at a time (a file's module fixtures are computed once);
+# the suite is mostly one-threaded, so this halves its wall time on 2 cores (docs/architecture.md, "Tests")
 test: $(STAMP)
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile
 
 # the real-time closed loop (sim-plant <-> control), left out of `make test` (docs/control.md)
 test-realtime: $(STAMP)
