@@ -15,8 +15,14 @@ from palpate.sim import PhantomConfig, load_phantom
 
 
 @pytest.fixture(scope="module")
-def demo(tmp_path_factory):
-    return active_experiment(tmp_path_factory.mktemp("active") / "demo", seed=0, progress=False)
+def demo_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("active") / "demo"
+    return out, active_experiment(out, seed=0, progress=False)
+
+
+@pytest.fixture(scope="module")
+def demo(demo_dir):
+    return demo_dir[1]
 
 
 def test_finds_the_demo_nut_within_2_mm(demo):
@@ -27,6 +33,17 @@ def test_finds_the_demo_nut_within_2_mm(demo):
     err = 1e3 * math.hypot(nod["centre_m"][0] - ph.nodule.centre[0], nod["centre_m"][1] - ph.nodule.centre[1])
     assert err == pytest.approx(nod["error_mm"], abs=1e-3) and err <= 2.0
     assert demo["probing_time_s"] <= demo["budget_s"] + 3.0 and not demo["vented"]
+
+
+def test_the_report_page_gives_the_answer_first(demo_dir):
+    out, doc = demo_dir
+    page = (out / "index.html").read_text()
+    c = doc["nodule"]["centre_m"]
+    answer = page.index("class='answer ok'")
+    assert f"Nodule found at (x_t, y_t) = ({1e3 * c[0]:.1f}, {1e3 * c[1]:.1f}) mm" in page[answer:]
+    assert page.index("the centre σ reached the 1 mm goal") < page.index("<img")
+    assert page.count("src='data:image/png;base64,") == 2
+    assert (out / "figures" / "active_map.png").stat().st_size > 10_000
 
 
 def test_every_press_is_a_two_force_k_from_the_estimates(demo):
@@ -46,3 +63,5 @@ def test_no_nut_ends_by_the_budget_with_no_nodule(tmp_path):
     assert doc["stop"] == "budget" and doc["nodule"]["detected"] is False
     assert doc["nodule"]["centre_m"] is None and doc["nodule"]["error_mm"] is None
     assert 8.0 <= doc["probing_time_s"] <= 8.0 + 4.0
+    page = (tmp_path / "none" / "index.html").read_text()
+    assert "class='answer'>No nodule. Stopped after" in page and "budget (8 s) was spent" in page

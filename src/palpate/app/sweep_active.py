@@ -115,7 +115,41 @@ def active_experiment(out_dir, *, forces=(0.1, 0.3), budget: float = 30.0, phant
     doc.update(rate_hz=rate, seed=seed, noise=noise, decision_wall_s=round(decide_wall[0], 2),
                wall_time_s=round(time.perf_counter() - t0, 1), samples=int(trace.t.size))
     write_atomic(out / "sweep.json", json.dumps(doc, indent=2) + "\n")
+    _report(out, doc, searcher, s, trace, set_fn, plant.normal_force, hold, setup.origin, ph)
     return doc
+
+
+def _report(out: Path, doc, searcher, s, trace, set_fn, fn_true, hold, origin, ph) -> None:
+    """index.html: the answer, the presses over the GP's final posterior, the force
+    tracking (PNGs in figures/)."""
+    from ..plot.active_report import active_html, fig_active_map
+    from ..plot.figures import save_figure
+    from ..plot.sweep_report import fig_force_tracking
+
+    ox, oy = origin
+    xs, ys, pts = s.grid()
+    st = searcher.states[-1] if searcher.states else None
+    if st is not None:
+        mu, sd = st.posterior.predict(pts)
+    else:  # no press finished: the prior
+        from ..control.gp import fit_gp
+
+        mu, sd = fit_gp(np.zeros((0, 2)), np.zeros(0), s.prior).predict(pts)
+    pts_doc = doc["points"]
+    targets = np.array([p["target_m"] for p in pts_doc], float).reshape(-1, 2)
+    measured = np.array([p["measured_m"] if p["measured_m"] is not None else [np.nan, np.nan]
+                         for p in pts_doc], float).reshape(-1, 2)
+    nod = doc["nodule"]
+    true_nod = (float(ph.nodule.centre[0]), float(ph.nodule.centre[1])) if ph.nodule.enabled else None
+    sig = nod["centre_sigma_mm"]
+    rad = nod["footprint_radius_mm"]
+    fig = fig_active_map(xs + ox, ys + oy, mu.reshape(len(ys), len(xs)), sd.reshape(len(ys), len(xs)),
+                         targets, measured, true_nod, tuple(nod["centre_m"]) if nod["centre_m"] else None,
+                         None if sig is None else 1e-3 * sig, None if rad is None else 1e-3 * rad)
+    figs = {"map": save_figure(fig, out / "figures" / "active_map")[0],
+            "force": save_figure(fig_force_tracking(trace.t, set_fn, fn_true, trace.force, hold),
+                                 out / "figures" / "force_tracking")[0]}
+    write_atomic(out / "index.html", active_html(doc, figs))
 
 
 def active_control_settings():

@@ -23,7 +23,7 @@ from ..imaging.types import Source
 from .grid import cell_edges
 from .report_html import _CSS
 
-__all__ = ["fig_sweep_paths", "fig_force_tracking", "sweep_html"]
+__all__ = ["fig_sweep_paths", "fig_force_tracking", "sweep_html", "report_page"]
 
 #: the map under the paths, first found: the hump-proof C map, k*_z, then flat k_z
 _BACKGROUND = (("C", "Hertz coefficient C [N/m$^{1.5}$] (B)"), ("kz_star_B", "two-force k*$_z$ [N/m] (B)"),
@@ -168,7 +168,7 @@ def sweep_html(doc: Mapping[str, Any], figures: Mapping[str, Path], links: Seque
     elif det is False:
         ans = "No nodule found." + (" (The phantom has one.)" if nod.get("true_centre_m") else "")
     else:
-        ans = "No nodule answer: " + html.escape(str(nod.get("note", "the imaging did not run")))
+        ans = "No nodule answer: " + str(nod.get("note", "the imaging did not run"))
     pe = doc.get("path_error_mm") or {}
     cs = doc.get("control_step_us") or {}
     rows = [
@@ -185,18 +185,24 @@ def sweep_html(doc: Mapping[str, Any], figures: Mapping[str, Path], links: Seque
         ("seed, sensor noise", f"{doc.get('seed')}, {doc.get('noise')}"),
         ("detection", str(nod.get("reason", ""))),
     ]
+    caps = (("paths", "Planned (dashed) and actual (red: the twin's true contact; dark: the controller's "
+             "estimate, 0.1 s running mean) contact paths over the map."),
+            ("force", "The normal force: set-point, truth and estimate; the error while tracking."))
+    return report_page("palpate sweep", ans, bool(det), rows, figures, caps, links)
+
+
+def report_page(title: str, answer: str, ok: bool, rows: Sequence[tuple[str, str]], figures: Mapping[str, Path],
+                captions: Sequence[tuple[str, str]], links: Sequence[tuple[str, str]] = ()) -> str:
+    """A sweep's page: the ``answer`` (plain text; ``ok`` marks a found nodule) first, the
+    ``rows`` (label, value) table, the ``figures`` (name -> PNG, embedded) in the order of
+    ``captions`` (name, caption), then ``links`` (label, relative URL)."""
     kv = "<table>" + "".join(f"<tr><th class='l'>{html.escape(k)}</th><td class='l'>{html.escape(v)}</td></tr>"
                              for k, v in rows) + "</table>"
     figs = "".join(f"<figure>{_img(p)}<figcaption>{html.escape(cap)}</figcaption></figure>"
-                   for name, cap in (("paths", "Planned (dashed) and actual (red: the twin's true contact; "
-                                      "dark: the controller's estimate, 0.1 s running mean) contact paths "
-                                      "over the map."),
-                                     ("force", "The normal force: set-point, truth and estimate; the error "
-                                      "while tracking."))
-                   if (p := figures.get(name)) is not None)
+                   for name, cap in captions if (p := figures.get(name)) is not None)
     lk = "".join(f"<li><a href='{html.escape(u)}'>{html.escape(label)}</a></li>" for label, u in links)
-    body = (f"<h1>palpate sweep</h1><p class='answer{' ok' if det else ''}'>{html.escape(ans)}</p>"
+    body = (f"<h1>{html.escape(title)}</h1><p class='answer{' ok' if ok else ''}'>{html.escape(answer)}</p>"
             f"<h2>Figures of the sweep</h2>{kv}{figs}"
             + (f"<h2>More</h2><ul>{lk}</ul>" if lk else ""))
-    return ("<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'><title>palpate sweep</title>"
+    return (f"<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
             f"<style>{_CSS}</style></head><body>{body}</body></html>\n")
