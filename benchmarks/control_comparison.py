@@ -220,6 +220,15 @@ def table(out: str) -> None:
         e = "–" if c["err_median"] is None else f"{c['err_median']:.2f} / {c['err_max']:.2f}"
         print(f"| {s} | {c['n']} | {ci(c['found'], c['nuts'], c['sens'])} | {ci(c['tn'], c['free'], c['spec'])} |"
               f" {e} | {c['t_total']:.0f} / {c['t_mean']:.1f} |")
+    for s in ("raster", "active"):
+        if not rows[s]:
+            continue
+        print(f"\n{s}:\n\n| phantom | answer | centre σ [mm] | stop | presses | force RMS [%] | path [mm] | wall [s] |")
+        print("|---|---|---|---|---|---|---|---|")
+        for _, r in sorted(rows[s].items()):
+            x = r["extra"]
+            print(f"| {r['name']} | {cell(r)} | {x.get('centre_sigma_mm')} | {x.get('stop')} | {x.get('presses')} |"
+                  f" {x.get('force_rms_pct')} | {x.get('path_mm')} | {r['wall_s']:.0f} |")
     walls = {s: [r["wall_s"] for r in rows[s].values()] for s in STRATEGIES}
     print()
     for s, w in walls.items():
