@@ -54,7 +54,8 @@ def _lanes(n: int, spacing: float, y_half: float, forces):
 def sweep_experiment(out_dir, *, forces=DEFAULT_FORCES, lanes: int = 5, lane_spacing: float = 0.004,
                      y_half: float = 0.016, repeats: int = 2, phantom="phantom", robot="stiff-flop",
                      seed: int = 0, noise: bool = True, rate: float = 1000.0, reality=None,
-                     overwrite: bool = False, progress: bool = True, image: bool = True) -> dict:
+                     calibration=None, pressure_tare: bool = False, overwrite: bool = False, progress: bool = True,
+                     image: bool = True) -> dict:
     """Run a raster sweep on the twin, image it and write it to ``out_dir``; returns
     sweep.json's dict.
 
@@ -63,7 +64,13 @@ def sweep_experiment(out_dir, *, forces=DEFAULT_FORCES, lanes: int = 5, lane_spa
     ``repeats`` times at every force of ``forces`` [N] (:func:`palpate.control.sweep_lane.lane_plan`);
     ``rate`` [Hz] is the loop's (plant and controller) rate; ``reality`` the twin's
     ``[reality]`` (None: the phantom's; the controller and the imaging are given the
-    config). ``image``: estimate and image the runs (``imaging/``, the nodule answer).
+    config). ``calibration``: a calibrated robot config (``palpate calibrate``'s TOML, a
+    path or a :class:`RobotConfig`) that the controller, the imaging and the manifest use
+    instead of ``robot``: its set-up tables map the raw channels as the estimation stage
+    maps a slider run's (docs/control.md §2); the twin still simulates ``robot`` (under
+    ``reality``). ``pressure_tare``: the controller zeroes the pressure transmitters at the
+    vent while it tares (their per-run offsets; ``ControlSettings.pressure_tare``).
+    ``image``: estimate and image the runs (``imaging/``, the nodule answer).
     """
     from ..control.metrics import tracking_metrics
     from ..control.settings import ControlSettings
@@ -75,17 +82,19 @@ def sweep_experiment(out_dir, *, forces=DEFAULT_FORCES, lanes: int = 5, lane_spa
     if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not overwrite)):
         raise OutputDirectoryError(f"{out}: exists and is not an empty directory; pass overwrite=True")
     rob = load_robot(robot) if isinstance(robot, (str, Path)) else robot
+    cal = _calibrated(calibration, rob)
+    est_rob = cal if cal is not None else rob  # what the controller and the imaging are given
     ph = load_phantom(phantom) if isinstance(phantom, (str, Path)) else phantom
     setup = PlantSetup()
     xs = (np.arange(lanes) - (lanes - 1) / 2.0) * lane_spacing
     plan = raster_lanes(xs, (-y_half, y_half), forces, setup.surface_height, repeats=repeats)
-    settings = ControlSettings()
+    settings = ControlSettings(pressure_tare=pressure_tare)
     plant = FixedPhantomPlant(rob, ph, setup, seed=seed, noise=noise, reality=reality)
     bar = ProgressBar("always" if progress else "never", width=24)
     n_max = int(np.ceil(lane_time(plan.plan, settings) * rate))
     t0 = time.perf_counter()
     try:
-        rec = sweep_lanes(rob, plant, plan, settings=settings, rate=rate,
+        rec = sweep_lanes(est_rob, plant, plan, settings=settings, rate=rate,
                           on_step=lambda k: bar.update(k, n_max, description="sweep") if k % 200 == 0 else None)
         bar.finish()
     finally:
@@ -103,7 +112,7 @@ def sweep_experiment(out_dir, *, forces=DEFAULT_FORCES, lanes: int = 5, lane_spa
     true_nod = (float(ph.nodule.centre[0]), float(ph.nodule.centre[1])) if ph.nodule.enabled else None
     rdoc = _reality_doc(ph, reality)
     man = Manifest(format=MANIFEST_FORMAT, generator="palpate sweep", seed=seed, noise=noise,
-                   robot=rob.model_dump(mode="json", exclude_none=True), phantom=ph.to_dict(),
+                   robot=est_rob.model_dump(mode="json", exclude_none=True), phantom=ph.to_dict(),
                    surface_height=setup.surface_height, sample_rate=rate,
                    nodule={"x_t": true_nod[0], "y_t": true_nod[1]} if true_nod else None,
                    **({"reality": rdoc} if rdoc else {}),
@@ -125,6 +134,10 @@ def sweep_experiment(out_dir, *, forces=DEFAULT_FORCES, lanes: int = 5, lane_spa
         "lanes": len(plan.plan.lanes), "lanes_missed": list(rec.missed_lanes),
         "vented": bool(trace.vented), "flags": int(rec.flags),
         "lost_samples": int((~trace.received).sum()),
+        "calibration": None if calibration is None else (
+            str(calibration) if isinstance(calibration, (str, Path)) else "<RobotConfig>"),
+        "pressure_tare": pressure_tare,
+        "pressure_offsets_Pa": [round(v, 1) for v in rec.pressure_offsets] if pressure_tare else None,
         "rate_hz": rate, "seed": seed, "noise": noise, "reality": (rdoc or {}).get("config", {}).get("name", "none"),
         "nodule": {"detected": None, "centre_m": None, "error_mm": None, "true_centre_m": true_nod,
                    "note": "not imaged (image=False)"},
@@ -132,13 +145,31 @@ def sweep_experiment(out_dir, *, forces=DEFAULT_FORCES, lanes: int = 5, lane_spa
     }
     core = None
     if image:
-        core = _image(runs, rob, man, out)
+        core = _image(runs, est_rob, man, out)
         doc["nodule"] = _nodule(core, true_nod)
         doc["imaging_report"] = "imaging/index.html"
     doc["wall_time_s"] = round(time.perf_counter() - t0, 1)
     write_atomic(out / "sweep.json", json.dumps(doc, indent=2) + "\n")
     _report(out, doc, core, rec, runs, cols, set_fn, fn_true, setup.origin, true_nod)
     return doc
+
+
+def _calibrated(calibration, nominal):
+    """The calibrated config (None: none given). A path is read by the one config reader
+    (errors name the file and key); it must describe the appendage of ``nominal`` (same
+    segment count and lengths), since the twin simulates that one."""
+    if calibration is None:
+        return None
+    from ..config import RobotConfig
+
+    if isinstance(calibration, RobotConfig):
+        cal, src = calibration, "calibration"
+    else:
+        cal, src = load_robot(calibration), str(calibration)
+    if abs(cal.straight_length - nominal.straight_length) > 1e-3:
+        raise UserError(f"{src}: its appendage is {1e3 * cal.straight_length:.1f} mm long straight, the "
+                        f"robot's {1e3 * nominal.straight_length:.1f} mm: a calibration of another robot")
+    return cal
 
 
 def _reality_doc(ph, reality) -> dict | None:
@@ -212,7 +243,14 @@ def configure(p: argparse.ArgumentParser) -> None:
                    "standard error needs two)")
     p.add_argument("--reality", default=None, metavar="NAME",
                    help="the twin's [reality]: none, a preset (tmtdyn) or a TOML file (docs/simulator.md §7); "
-                   "the controller and the imaging are given the robot config")
+                   "the controller and the imaging are given the robot config (or --calibration)")
+    p.add_argument("--calibration", default=None, metavar="TOML",
+                   help="a calibrated robot config (palpate calibrate's output, e.g. of palpate simulate-rig's "
+                   "recording): the controller and the imaging apply its tables ([bias], [mount], [pressure], "
+                   "modulus, ...) while the twin simulates --robot")
+    p.add_argument("--pressure-tare", action="store_true",
+                   help="zero the pressure transmitters at the vent while taring (their per-run offsets, "
+                   "docs/control.md §2)")
     p.add_argument("--no-image", dest="image", action="store_false", help="sweep only: no imaging, no nodule answer")
     p.add_argument("--lanes", type=int_at_least(1, "positive"), default=5, help="number of lanes (default 5)")
     p.add_argument("--lane-spacing", type=positive_float, default=0.004, metavar="M",
@@ -235,7 +273,9 @@ def run(args: argparse.Namespace) -> int:
     doc = sweep_experiment(args.out, forces=tuple(args.forces), lanes=args.lanes,
                            lane_spacing=args.lane_spacing, y_half=args.half_length, repeats=args.repeats,
                            phantom=args.phantom, robot=args.robot, seed=args.seed, noise=args.noise,
-                           rate=args.rate, reality=args.reality, overwrite=args.overwrite,
+                           rate=args.rate, reality=args.reality, calibration=args.calibration,
+                           pressure_tare=args.pressure_tare,
+                           overwrite=args.overwrite,
                            progress=not args.quiet, image=args.image)
     if not args.quiet:
         print(f"swept {doc['lanes']} lanes in {doc['probing_time_s']} s of probing: force RMS error "

@@ -24,6 +24,7 @@ from enum import IntEnum, IntFlag
 import numpy as np
 
 from ..config import PumpConfig, RobotConfig
+from ..estimation.inputs import RigInputs
 from ..estimation.tare import free_reading
 from ..io.columns import TRACK_PHASE
 from .jacobian import ContactModel, dls_step_kernel
@@ -90,9 +91,19 @@ class HybridController:
 
     Parameters
     ----------
-    robot : the robot config the estimator uses (its ``pump`` table, or the default pump)
+    robot : the robot config the estimator uses (its ``pump`` table, or the default pump).
+        A calibrated config (``palpate calibrate``'s TOML) is applied as the estimation
+        stage applies it to a slider run: its ``[bias]``, ``[mount]`` (the base sensor's
+        rotation, force gain, moment scale) and ``[pressure]`` offsets map each raw sample
+        (:class:`palpate.estimation.inputs.RigInputs`), its modulus, stretch law and
+        layout are the model's
     plan : lanes and the expected surface height
     settings : :class:`ControlSettings`
+
+    Raises
+    ------
+    ValueError : the config's ``[pressure]`` pairs are not the identity (the commands
+        are sent per pair, in channel order)
     """
 
     def __init__(self, robot: RobotConfig, plan: SweepPlan, settings: ControlSettings | None = None):
@@ -101,7 +112,13 @@ class HybridController:
         self.s = settings or ControlSettings()
         self.pump = robot.pump if robot.pump is not None else PumpConfig()
         self.p_max = self.s.max_pressure if self.s.max_pressure is not None else self.pump.max_pressure
+        if tuple(robot.pressure.pairs) != (1, 2, 3):
+            raise ValueError(f"robot [pressure] pairs = {list(robot.pressure.pairs)}: the controller sends its "
+                             "commands per pair in channel order and needs pairs = [1, 2, 3]")
         self.model = ContactModel(robot)
+        self.inputs = RigInputs(robot)
+        #: the transmitters' offsets [Pa] read at the vent by the tare (``pressure_tare``), else 0
+        self.pressure_offsets = np.zeros(3)
         self.phase = Phase.TARE
         self.lane = 0
         self.p_ref = np.full(3, self.pump.vent_pressure)
@@ -159,8 +176,9 @@ class HybridController:
         (3,) [Pa] at time ``t`` [s]. Returns the command to send (the vent pressure once
         vented or done)."""
         self.last_sample_t = float(t)
-        p = np.asarray(pressures, dtype=float)
-        b = np.asarray(base_wrench, dtype=float)
+        # the raw channels through the config's set-up tables (the estimation stage's map)
+        p = self.inputs.pressures(np.asarray(pressures, dtype=float)) - self.pressure_offsets
+        b = self.inputs.base(np.asarray(base_wrench, dtype=float))
         if self.phase in (Phase.VENTED, Phase.DONE):
             return self._out(t, ControlFlag.NONE, np.full(3, math.nan), 0, np.full(3, math.nan), math.nan)
         if np.any(p > self.p_max):
@@ -225,7 +243,8 @@ class HybridController:
         return self._out(t, flags, target, kind, c, fn)
 
     def _tare(self, t, b, p) -> ControlOutput:
-        """Hold the vent pressure in free air; then bias = mean reading - free-hanging model."""
+        """Hold the vent pressure in free air; then bias = mean reading - free-hanging model
+        (and, with ``pressure_tare``, the transmitters' offsets = mean pressure - vent)."""
         if not np.isfinite(self._t0):
             self._t0 = t
         self._tare_b.append(b.copy())
@@ -233,6 +252,9 @@ class HybridController:
         self.command = np.full(3, self.pump.vent_pressure)
         if t - self._t0 >= self.s.tare_time:
             pm = np.mean(self._tare_p, axis=0)
+            if self.s.pressure_tare:  # vented, every pair holds the vent pressure: the rest is offset
+                self.pressure_offsets = pm - self.pump.vent_pressure
+                pm = np.full(3, self.pump.vent_pressure)
             pred, _ = free_reading(self.robot, "full", "controller")(pm)  # (reading, its notices)
             meas = np.mean(self._tare_b, axis=0)
             self.bias = np.where(np.isfinite(pred), meas - pred, 0.0)

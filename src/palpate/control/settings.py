@@ -45,6 +45,8 @@ class ControlSettings(StrictModel):
         None, gt=0, description="[Pa] measured pressure that vents; default the pump's max_pressure")
     watchdog: float = Field(0.020, gt=0, description="[s] sensor silence that vents")
     tare_time: float = Field(0.1, gt=0, description="[s] in free air at the vent pressure, to tare the base sensor")
+    pressure_tare: bool = Field(
+        False, description="zero the pressure transmitters at the vent during the tare (their per-run offsets)")
     max_failed_estimates: int = Field(20, ge=1, description="consecutive failed estimates that vent")
 
     @model_validator(mode="after")

@@ -123,6 +123,8 @@ class SweepRecord:
     missed_lanes: tuple[int, ...]
     flags: ControlFlag
     t0: float
+    #: the pressure transmitters' offsets the controller's tare read [Pa] (zeros: not tared)
+    pressure_offsets: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     @property
     def probing_time(self) -> float:
@@ -142,7 +144,8 @@ def sweep_lanes(robot: RobotConfig, plant: Plant, plan: TaggedPlan, *,
     s = settings or ControlSettings()
     ctl = HybridController(robot, plan.plan, s)
     trace = run_loop(ctl, plant, dt=1.0 / rate, max_time=lane_time(plan.plan, s), on_step=on_step, t0=t0)
-    return SweepRecord(trace, plan, tuple(ctl.missed_lanes), ctl.flags_latched, float(t0))
+    return SweepRecord(trace, plan, tuple(ctl.missed_lanes), ctl.flags_latched, float(t0),
+                       tuple(float(v) for v in ctl.pressure_offsets))
 
 
 @dataclass(frozen=True)

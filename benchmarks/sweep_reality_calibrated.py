@@ -1,0 +1,98 @@
+"""`palpate sweep --reality tmtdyn`, before and after a calibration (issue 21; docs/control.md §7.2).
+
+The procedure, frozen before the scored run (a user with a real rig does the same):
+
+1. a calibration session of the rig: ``palpate simulate-rig --reality tmtdyn --seed S``
+   (Load1-like pushes with a tip sensor and a tracker; the twin rig of experiment S: the
+   same drawn modulus, stretch law, cap, base-sensor gain matrix and mount as the sweep's
+   plant of seed S, its own run-to-run draw and sensor noise);
+2. ``palpate calibrate rig.csv --robot stiff-flop --fit-also stiffening moment_scale
+   base_gain --input-noise`` (the calibration loop's command, docs/simulator.md §7.6);
+3. the sweep, narrow raster of docs/control.md §7.1 (5 lanes 3 mm apart, ±8 mm; 0.1 and
+   0.3 N, two repeats): once with the nominal config (before), once with
+   ``--calibration calibrated.toml`` (after); the sweep never enters the calibration.
+
+Seeds: 0 is development data (docs/control.md §7.1 ran it); the scored seed
+:data:`SCORED_SEED` was fixed in the commit that froze this procedure, before it ran.
+
+    python benchmarks/sweep_reality_calibrated.py --seed 0 -o sweep-reality-dev
+    python benchmarks/sweep_reality_calibrated.py --scored -o sweep-reality-scored
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+#: never used before by a sweep (0, 1, 2, 7) or by the calibration loop (1-30)
+SCORED_SEED = 43
+RASTER = ["--lanes", "5", "--lane-spacing", "0.003", "--half-length", "0.008"]
+CALIBRATE = ["--robot", "stiff-flop", "--fit-also", "stiffening", "moment_scale", "base_gain", "--input-noise"]
+PRESSURE_TARE = ["--pressure-tare"]
+
+
+def _palpate() -> str:
+    exe = Path(sys.executable).with_name("palpate")
+    return str(exe) if exe.exists() else (shutil.which("palpate") or "palpate")
+
+
+def _run(cmd: list[str], log: Path) -> dict:
+    load0 = os.getloadavg()
+    t0 = time.perf_counter()
+    with log.open("w") as fh:
+        rc = subprocess.run(cmd, stdout=fh, stderr=subprocess.STDOUT, check=False).returncode
+    wall = time.perf_counter() - t0
+    load1 = os.getloadavg()
+    if rc != 0:
+        raise SystemExit(f"{' '.join(cmd)} failed ({rc}); see {log}")
+    return {"cmd": " ".join(cmd[1:]), "wall_s": round(wall, 1),
+            "load_1min": [round(load0[0], 2), round(load1[0], 2)]}
+
+
+def _figures(d: Path) -> dict:
+    doc = json.loads((d / "sweep.json").read_text())
+    keys = ("force_rms_error_pct", "force_mean_error_pct", "path_error_mm", "probing_time_s", "control_step_us",
+            "nodule", "lanes_missed", "vented", "lost_samples", "pressure_offsets_Pa", "wall_time_s")
+    return {k: doc.get(k) for k in keys}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    g = ap.add_mutually_exclusive_group(required=True)
+    g.add_argument("--seed", type=int, help="a development seed")
+    g.add_argument("--scored", action="store_true", help=f"the scored seed ({SCORED_SEED})")
+    ap.add_argument("-o", "--out", required=True, help="output directory (new)")
+    a = ap.parse_args(argv)
+    seed = SCORED_SEED if a.scored else a.seed
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=False)
+    exe, s = _palpate(), str(seed)
+    print(f"machine: {platform.node()} {platform.processor() or platform.machine()}, {os.cpu_count()} cores; "
+          f"seed {seed} ({'scored' if a.scored else 'development'})", flush=True)
+    steps = {"simulate_rig": _run([exe, "simulate-rig", "--reality", "tmtdyn", "--seed", s, "-o",
+                                   str(out / "rig"), "-q"], out / "simulate-rig.log")}
+    rig = out / "rig" / "rig.csv"
+    cal = out / "calibrated.toml"
+    steps["calibrate"] = _run([exe, "calibrate", str(rig), *CALIBRATE, "-o", str(cal)], out / "calibrate.log")
+    sweep = [exe, "sweep", "--reality", "tmtdyn", "--seed", s, *RASTER, "-q"]
+    with ThreadPoolExecutor(2) as pool:  # the two sweeps side by side (2 cores)
+        fb = pool.submit(_run, [*sweep, "-o", str(out / "before")], out / "before.log")
+        fa = pool.submit(_run, [*sweep, "--calibration", str(cal), "-o", str(out / "after")], out / "after.log")
+        steps["sweep_before"], steps["sweep_after"] = fb.result(), fa.result()
+    res = {"seed": seed, "scored": bool(a.scored), "steps": steps,
+           "before": _figures(out / "before"), "after": _figures(out / "after")}
+    (out / "summary.json").write_text(json.dumps(res, indent=2) + "\n")
+    print(json.dumps(res, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
