@@ -69,6 +69,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--pressure-unit", type=pressure_unit, default="Pa", metavar="UNIT",
                         help="unit of the pressure lines in (commands are sent in Pa; default %(default)s)")
     add_sensor_options(parser)
+    parser.add_argument("--pressure-tare", action="store_true",
+                        help="zero the pressure transmitters at the vent while taring (their per-run offsets)")
     parser.add_argument("--realtime", action="store_true",
                         help="run the loop at real-time priority (SCHED_FIFO 10, Linux; needs CAP_SYS_NICE) "
                              "so other load on the machine does not delay it")
@@ -101,8 +103,11 @@ def control_live(args: argparse.Namespace, stop: threading.Event | None = None) 
     pump = robot.pump if robot.pump is not None else PumpConfig()
     _, plan0 = _lanes(args.lanes, args.lane_spacing, args.half_length, tuple(args.forces))
     plan = SweepPlan(plan0.lanes, args.surface_z)
-    settings = ControlSettings()
-    ctl = HybridController(robot, plan, settings)
+    settings = ControlSettings(pressure_tare=args.pressure_tare)
+    try:  # a calibrated --robot's set-up tables map every raw sample (docs/control.md §2)
+        ctl = HybridController(robot, plan, settings)
+    except ValueError as err:
+        raise UserError(f"{args.robot}: {err}") from None
     ctl.model.update(np.full(3, pump.vent_pressure), np.zeros(6), 0.0, np.array([0.0, 0.0, 1.0]),
                      np.zeros(3), np.zeros(3))  # load the compiled kernel now, not on the first packet
     host, port = args.pressure_udp

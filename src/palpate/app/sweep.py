@@ -169,6 +169,9 @@ def _calibrated(calibration, nominal):
     if abs(cal.straight_length - nominal.straight_length) > 1e-3:
         raise UserError(f"{src}: its appendage is {1e3 * cal.straight_length:.1f} mm long straight, the "
                         f"robot's {1e3 * nominal.straight_length:.1f} mm: a calibration of another robot")
+    if tuple(cal.pressure.pairs) != (1, 2, 3):
+        raise UserError(f"{src}: [pressure] pairs = {list(cal.pressure.pairs)}: the controller commands the "
+                        "pairs in channel order and needs pairs = [1, 2, 3]")
     return cal
 
 
