@@ -44,3 +44,12 @@ def test_calibration_of_another_robot_is_refused(tmp_path, capsys):
     assert main(_sweep(tmp_path, cal)) == EXIT_USER_ERROR
     err = capsys.readouterr().err
     assert "tmtdyn.toml" in err and "another robot" in err, err
+
+
+def test_active_search_refuses_a_calibration_it_would_ignore(tmp_path, capsys):
+    from palpate.config import builtin_config_path
+
+    cal = tmp_path / "calibrated.toml"
+    cal.write_text(builtin_config_path("stiff-flop", "robot").read_text())
+    assert main([*_sweep(tmp_path, cal), "--strategy", "active"]) == EXIT_USER_ERROR
+    assert "active search" in capsys.readouterr().err

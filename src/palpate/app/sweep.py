@@ -293,6 +293,9 @@ def _run_active(args: argparse.Namespace) -> int:
     from .sweep_active import active_experiment
 
     forces = tuple(args.forces)
+    if args.calibration is not None or args.pressure_tare:
+        raise UserError("--calibration and --pressure-tare are not applied by the active search yet; "
+                        "use them with --strategy raster")
     if len(forces) != 2 or not forces[0] < forces[1]:
         raise UserError(f"--force: the active search needs two set-points F_LOW < F_HIGH, got {list(forces)}")
     doc = active_experiment(args.out, forces=forces, budget=args.budget, phantom=args.phantom, robot=args.robot,
