@@ -9,8 +9,11 @@ The procedure, frozen before the scored run (a user with a real rig does the sam
 2. ``palpate calibrate rig.csv --robot stiff-flop --fit-also stiffening moment_scale
    base_gain --input-noise`` (the calibration loop's command, docs/simulator.md §7.6);
 3. the sweep, narrow raster of docs/control.md §7.1 (5 lanes 3 mm apart, ±8 mm; 0.1 and
-   0.3 N, two repeats): once with the nominal config (before), once with
-   ``--calibration calibrated.toml`` (after); the sweep never enters the calibration.
+   0.3 N, two repeats), three times, side by side: the nominal config as before
+   (``before``); ``--calibration calibrated.toml --pressure-tare`` (``after``, the figure
+   that counts, declared so before any run); ``--calibration`` alone (``after_no_tare``,
+   to tell the tables' share from the pressure zero's). The sweep never enters the
+   calibration.
 
 Seeds: 0 is development data (docs/control.md §7.1 ran it); the scored seed
 :data:`SCORED_SEED` was fixed in the commit that froze this procedure, before it ran.
@@ -60,7 +63,8 @@ def _run(cmd: list[str], log: Path) -> dict:
 def _figures(d: Path) -> dict:
     doc = json.loads((d / "sweep.json").read_text())
     keys = ("force_rms_error_pct", "force_mean_error_pct", "path_error_mm", "probing_time_s", "control_step_us",
-            "nodule", "lanes_missed", "vented", "lost_samples", "pressure_offsets_Pa", "wall_time_s")
+            "nodule", "lanes_missed", "vented", "lost_samples", "pressure_tare",
+            "pressure_offsets_Pa", "wall_time_s")
     return {k: doc.get(k) for k in keys}
 
 
@@ -83,12 +87,14 @@ def main(argv=None) -> int:
     cal = out / "calibrated.toml"
     steps["calibrate"] = _run([exe, "calibrate", str(rig), *CALIBRATE, "-o", str(cal)], out / "calibrate.log")
     sweep = [exe, "sweep", "--reality", "tmtdyn", "--seed", s, *RASTER, "-q"]
-    with ThreadPoolExecutor(2) as pool:  # the two sweeps side by side (2 cores)
-        fb = pool.submit(_run, [*sweep, "-o", str(out / "before")], out / "before.log")
-        fa = pool.submit(_run, [*sweep, "--calibration", str(cal), "-o", str(out / "after")], out / "after.log")
-        steps["sweep_before"], steps["sweep_after"] = fb.result(), fa.result()
-    res = {"seed": seed, "scored": bool(a.scored), "steps": steps,
-           "before": _figures(out / "before"), "after": _figures(out / "after")}
+    arms = {"before": [], "after": ["--calibration", str(cal), *PRESSURE_TARE],
+            "after_no_tare": ["--calibration", str(cal)]}
+    with ThreadPoolExecutor(len(arms)) as pool:  # side by side
+        futs = {k: pool.submit(_run, [*sweep, *extra, "-o", str(out / k)], out / f"{k}.log")
+                for k, extra in arms.items()}
+        for k, f in futs.items():
+            steps[f"sweep_{k}"] = f.result()
+    res = {"seed": seed, "scored": bool(a.scored), "steps": steps, **{k: _figures(out / k) for k in arms}}
     (out / "summary.json").write_text(json.dumps(res, indent=2) + "\n")
     print(json.dumps(res, indent=2))
     return 0
