@@ -28,7 +28,8 @@ from numba.core.caching import FunctionCache, IndexDataCacheFile
 
 from .._version import __version__
 
-__all__ = ["kernel", "nogil_kernel", "cached_njit", "source_key", "dependencies", "KeyedCache"]
+__all__ = ["kernel", "nogil_kernel", "cached_njit", "cached_cfunc", "source_key", "dependencies",
+           "KeyedCache"]
 
 
 def _module_file(top_dir: str, top: str, name: str) -> str | None:
@@ -123,6 +124,21 @@ def cached_njit(**options):
         dispatcher = njit(**options)(fn)
         dispatcher._cache = KeyedCache(dispatcher.py_func)
         return dispatcher
+
+    return decorate
+
+
+def cached_cfunc(sig, **options):
+    """numba's ``cfunc(sig, **options)`` (a C callback, compiled when defined) with the
+    :class:`KeyedCache` on disk."""
+    from numba.core import sigutils
+    from numba.core.ccallback import CFunc
+
+    def decorate(fn):
+        cf = CFunc(fn, sigutils.normalize_signature(sig), locals={}, options=options)
+        cf._cache = KeyedCache(fn)
+        cf.compile()
+        return cf
 
     return decorate
 

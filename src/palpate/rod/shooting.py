@@ -24,13 +24,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..config import RobotConfig
-from ._jit import kernel
 from .forward import DEFAULT_ATOL, DEFAULT_RTOL, WORK_SIZE, forward_sample
-from .integrators import integrate_mesh
-from .model import base_state, orthonormalize_frame, pressure_terms, tip_outputs
+from .newton import MAX_STEP_FORCE as _MAX_STEP_FORCE
+from .newton import frozen_outputs, newton_kernel
 from .params import GX, GZ, L_B, L_C, L_COM, L_M, L_T, M_B, M_T, W_CAP, W_CH, breakpoints, pack_params
 from .state import ST_OK, Status
-from .stretch import LAM_WORK, prepare_stretch
+from .tip_law import FIXED, CLaw
 from .validate import as_samples, check_solver_settings, check_tolerances
 
 __all__ = ["solve", "ShootResult", "ShootingError", "ContactLaw"]
@@ -43,8 +42,6 @@ _MESH_MAX = 4096
 #: forward-difference steps on (F_b [N], M_b [N·m])
 _FD_FORCE = 1e-6
 _FD_MOMENT = 1e-8
-#: largest change of the base force in one Newton step [N] (moments: times L)
-_MAX_STEP_FORCE = 10.0
 
 
 class ShootingError(RuntimeError):
@@ -92,38 +89,6 @@ class CaseResult(NamedTuple):
 
 def _case(res: NewtonResult, status: int, iterations: int, homotopy: bool) -> CaseResult:
     return CaseResult(res.x, status, iterations, res.residual, res.contact, res.frame, res.wrench, homotopy)
-
-
-@kernel
-def _frozen_outputs(P, chambered, p3, x, deltas, mesh_h, mesh_seg, nsteps, wrench, contact, frame):
-    """Tip outputs on a frozen mesh for x and x + deltas[k] e_k (k = 0..5).
-
-    Row 0 of wrench (7,6), contact (7,3), frame (7,9) is the nominal; row k+1 the
-    k-th perturbation. Returns a status.
-    """
-    pk = np.empty(3)
-    pressure_terms(P, p3, pk)
-    y = np.empty(18)
-    wb = np.empty(6)
-    lam_io = np.empty(LAM_WORK)
-    K = np.empty((7, 18))
-    ytmp = np.empty(18)
-    ynew = np.empty(18)
-    for k in range(7):
-        for j in range(6):  # element-wise: a slice copy compiles numba's shape-error message
-            wb[j] = x[j]
-        if k > 0:
-            wb[k - 1] += deltas[k - 1]
-        base_state(P, wb, y)
-        prepare_stretch(P, pk, y[12:15], lam_io)
-        st = integrate_mesh(P, chambered, pk, y, mesh_h, mesh_seg, nsteps, lam_io, K, ytmp, ynew)
-        if st != ST_OK:
-            return st
-        orthonormalize_frame(y)
-        tip_outputs(P, y, contact[k], wrench[k])
-        for j in range(9):
-            frame[k, j] = y[3 + j]
-    return ST_OK
 
 
 @dataclass(frozen=True)
@@ -204,7 +169,7 @@ class _Problem:
         W = np.empty((7, 6))
         C = np.empty((7, 3))
         Fr = np.empty((7, 9))
-        st = _frozen_outputs(self.P, self.ch, p3, x, self.deltas, self.mesh_h, self.mesh_seg,
+        st = frozen_outputs(self.P, self.ch, p3, x, self.deltas, self.mesh_h, self.mesh_seg,
                              nsteps, W, C, Fr)
         return st, W, C, Fr.reshape(7, 3, 3)
 
@@ -233,10 +198,50 @@ class _Problem:
         return np.concatenate([F, M])
 
 
+class _Target(NamedTuple):
+    """The tip load to meet: ``target(contact (3,), frame (3, 3)) -> (6,)``, and its
+    compiled form for :func:`palpate.rod.newton.newton_kernel` (``law`` None: Python only)."""
+
+    fn: Callable[[np.ndarray, np.ndarray], np.ndarray]
+    law: CLaw | None
+
+    def __call__(self, c, R):
+        return self.fn(c, R)
+
+
+_NO_TABLE = np.zeros(0)
+
+
+def _fixed_target(T: np.ndarray) -> _Target:
+    return _Target(lambda c, R: T, CLaw(FIXED, np.ascontiguousarray(T, dtype=float), _NO_TABLE, 6))
+
+
+def _law_target(law: ContactLaw) -> _Target:
+    c_law = getattr(law, "c_law", None)
+    return _Target(lambda c, R: np.asarray(law(c, R), dtype=float),
+                   c_law if isinstance(c_law, CLaw) else None)
+
+
 def _newton(prob: _Problem, p3, target: Callable, x0, scale, tol_f, tol_m, max_iter):
     """Newton with backtracking, and Levenberg–Marquardt steps where the line search
     fails, on one case. ``target(contact, frame)`` gives the load to meet, times
-    ``scale``. Returns a :class:`NewtonResult`."""
+    ``scale``. Returns a :class:`NewtonResult`. A target with a compiled form runs
+    :func:`palpate.rod.newton.newton_kernel`, any other :func:`_newton_python`: the
+    same algorithm."""
+    law = getattr(target, "law", None)
+    if law is None:
+        return _newton_python(prob, p3, target, x0, scale, tol_f, tol_m, max_iter)
+    x, r, c, fr, w = np.empty(6), np.empty(6), np.empty(3), np.empty(9), np.empty(6)
+    st, its = newton_kernel(prob.P, prob.bp, prob.ch, prob.oi, np.asarray(p3, dtype=float),
+                            np.asarray(x0, dtype=float), float(scale), law.address, law.params,
+                            law.table, law.nout, prob.rtol, prob.atol, float(tol_f), float(tol_m),
+                            int(max_iter), prob.L, prob.deltas, prob.res_scale, prob.mesh_h,
+                            prob.mesh_seg, x, r, c, fr, w)
+    return NewtonResult(x, int(st), int(its), r, c, fr.reshape(3, 3), w)
+
+
+def _newton_python(prob: _Problem, p3, target: Callable, x0, scale, tol_f, tol_m, max_iter):
+    """:func:`_newton` with the target called from Python (any callable)."""
     x = np.array(x0, dtype=float)
     st, c, w, R, nst = prob.forward(p3, x)
     if st != Status.OK:
@@ -485,6 +490,7 @@ def solve(robot: RobotConfig, pressures: ArrayLike, tip_wrench: ArrayLike | None
                residual_wrench=np.full((n, 6), np.nan), iterations=np.zeros(n, np.int64),
                homotopy=np.zeros(n, bool), status=np.zeros(n, np.int8))
     prev = None
+    law_target = None if contact_law is None else _law_target(contact_law)
     law_key = getattr(contact_law, "cache_key", None) if contact_law is not None else None
     base_key = None
     if fallback_cache is not None and (tip_wrench is not None or law_key is not None):
@@ -492,11 +498,10 @@ def solve(robot: RobotConfig, pressures: ArrayLike, tip_wrench: ArrayLike | None
                     float(tol_moment), int(max_iter), bool(homotopy), law_key)
     for i in range(n):
         if tip_wrench is not None:
-            Ti = T[i]
-            target = lambda c, R, Ti=Ti: Ti  # noqa: E731
-            bad = not np.all(np.isfinite(Ti))
+            target = _fixed_target(T[i])
+            bad = not np.all(np.isfinite(T[i]))
         else:
-            target = lambda c, R: np.asarray(contact_law(c, R), dtype=float)  # noqa: E731
+            target = law_target
             bad = False
         if bad or not np.all(np.isfinite(Pr[i])):
             out["status"][i] = Status.BAD_INPUT

@@ -400,6 +400,15 @@ class BoundContactLaw:
         self._out = np.empty(_NOUT)
 
     @property
+    def c_law(self):
+        """The compiled form of the law (:class:`palpate.rod.tip_law.CLaw`), which lets
+        :func:`palpate.rod.solve` run its Newton loop without a Python call per evaluation."""
+        from ..rod.tip_law import CLaw
+        from .contact_c import ADDRESS
+
+        return CLaw(ADDRESS, self.P, self.bumps.reshape(-1), _NOUT)
+
+    @property
     def cache_key(self) -> bytes:
         """The law's parameters as bytes: equal keys, the same law (``solve``'s
         ``fallback_cache``)."""
