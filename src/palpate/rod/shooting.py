@@ -138,12 +138,28 @@ class ShootResult:
             status=Status(int(self.status[i])))
 
 
+#: robots packed lately: id -> (robot, P, bp, ch, oi). Configs are frozen, so a robot's
+#: pack never changes; the twin solves one robot thousands of times a run.
+_PACKED: dict[int, tuple] = {}
+
+
+def _packed(robot: RobotConfig):
+    hit = _PACKED.get(id(robot))
+    if hit is not None and hit[0] is robot:
+        return hit[1:]
+    P = pack_params(robot)
+    entry = (robot, P, *breakpoints(P))
+    if len(_PACKED) >= 16:
+        _PACKED.clear()
+    _PACKED[id(robot)] = entry
+    return entry[1:]
+
+
 class _Problem:
     """One robot's compiled pieces and work arrays, shared by the cases of a batch."""
 
     def __init__(self, robot: RobotConfig, rtol: float, atol: float):
-        self.P = pack_params(robot)
-        self.bp, self.ch, self.oi = breakpoints(self.P)
+        self.P, self.bp, self.ch, self.oi = _packed(robot)
         self.rtol, self.atol = rtol, atol
         self.L = robot.straight_length if robot.straight_length > 0 else 1.0
         self.mesh_h = np.empty(_MESH_MAX)

@@ -86,8 +86,10 @@ _NMODEL = 27      # nodule model: 0 rigid floor under the layer over the nut, 1 
 _KH = 28          # lateral support stiffness of the nut [N/m] (embedded model)
 _KZ = 29          # vertical support stiffness of the nut [N/m] (embedded model)
 _AN = 30          # thin-layer coefficients of the layer over the nut at 30..34
+_UG = 35          # * where the nut's inner solve starts (u_x, u_y, u_z) 35..37 [m] (embedded
+#                   model): a warm start, not a parameter of the law (nodule.embedded_nut)
 #: length of the packed parameter vector
-NPARAM = 35
+NPARAM = 38
 
 # Output vector of contact_kernel (NOUT,), one row per sample in contact_batch.
 # 0..5: the tip wrench [F_t (N), M_t about c (N·m)], base frame
@@ -165,7 +167,8 @@ def contact_kernel(c, R, P, bumps, out):
         # embedded nut (docs/simulator.md §2.2): it sinks and slides under the load
         nut = np.empty(8)
         embedded_nut(delta, xt - P[_NX], yt - P[_NY], P[_NRIN], P[_NROT], P[_NEDGE],
-                     P[_KH], P[_KZ], P[_TN], P[_TB], rs, E, np.concatenate((an, a)), nut)
+                     P[_KH], P[_KZ], P[_TN], P[_TB], rs, E, np.concatenate((an, a)),
+                     P[_UG], P[_UG + 1], P[_UG + 2], nut)
         Fn = Fb + nut[1]
         U = Wb + nut[0]
         Kn = Kb + nut[4]
@@ -359,7 +362,8 @@ class ContactLaw:
         return float(self.params[_SZ])
 
     def at(self, *, slider_y: float = 0.0, pass_x: float = 0.0, surface_offset: float = 0.0,
-           tissue_velocity=None, previous_contact=None, dt: float = 0.0) -> BoundContactLaw:
+           tissue_velocity=None, previous_contact=None, dt: float = 0.0,
+           nut_guess=None) -> BoundContactLaw:
         """Bind the state of one sample.
 
         Parameters
@@ -372,6 +376,9 @@ class ContactLaw:
         previous_contact : (3,) converged contact point of the previous sample [m];
             with ``dt`` > 0 the tip velocity (c - c_prev)/dt enters the slip
         dt : time since ``previous_contact`` [s]
+        nut_guess : (3,) where the embedded nut's inner solve starts [m], e.g. the nut
+            displacement of the previous sample (``ContactSample.nodule_displacement``);
+            it saves inner iterations and changes the law by roundoff only
         """
         P = self.params.copy()
         P[_SY] = slider_y
@@ -382,6 +389,8 @@ class ContactLaw:
         if previous_contact is not None and dt > 0 and self.tip_velocity:
             P[_CP:_CP + 3] = np.asarray(previous_contact, dtype=float).reshape(3)
             P[_DT] = dt
+        if nut_guess is not None:
+            P[_UG:_UG + 3] = np.asarray(nut_guess, dtype=float).reshape(3)
         return BoundContactLaw(P, self.bumps)
 
 

@@ -134,7 +134,7 @@ def _phi(ux, uy, uz, delta, qx, qy, rin, rot, ell, kh, kz, t_nut, t_block, R, E,
 
 
 @kernel
-def embedded_nut(delta, qx, qy, rin, rot, ell, kh, kz, t_nut, t_block, R, E, a, out):
+def embedded_nut(delta, qx, qy, rin, rot, ell, kh, kz, t_nut, t_block, R, E, a, u0x, u0y, u0z, out):
     """Extra energy and loads of the embedded nut at indentation ``delta``.
 
     Parameters
@@ -148,15 +148,19 @@ def embedded_nut(delta, qx, qy, rin, rot, ell, kh, kz, t_nut, t_block, R, E, a, 
     R, E : sphere radius [m], tissue modulus [Pa]
     a : (10,) thin-layer coefficients of the layer over the nut (0..4) and of the block
         (5..9)
+    u0x, u0y, u0z : where the inner Newton solve starts [m] (a warm start, e.g. the nut
+        displacement of the previous sample; 0 is the cold start). The bracket is
+        strictly convex near its minimum and the solve stops on a step below 1e-12 m,
+        so the answer does not depend on it beyond roundoff; a good start saves iterations
     out : (8,) written: ``[U_x, dU/d delta, dU/dq_x, dU/dq_y, d2U/d delta2, u_x, u_y,
         u_z]``: the extra energy [J], its partial derivatives [N] (the minimised
         bracket of the module docstring), the total derivative of dU/d delta along
         the equilibrium [N/m], and the nut displacement [m].
     """
-    ux = 0.0
-    uy = 0.0
-    uz = 0.0
     rigid = not (kh < math.inf and kz < math.inf)
+    ux = 0.0 if rigid else u0x
+    uy = 0.0 if rigid else u0y
+    uz = 0.0 if rigid else u0z
     if hexagon_weight(qx, qy, rin, rot, ell)[0] == 0.0:
         # far from the nut (the weight underflows to 0): u = 0 is the exact minimum
         for i in range(8):
@@ -282,7 +286,7 @@ def support_stiffness(across_corners: float, youngs_modulus: float, vertical_fac
 def _embedded_vec(delta, qx, qy, rin, rot, ell, kh, kz, t_nut, t_block, R, E, a, out):
     for i in range(delta.shape[0]):
         embedded_nut(delta[i], qx[i], qy[i], rin, rot, ell, kh, kz, t_nut, t_block, R, E, a,
-                     out[i])
+                     0.0, 0.0, 0.0, out[i])
 
 
 def embedded_nut_batch(delta, qx, qy, *, inradius, rotation, edge_width, lateral_stiffness,

@@ -287,6 +287,8 @@ def simulate_continuum_run(robot: RobotConfig, phantom: PhantomConfig, spec: Run
     # a sample whose equilibrium is lost is tried again in sub-steps, each ending at the
     # same sample: its cold start and homotopy are then reused, not repeated
     fallbacks: dict = {}
+    # the embedded nut's inner solve starts from the last converged sample's displacement
+    nut_prev = np.zeros(3)
 
     def solve_at(time, x_start, c_start, t_start):
         """Equilibrium at ``time`` starting from the state at ``t_start``."""
@@ -295,7 +297,7 @@ def simulate_continuum_run(robot: RobotConfig, phantom: PhantomConfig, spec: Run
         bound = law.at(slider_y=s0 + su.slider_speed * time, pass_x=pass_x,
                        surface_offset=var["surface_offset"] + a_t[0],
                        tissue_velocity=(0.0, -su.slider_speed, da_t[0]),
-                       previous_contact=c_start, dt=time - t_start)
+                       previous_contact=c_start, dt=time - t_start, nut_guess=nut_prev)
         return p, bound, solve(robot, p, contact_law=bound, x0=x_start, fallback_cache=fallbacks)
 
     for k in range(n):
@@ -323,6 +325,7 @@ def simulate_continuum_run(robot: RobotConfig, phantom: PhantomConfig, spec: Run
             fnorm[k] = ev.normal_force
             delta[k] = max(ev.indentation, 0.0)
             x_prev, c_prev, t_prev = base[k], contact[k], t[k]
+            nut_prev = ev.nodule_displacement
             if t_c is None and ev.normal_force > 0.0:
                 t_c = t[k]
         else:
