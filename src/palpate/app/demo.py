@@ -16,7 +16,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import multiprocessing
+import os
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -83,6 +86,20 @@ def _verdict(h: dict[str, Any]) -> dict[str, bool | None]:
     return out
 
 
+def _import_imaging() -> None:
+    from ..plot import figures  # noqa: F401
+    from . import image  # noqa: F401 - the imaging and the plotting, imported ahead
+
+
+def _paper_imaging(est, man, manifest, out, settings, warns, figures) -> dict:
+    """The demo's second imaging (the preset paper), written to ``out``; its summary."""
+    from .image import image_estimated
+
+    return image_estimated(est, man, manifest, out, settings, progress=False, warnings=warns,
+                           figures=figures, links=[("the main report (defaults, docs/model.md §9.1)",
+                                                    "../index.html")]).summary()
+
+
 def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: int = 0,
              passes: int = 3, repeats: int = 3, progress: bool = True,
              workers: int | None = None, sample_rate: float | None = None, figures: bool = True,
@@ -97,8 +114,9 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
     passes : lateral passes of each scenario (for the 2D maps)
     repeats : runs per scenario and pass
     progress : progress bars on stderr
-    workers : processes for the simulation (None: every core;
-        1: all in this process). The numbers do not depend on it.
+    workers : processes for the simulation (None: every core; 1: all in this process);
+        with more than one, the second imaging runs in a process of its own beside the
+        first. The numbers do not depend on it.
     sample_rate : the twin's sampling rate [Hz] (None: the phantom's, 50 Hz); with a
         lower one, fewer passes and repeats and no figures the demo is a smoke run of a
         few seconds, not the paper's statistics
@@ -135,19 +153,29 @@ def run_demo(out_dir: str | Path = "demo-output", force: bool = False, *, seed: 
     s_default, s_paper = ImagingSettings(), ImagingSettings(**PAPER_PRESET)
     if s_default.for_estimation != s_paper.for_estimation:  # one estimate must serve both
         raise RuntimeError("the demo's two imagings need the same estimation settings")
+    # the second imaging (most of its time is figures) in a second process while this one
+    # draws the first: the same calls either way, so the same files. The process starts
+    # (and imports the plotting) while this one estimates.
+    pool = None
+    if figures and (workers is None or workers > 1) and (os.cpu_count() or 1) > 1:
+        pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+        pool.submit(_import_imaging)
     # the runs as simulated, in memory: estimated once, imaged twice
     est, warns = estimate_experiment(Experiment(man, manifest, tuple(r.record for r in exp.runs)),
                                      s_default.for_estimation)
     t_est = time.perf_counter() - t0 - t_sim
-    img = image_estimated(list(est), man, manifest, out, s_default, progress=progress,
-                          warnings=warns, figures=figures,
-                          links=[("the same estimates imaged with the preset paper "
-                                  "(docs/model.md §9)", "paper/index.html")])
-    m = img.summary()
-    mp = image_estimated(list(est), man, manifest, out / "paper", s_paper, progress=False,
-                         warnings=warns, figures=figures,
-                         links=[("the main report (defaults, docs/model.md §9.1)",
-                                 "../index.html")]).summary()
+    second = (list(est), man, manifest, out / "paper", s_paper, warns, figures)
+    try:
+        fut = pool.submit(_paper_imaging, *second) if pool is not None else None
+        img = image_estimated(list(est), man, manifest, out, s_default, progress=progress,
+                              warnings=warns, figures=figures,
+                              links=[("the same estimates imaged with the preset paper "
+                                      "(docs/model.md §9)", "paper/index.html")])
+        m = img.summary()
+        mp = fut.result() if fut is not None else _paper_imaging(*second)
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
     head, head_p = _headline(m), _headline(mp)
     elapsed = time.perf_counter() - t0
     summary = {
