@@ -7,14 +7,14 @@ check on every division); failures are caught as non-finite state. The cache: do
 
 from __future__ import annotations
 
-from numba import prange  # noqa: F401 - prange is re-exported for the parallel kernel
+from numba import carray, prange  # noqa: F401 - re-exported (the parallel kernel, C callbacks)
 from numba.core import cgutils, types
 from numba.extending import intrinsic
 
-from ..io._jit import KeyedCache, cached_njit, dependencies, kernel, nogil_kernel, source_key  # noqa: F401 - re-exported
+from ..io._jit import KeyedCache, cached_cfunc, cached_njit, dependencies, kernel, nogil_kernel, source_key  # noqa: F401 - re-exported
 
 __all__ = ["kernel", "nogil_kernel", "inner_kernel", "parallel_kernel", "borrowed", "prange", "source_key",
-           "dependencies", "KeyedCache"]
+           "dependencies", "KeyedCache", "cached_cfunc", "carray", "types"]
 
 #: the setting for the kernels of the integrator's inner loop, which allocate nothing:
 #: without numba's runtime (NRT) they make no reference-count calls at all

@@ -16,6 +16,7 @@ gives back the target tip load to the solver's tolerance.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -190,7 +191,11 @@ class _Problem:
         return st, W, C, Fr.reshape(7, 3, 3)
 
     def scaled(self, r):
-        return max(np.max(np.abs(r[:3])), np.max(np.abs(r[3:])) / self.L)
+        """max(|r_F| / 1 N, |r_M| / (1 N · L)); NaN where r is not finite."""
+        a = [abs(v) for v in r.tolist()]
+        if not all(math.isfinite(v) for v in a):
+            return math.nan
+        return max(a[0], a[1], a[2], max(a[3], a[4], a[5]) / self.L)
 
     def straight_guess(self, tip_target):
         """Base reading of the straight, unstretched appendage carrying ``tip_target`` (6,)."""
@@ -512,7 +517,10 @@ def solve(robot: RobotConfig, pressures: ArrayLike, tip_wrench: ArrayLike | None
     if fallback_cache is not None and (tip_wrench is not None or law_key is not None):
         base_key = (prob.P.tobytes(), float(rtol), float(atol), float(tol_force),
                     float(tol_moment), int(max_iter), bool(homotopy), law_key)
-    for i in range(n):
+
+    def one(i, start):
+        """Case i: (status, iterations, homotopy used, residual (6,), scaled residual,
+        x, contact, frame, tip load), or None for a bad input."""
         if tip_wrench is not None:
             target = _fixed_target(T[i])
             bad = not np.all(np.isfinite(T[i]))
@@ -520,9 +528,7 @@ def solve(robot: RobotConfig, pressures: ArrayLike, tip_wrench: ArrayLike | None
             target = law_target
             bad = False
         if bad or not np.all(np.isfinite(Pr[i])):
-            out["status"][i] = Status.BAD_INPUT
-            continue
-        start = X0[min(i, X0.shape[0] - 1)] if X0 is not None else (prev if warm_start else None)
+            return None
         # an absurd load (say 1e300 N) overflows the squared residual to inf; that is
         # handled (the case fails with a status), so numpy's warning would only be noise
         key = None if base_key is None else (base_key, Pr[i].tobytes(),
@@ -531,11 +537,44 @@ def solve(robot: RobotConfig, pressures: ArrayLike, tip_wrench: ArrayLike | None
             x, st, its, r, c, R, w, used_h = _solve_case(prob, Pr[i], target, start, tol_force,
                                                           tol_moment, max_iter, homotopy,
                                                           fallback_cache, key)
+        return st, its, used_h, r, prob.scaled(r), x, c, R, w
+
+    if single and n == 1:  # one case: no batch arrays (the twin solves one sample at a time)
+        got = one(0, None if X0 is None else X0[0])
+        if got is None:
+            res = ShootResult(np.full(6, np.nan), np.full(3, np.nan), np.full((3, 3), np.nan),
+                              np.full(6, np.nan), False, np.nan, np.full(6, np.nan), 0, False,
+                              Status.BAD_INPUT)
+        else:
+            st, its, used_h, r, sc, x, c, R, w = got
+            ok = st == 0
+            nan = np.nan
+            # copies: a cached fallback's arrays are shared by the solves that reuse it
+            res = ShootResult(x.copy() if ok else np.full(6, nan), c.copy() if ok else np.full(3, nan),
+                              R.copy() if ok else np.full((3, 3), nan),
+                              w.copy() if ok else np.full(6, nan), ok, sc, r.copy(), int(its),
+                              bool(used_h), Status(int(st)))
+        if throw and not res.converged:
+            raise ShootingError(f"1 of 1 cases did not converge (first: case 0, "
+                                f"{Status.describe(res.status)}, residual {res.residual:.3g})")
+        return res
+    out = dict(base_wrench=np.full((n, 6), np.nan), contact=np.full((n, 3), np.nan),
+               tip_frame=np.full((n, 3, 3), np.nan), tip_wrench=np.full((n, 6), np.nan),
+               converged=np.zeros(n, bool), residual=np.full(n, np.nan),
+               residual_wrench=np.full((n, 6), np.nan), iterations=np.zeros(n, np.int64),
+               homotopy=np.zeros(n, bool), status=np.zeros(n, np.int8))
+    for i in range(n):
+        start = X0[min(i, X0.shape[0] - 1)] if X0 is not None else (prev if warm_start else None)
+        got = one(i, start)
+        if got is None:
+            out["status"][i] = Status.BAD_INPUT
+            continue
+        st, its, used_h, r, sc, x, c, R, w = got
         out["status"][i] = st
         out["iterations"][i] = its
         out["homotopy"][i] = used_h
         out["residual_wrench"][i] = r
-        out["residual"][i] = prob.scaled(r) if np.all(np.isfinite(r)) else np.nan
+        out["residual"][i] = sc
         if st == 0:
             out["converged"][i] = True
             out["base_wrench"][i] = x

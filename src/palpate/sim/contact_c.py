@@ -1,6 +1,6 @@
 """The contact law's compiled form for the shooting solver (:mod:`palpate.rod.tip_law`).
 
-A C callback over :func:`palpate.sim.contact.contact_kernel`, so that
+A C callback over :func:`palpate.sim.contact_kernel.contact_kernel`, so that
 :func:`palpate.rod.solve` runs its whole Newton loop compiled, with no Python call per
 evaluation of the law. It is compiled (or loaded from the cache) when this module is
 first imported: by :attr:`palpate.sim.contact.BoundContactLaw.c_law`, on a first solve.
@@ -8,10 +8,8 @@ first imported: by :attr:`palpate.sim.contact.BoundContactLaw.c_law`, on a first
 
 from __future__ import annotations
 
-from numba import carray, types
-
-from ..io._jit import cached_cfunc
-from .contact import NOUT, contact_kernel
+from ..rod._jit import cached_cfunc, carray, types
+from .contact_kernel import NOUT, contact_kernel
 
 __all__ = ["ADDRESS", "NOUT"]
 

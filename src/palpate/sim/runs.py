@@ -266,7 +266,7 @@ def simulate_continuum_run(robot: RobotConfig, phantom: PhantomConfig, spec: Run
         msgs.append(msg)
     pass_x = spec.line_x - c_set[0]
     sy = s0 + su.slider_speed * t
-    a, _ = approach_offset(t, su.approach_time, su.approach_distance)
+    a, da = approach_offset(t, su.approach_time, su.approach_distance)
     if c_free[2] >= su.surface_height + var["surface_offset"] + a[0]:
         msgs.append(f"{spec.file}: the free tip (z = {c_free[2]:.4g} m) is already in the "
                     f"tissue at t = 0; increase setup.approach_distance "
@@ -290,25 +290,30 @@ def simulate_continuum_run(robot: RobotConfig, phantom: PhantomConfig, spec: Run
     # the embedded nut's inner solve starts from the last converged sample's displacement
     nut_prev = np.zeros(3)
 
-    def solve_at(time, x_start, c_start, t_start):
-        """Equilibrium at ``time`` starting from the state at ``t_start``."""
+    def solve_at(time, x_start, c_start, t_start, k=None):
+        """Equilibrium at ``time`` (sample ``k``'s time, if given) starting from the state
+        at ``t_start``."""
         p = pressure_schedule(time, p0, ps, t_c, tau)
-        a_t, da_t = approach_offset(np.array([time]), su.approach_time, su.approach_distance)
+        if k is None:
+            a_t, da_t = approach_offset(np.array([time]), su.approach_time, su.approach_distance)
+            a_t, da_t = a_t[0], da_t[0]
+        else:
+            a_t, da_t = a[k], da[k]
         bound = law.at(slider_y=s0 + su.slider_speed * time, pass_x=pass_x,
-                       surface_offset=var["surface_offset"] + a_t[0],
-                       tissue_velocity=(0.0, -su.slider_speed, da_t[0]),
+                       surface_offset=var["surface_offset"] + a_t,
+                       tissue_velocity=(0.0, -su.slider_speed, da_t),
                        previous_contact=c_start, dt=time - t_start, nut_guess=nut_prev)
         return p, bound, solve(robot, p, contact_law=bound, x0=x_start, fallback_cache=fallbacks)
 
     for k in range(n):
-        p, bound, r = solve_at(t[k], x_prev, c_prev, t_prev)
+        p, bound, r = solve_at(t[k], x_prev, c_prev, t_prev, k)
         if not r.converged and k > 0:
             # quasi-static time continuation: march to t_k in 2, 4, ... 16 sub-steps
             for m in (2, 4, 8, 16):
                 xs, cs, ts = x_prev, c_prev, t_prev
                 for j in range(1, m + 1):
                     tj = t[k] if j == m else t_prev + (t[k] - t_prev) * j / m
-                    p, bound, r = solve_at(tj, xs, cs, ts)
+                    p, bound, r = solve_at(tj, xs, cs, ts, k if j == m else None)
                     if not r.converged:
                         break
                     xs, cs, ts = r.base_wrench, r.contact, tj
