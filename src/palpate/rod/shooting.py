@@ -139,9 +139,12 @@ class ShootResult:
             status=Status(int(self.status[i])))
 
 
-#: robots packed lately: id -> (robot, P, bp, ch, oi). Configs are frozen, so a robot's
-#: pack never changes; the twin solves one robot thousands of times a run.
+#: robots packed lately: id -> (robot, P, bp, ch, oi, L, residual scale). Configs are
+#: frozen, so a robot's pack never changes; the twin solves one robot thousands of times
+#: a run. Nothing writes to these arrays.
 _PACKED: dict[int, tuple] = {}
+#: the forward-difference steps of the Jacobian (read only)
+_DELTAS = np.array([_FD_FORCE] * 3 + [_FD_MOMENT] * 3)
 
 
 def _packed(robot: RobotConfig):
@@ -149,7 +152,8 @@ def _packed(robot: RobotConfig):
     if hit is not None and hit[0] is robot:
         return hit[1:]
     P = pack_params(robot)
-    entry = (robot, P, *breakpoints(P))
+    L = robot.straight_length if robot.straight_length > 0 else 1.0
+    entry = (robot, P, *breakpoints(P), L, np.array([1.0, 1.0, 1.0, 1.0 / L, 1.0 / L, 1.0 / L]))
     if len(_PACKED) >= 16:
         _PACKED.clear()
     _PACKED[id(robot)] = entry
@@ -160,17 +164,15 @@ class _Problem:
     """One robot's compiled pieces and work arrays, shared by the cases of a batch."""
 
     def __init__(self, robot: RobotConfig, rtol: float, atol: float):
-        self.P, self.bp, self.ch, self.oi = _packed(robot)
+        self.P, self.bp, self.ch, self.oi, self.L, self.res_scale = _packed(robot)
         self.rtol, self.atol = rtol, atol
-        self.L = robot.straight_length if robot.straight_length > 0 else 1.0
         self.mesh_h = np.empty(_MESH_MAX)
         self.mesh_seg = np.empty(_MESH_MAX, dtype=np.int64)
         self.counters = np.zeros(3, dtype=np.int64)
         self.y = np.empty(18)
         self.work = np.empty(WORK_SIZE)
         self.shape = np.empty((0, 3))
-        self.deltas = np.array([_FD_FORCE] * 3 + [_FD_MOMENT] * 3)
-        self.res_scale = np.array([1.0, 1.0, 1.0, 1.0 / self.L, 1.0 / self.L, 1.0 / self.L])
+        self.deltas = _DELTAS
         self.tol_f = self.tol_m = 0.0
 
     def forward(self, p3, x):
@@ -505,11 +507,6 @@ def solve(robot: RobotConfig, pressures: ArrayLike, tip_wrench: ArrayLike | None
         raise ValueError(f"x0 has {X0.shape[0]} rows; expected 1 or {n}")
     prob = _Problem(robot, float(rtol), float(atol))
     prob.tol_f, prob.tol_m = float(tol_force), float(tol_moment)
-    out = dict(base_wrench=np.full((n, 6), np.nan), contact=np.full((n, 3), np.nan),
-               tip_frame=np.full((n, 3, 3), np.nan), tip_wrench=np.full((n, 6), np.nan),
-               converged=np.zeros(n, bool), residual=np.full(n, np.nan),
-               residual_wrench=np.full((n, 6), np.nan), iterations=np.zeros(n, np.int64),
-               homotopy=np.zeros(n, bool), status=np.zeros(n, np.int8))
     prev = None
     law_target = None if contact_law is None else _law_target(contact_law)
     law_key = getattr(contact_law, "cache_key", None) if contact_law is not None else None
