@@ -2,8 +2,10 @@
 
 The set of Sadati et al. (RA-L 2020): scenarios I, II, III x 3 repeats with the
 continuum appendage, plus the rigid probe (scenario IV, 3 repeats x 4 indentations),
-each run with ~20 s of probing at 50 Hz. Target: <= 20 s on the project's 2-core
-machine.
+each run with ~20 s of probing at 50 Hz. Targets on the project's 2-core machine:
+<= 20 s in one process, and (issue 20) <= 5 s on every core (``--all-workers``, default
+the machine's cores: the default of ``palpate simulate``; the files must be the same
+bytes as the one-process run's, checked).
 
     .venv/bin/python benchmarks/bench_simulate.py [--probing 20] [--repeats 3] [--out DIR] [--quick] [--json OUT]
 
@@ -51,6 +53,9 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=None, help="output directory (default: a temporary one)")
     ap.add_argument("--workers", type=int, default=1,
                     help="processes simulating runs side by side (the files do not depend on it)")
+    ap.add_argument("--all-workers", type=int, default=None,
+                    help="processes of the second timed run (default: every core, 1 with --quick; "
+                    "1: skip it)")
     ap.add_argument("--baseline-samples", type=int, default=None,
                     help="samples for the plain-scipy baseline (default 10, quick 2; 0: skip)")
     ap.add_argument("--quick", action="store_true",
@@ -62,6 +67,8 @@ def main(argv=None) -> int:
         args.probing, args.repeats = min(args.probing, 1.0), 1
     if args.baseline_samples is None:
         args.baseline_samples = 2 if args.quick else 10
+    if args.all_workers is None:
+        args.all_workers = 1 if args.quick else (os.cpu_count() or 1)
 
     t_import = time.perf_counter()
     from palpate.app.simulate import simulate_experiment
@@ -105,6 +112,17 @@ def main(argv=None) -> int:
                                       robot=robot, seed=args.seed, progress=False,
                                       force=args.out is not None, workers=args.workers)
         elapsed = time.perf_counter() - t0
+        elapsed_all = same = None
+        if args.all_workers > 1:
+            out_all = Path(tmp) / "bench-all"
+            t0 = time.perf_counter()
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                simulate_experiment(out_all, scenarios=scen, repeats=args.repeats, phantom=ph,
+                                    robot=robot, seed=args.seed, progress=False,
+                                    workers=args.all_workers)
+            elapsed_all = time.perf_counter() - t0
+            same = all((out / f.name).read_bytes() == f.read_bytes() for f in out_all.iterdir())
 
     s = res.summary
     n_cont = sum(r["probe"] == "continuum" for r in res.manifest["runs"])
@@ -117,9 +135,14 @@ def main(argv=None) -> int:
     cont_samples = n_cont * ph.setup.n_samples
     print(f"time:     {elapsed:.2f} s ({1e3 * elapsed / max(cont_samples, 1):.3f} ms per "
           f"continuum sample; import {t_import:.2f} s, warm-up/JIT {warm:.2f} s not counted)")
-    target = 20.0
+    target, target_all = 20.0, 5.0
     print(f"target:   <= {target:g} s -> {'PASS' if elapsed <= target else 'FAIL'}"
           + (" (--quick: not the benchmark set)" if args.quick else ""))
+    if elapsed_all is not None:
+        print(f"all cores: {elapsed_all:.2f} s with {args.all_workers} processes (files the same "
+              f"bytes as the one-process run's: {same}); target <= {target_all:g} s -> "
+              f"{'PASS' if elapsed_all <= target_all else 'FAIL'}; load average now "
+              f"{os.getloadavg()[0]:.1f}")
     ours_ms = base_ms = None
     n_ok = 0
     if args.baseline_samples > 0:
@@ -135,6 +158,8 @@ def main(argv=None) -> int:
                           sample_rate=su.sample_rate, workers=args.workers, seed=args.seed),
             runs=s["runs"], samples=s["samples"], continuum_samples=cont_samples, invalid=s["invalid_samples"],
             elapsed_s=elapsed, ms_per_continuum_sample=1e3 * elapsed / max(cont_samples, 1), target_s=target,
+            all_workers=args.all_workers if elapsed_all is not None else None, elapsed_all_s=elapsed_all,
+            all_files_identical=same, target_all_s=target_all,
             baseline_ms=base_ms, ours_ms=ours_ms, baseline_converged=n_ok, baseline_samples=args.baseline_samples,
             ratio=(base_ms / ours_ms) if base_ms and ours_ms else None), indent=2))
     # a benchmark reports its target; it does not fail on it (the machine may be loaded)

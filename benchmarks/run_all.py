@@ -230,6 +230,10 @@ def write_md(res: dict, quick: bool, path: Path) -> None:
                  f"{st_['sample_rate']:g} Hz, {st_['workers']} process) | **{sm['elapsed_s']:.1f} s** "
                  f"({sm['ms_per_continuum_sample']:.2f} ms per continuum sample) | ≤ {sm['target_s']:g} s "
                  f"| {base} | {ratio} |")
+        if sm.get("elapsed_all_s") is not None:
+            L.append(f"| twin: the same set on every core ({sm['all_workers']} processes; files the "
+                     f"same bytes: {sm['all_files_identical']}) | **{sm['elapsed_all_s']:.1f} s** | "
+                     f"≤ {sm['target_all_s']:g} s | – | – |")
     sy = res.get("bench_study")
     if sy:
         runs = {str(k): v for k, v in sy["runs"].items()}  # JSON keys are text
