@@ -214,57 +214,76 @@ def newton_kernel(P, bp, ch, oi, p3, x0, scale, address, lawP, table, nout, rtol
             f0 += rs[i] * rs[i]
             for k in range(6):
                 Js[i, k] = D[i] * J[i, k]
-        found = False
+        # the step: up to 10 backtracking trials along the Newton direction (phase 0), then
+        # up to 12 Levenberg–Marquardt trials (phase 1); one loop, so that the forward
+        # solve is compiled in once (code size, compile time)
         for i in range(6):
             nb[i] = -r[i]
+        phase = 0
+        alpha = 1.0
         if _lu_solve(J, nb, dx) and np.all(np.isfinite(dx)):
             # trust bound: a base reading never changes by more than MAX_STEP_FORCE (and
             # that times L in moment) in one step; beyond it the linear model means nothing
             big = max(max(abs(dx[0]), abs(dx[1]), abs(dx[2])) / MAX_STEP_FORCE,
                       max(abs(dx[3]), abs(dx[4]), abs(dx[5])) / (MAX_STEP_FORCE * L))
             alpha = 1.0 / big if big > 1.0 else 1.0
-            for _ in range(10):
+        else:
+            phase = 1
+        found = False
+        tries = 0
+        lm_ready = False
+        while True:
+            if phase == 0 and tries == 10:
+                phase, tries = 1, 0
+            if phase == 1 and not lm_ready:
+                # Levenberg–Marquardt on the scaled residual (Marquardt's diagonal scaling)
+                for i in range(6):
+                    s = 0.0
+                    for m in range(6):
+                        s += Js[m, i] * rs[m]
+                    g[i] = s
+                    for k in range(6):
+                        s = 0.0
+                        for m in range(6):
+                            s += Js[m, i] * Js[m, k]
+                        A[i, k] = s
+                for i in range(6):
+                    dA[i] = A[i, i] if A[i, i] != 0.0 else 1.0
+                    nb[i] = -g[i]
+                lm_ready = True
+            if phase == 1 and tries == 12:
+                break
+            have = True
+            if phase == 0:
                 for j in range(6):
                     xt[j] = x[j] + alpha * dx[j]
+            else:
+                M = A.copy()
+                for i in range(6):
+                    M[i, i] += mu * dA[i]
+                have = _lu_solve(M, nb, dx)
+                for j in range(6):
+                    xt[j] = x[j] + dx[j]
+            ok = False
+            ft = 0.0
+            done = False
+            if have:
                 ok, ft, done = _trial(P, bp, ch, oi, p3, xt, scale, address, lawP, table, rtol,
                                       atol, D, tol_f, tol_m, tc, tw, tf, tr, shape, mesh_h,
                                       mesh_seg, counters, y, work, lawout, t)
+            if phase == 0:
                 # Armijo on f = |D r|^2, whose Newton slope is -2 f
                 if ok and (ft <= (1.0 - 2e-4 * alpha) * f0 or done):
                     found = True
                     break
                 alpha *= 0.5
-        if not found:
-            # Levenberg–Marquardt on the scaled residual (Marquardt's diagonal scaling)
-            for i in range(6):
-                s = 0.0
-                for m in range(6):
-                    s += Js[m, i] * rs[m]
-                g[i] = s
-                for k in range(6):
-                    s = 0.0
-                    for m in range(6):
-                        s += Js[m, i] * Js[m, k]
-                    A[i, k] = s
-            for i in range(6):
-                dA[i] = A[i, i] if A[i, i] != 0.0 else 1.0
-                nb[i] = -g[i]
-            for _ in range(12):
-                M = A.copy()
-                for i in range(6):
-                    M[i, i] += mu * dA[i]
-                ok = _lu_solve(M, nb, dx)
-                if ok:
-                    for j in range(6):
-                        xt[j] = x[j] + dx[j]
-                    ok, ft, done = _trial(P, bp, ch, oi, p3, xt, scale, address, lawP, table,
-                                          rtol, atol, D, tol_f, tol_m, tc, tw, tf, tr, shape,
-                                          mesh_h, mesh_seg, counters, y, work, lawout, t)
+            else:
                 if ok and (ft < f0 or done):
                     found = True
                     mu = max(mu / 10.0, 1e-12)
                     break
                 mu *= 10.0
+            tries += 1
         if not found:
             return ST_NOT_CONVERGED, it
         for j in range(6):
