@@ -18,6 +18,7 @@ from simtest_util import modified
 from palpate.rod import solve
 from palpate.sim import ContactLaw
 from palpate.sim.contact import BoundContactLaw
+from palpate.sim.contact_kernel import _UG
 from palpate.sim.runs import RunSpec, simulate_continuum_run
 from palpate.units import ATM
 
@@ -71,11 +72,11 @@ def test_nut_warm_start_changes_roundoff_only(robot, phantom, nut_laws):
         r = solve(robot, P_III, contact_law=b, x0=x0)
         ev = b.evaluate(r.contact, r.tip_frame)
         warm = BoundContactLaw(b.P.copy(), b.bumps)
-        warm.P[35:38] = ev.nodule_displacement * 1.3  # a start near, not at, the answer
+        warm.P[_UG:_UG + 3] = ev.nodule_displacement * 1.3  # a start near, not at, the answer
         ew = warm.evaluate(r.contact, r.tip_frame)
         assert np.abs(ew.wrench - ev.wrench).max() < 1e-12
         assert np.abs(ew.nodule_displacement - ev.nodule_displacement).max() < 1e-15
-        assert law.at(nut_guess=ev.nodule_displacement).P[35:38].tolist() == ev.nodule_displacement.tolist()
+        assert law.at(nut_guess=ev.nodule_displacement).P[_UG:_UG + 3].tolist() == ev.nodule_displacement.tolist()
 
 
 def test_twin_run_same_both_ways(robot, phantom, monkeypatch):
