@@ -16,6 +16,7 @@ gives back the target tip load to the solver's tolerance.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -24,13 +25,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..config import RobotConfig
-from ._jit import kernel
 from .forward import DEFAULT_ATOL, DEFAULT_RTOL, WORK_SIZE, forward_sample
-from .integrators import integrate_mesh
-from .model import base_state, orthonormalize_frame, pressure_terms, tip_outputs
+from .newton import MAX_STEP_FORCE as _MAX_STEP_FORCE
+from .newton import frozen_outputs, newton_kernel
 from .params import GX, GZ, L_B, L_C, L_COM, L_M, L_T, M_B, M_T, W_CAP, W_CH, breakpoints, pack_params
 from .state import ST_OK, Status
-from .stretch import LAM_WORK, prepare_stretch
+from .tip_law import FIXED, CLaw
 from .validate import as_samples, check_solver_settings, check_tolerances
 
 __all__ = ["solve", "ShootResult", "ShootingError", "ContactLaw"]
@@ -43,8 +43,6 @@ _MESH_MAX = 4096
 #: forward-difference steps on (F_b [N], M_b [N·m])
 _FD_FORCE = 1e-6
 _FD_MOMENT = 1e-8
-#: largest change of the base force in one Newton step [N] (moments: times L)
-_MAX_STEP_FORCE = 10.0
 
 
 class ShootingError(RuntimeError):
@@ -94,38 +92,6 @@ def _case(res: NewtonResult, status: int, iterations: int, homotopy: bool) -> Ca
     return CaseResult(res.x, status, iterations, res.residual, res.contact, res.frame, res.wrench, homotopy)
 
 
-@kernel
-def _frozen_outputs(P, chambered, p3, x, deltas, mesh_h, mesh_seg, nsteps, wrench, contact, frame):
-    """Tip outputs on a frozen mesh for x and x + deltas[k] e_k (k = 0..5).
-
-    Row 0 of wrench (7,6), contact (7,3), frame (7,9) is the nominal; row k+1 the
-    k-th perturbation. Returns a status.
-    """
-    pk = np.empty(3)
-    pressure_terms(P, p3, pk)
-    y = np.empty(18)
-    wb = np.empty(6)
-    lam_io = np.empty(LAM_WORK)
-    K = np.empty((7, 18))
-    ytmp = np.empty(18)
-    ynew = np.empty(18)
-    for k in range(7):
-        for j in range(6):  # element-wise: a slice copy compiles numba's shape-error message
-            wb[j] = x[j]
-        if k > 0:
-            wb[k - 1] += deltas[k - 1]
-        base_state(P, wb, y)
-        prepare_stretch(P, pk, y[12:15], lam_io)
-        st = integrate_mesh(P, chambered, pk, y, mesh_h, mesh_seg, nsteps, lam_io, K, ytmp, ynew)
-        if st != ST_OK:
-            return st
-        orthonormalize_frame(y)
-        tip_outputs(P, y, contact[k], wrench[k])
-        for j in range(9):
-            frame[k, j] = y[3 + j]
-    return ST_OK
-
-
 @dataclass(frozen=True)
 class ShootResult:
     """Result of :func:`solve`. Base frame, SI units, sample axis first.
@@ -173,22 +139,40 @@ class ShootResult:
             status=Status(int(self.status[i])))
 
 
+#: robots packed lately: id -> (robot, P, bp, ch, oi, L, residual scale). Configs are
+#: frozen, so a robot's pack never changes; the twin solves one robot thousands of times
+#: a run. Nothing writes to these arrays.
+_PACKED: dict[int, tuple] = {}
+#: the forward-difference steps of the Jacobian (read only)
+_DELTAS = np.array([_FD_FORCE] * 3 + [_FD_MOMENT] * 3)
+
+
+def _packed(robot: RobotConfig):
+    hit = _PACKED.get(id(robot))
+    if hit is not None and hit[0] is robot:
+        return hit[1:]
+    P = pack_params(robot)
+    L = robot.straight_length if robot.straight_length > 0 else 1.0
+    entry = (robot, P, *breakpoints(P), L, np.array([1.0, 1.0, 1.0, 1.0 / L, 1.0 / L, 1.0 / L]))
+    if len(_PACKED) >= 16:
+        _PACKED.clear()
+    _PACKED[id(robot)] = entry
+    return entry[1:]
+
+
 class _Problem:
     """One robot's compiled pieces and work arrays, shared by the cases of a batch."""
 
     def __init__(self, robot: RobotConfig, rtol: float, atol: float):
-        self.P = pack_params(robot)
-        self.bp, self.ch, self.oi = breakpoints(self.P)
+        self.P, self.bp, self.ch, self.oi, self.L, self.res_scale = _packed(robot)
         self.rtol, self.atol = rtol, atol
-        self.L = robot.straight_length if robot.straight_length > 0 else 1.0
         self.mesh_h = np.empty(_MESH_MAX)
         self.mesh_seg = np.empty(_MESH_MAX, dtype=np.int64)
         self.counters = np.zeros(3, dtype=np.int64)
         self.y = np.empty(18)
         self.work = np.empty(WORK_SIZE)
         self.shape = np.empty((0, 3))
-        self.deltas = np.array([_FD_FORCE] * 3 + [_FD_MOMENT] * 3)
-        self.res_scale = np.array([1.0, 1.0, 1.0, 1.0 / self.L, 1.0 / self.L, 1.0 / self.L])
+        self.deltas = _DELTAS
         self.tol_f = self.tol_m = 0.0
 
     def forward(self, p3, x):
@@ -204,12 +188,16 @@ class _Problem:
         W = np.empty((7, 6))
         C = np.empty((7, 3))
         Fr = np.empty((7, 9))
-        st = _frozen_outputs(self.P, self.ch, p3, x, self.deltas, self.mesh_h, self.mesh_seg,
+        st = frozen_outputs(self.P, self.ch, p3, x, self.deltas, self.mesh_h, self.mesh_seg,
                              nsteps, W, C, Fr)
         return st, W, C, Fr.reshape(7, 3, 3)
 
     def scaled(self, r):
-        return max(np.max(np.abs(r[:3])), np.max(np.abs(r[3:])) / self.L)
+        """max(|r_F| / 1 N, |r_M| / (1 N · L)); NaN where r is not finite."""
+        a = [abs(v) for v in r.tolist()]
+        if not all(math.isfinite(v) for v in a):
+            return math.nan
+        return max(a[0], a[1], a[2], max(a[3], a[4], a[5]) / self.L)
 
     def straight_guess(self, tip_target):
         """Base reading of the straight, unstretched appendage carrying ``tip_target`` (6,)."""
@@ -233,10 +221,50 @@ class _Problem:
         return np.concatenate([F, M])
 
 
+class _Target(NamedTuple):
+    """The tip load to meet: ``target(contact (3,), frame (3, 3)) -> (6,)``, and its
+    compiled form for :func:`palpate.rod.newton.newton_kernel` (``law`` None: Python only)."""
+
+    fn: Callable[[np.ndarray, np.ndarray], np.ndarray]
+    law: CLaw | None
+
+    def __call__(self, c, R):
+        return self.fn(c, R)
+
+
+_NO_TABLE = np.zeros(0)
+
+
+def _fixed_target(T: np.ndarray) -> _Target:
+    return _Target(lambda c, R: T, CLaw(FIXED, np.ascontiguousarray(T, dtype=float), _NO_TABLE, 6))
+
+
+def _law_target(law: ContactLaw) -> _Target:
+    c_law = getattr(law, "c_law", None)
+    return _Target(lambda c, R: np.asarray(law(c, R), dtype=float),
+                   c_law if isinstance(c_law, CLaw) else None)
+
+
 def _newton(prob: _Problem, p3, target: Callable, x0, scale, tol_f, tol_m, max_iter):
     """Newton with backtracking, and Levenberg–Marquardt steps where the line search
     fails, on one case. ``target(contact, frame)`` gives the load to meet, times
-    ``scale``. Returns a :class:`NewtonResult`."""
+    ``scale``. Returns a :class:`NewtonResult`. A target with a compiled form runs
+    :func:`palpate.rod.newton.newton_kernel`, any other :func:`_newton_python`: the
+    same algorithm."""
+    law = getattr(target, "law", None)
+    if law is None:
+        return _newton_python(prob, p3, target, x0, scale, tol_f, tol_m, max_iter)
+    x, r, c, fr, w = np.empty(6), np.empty(6), np.empty(3), np.empty(9), np.empty(6)
+    st, its = newton_kernel(prob.P, prob.bp, prob.ch, prob.oi, np.asarray(p3, dtype=float),
+                            np.asarray(x0, dtype=float), float(scale), law.address, law.params,
+                            law.table, law.nout, prob.rtol, prob.atol, float(tol_f), float(tol_m),
+                            int(max_iter), prob.L, prob.deltas, prob.res_scale, prob.mesh_h,
+                            prob.mesh_seg, x, r, c, fr, w)
+    return NewtonResult(x, int(st), int(its), r, c, fr.reshape(3, 3), w)
+
+
+def _newton_python(prob: _Problem, p3, target: Callable, x0, scale, tol_f, tol_m, max_iter):
+    """:func:`_newton` with the target called from Python (any callable)."""
     x = np.array(x0, dtype=float)
     st, c, w, R, nst = prob.forward(p3, x)
     if st != Status.OK:
@@ -479,29 +507,25 @@ def solve(robot: RobotConfig, pressures: ArrayLike, tip_wrench: ArrayLike | None
         raise ValueError(f"x0 has {X0.shape[0]} rows; expected 1 or {n}")
     prob = _Problem(robot, float(rtol), float(atol))
     prob.tol_f, prob.tol_m = float(tol_force), float(tol_moment)
-    out = dict(base_wrench=np.full((n, 6), np.nan), contact=np.full((n, 3), np.nan),
-               tip_frame=np.full((n, 3, 3), np.nan), tip_wrench=np.full((n, 6), np.nan),
-               converged=np.zeros(n, bool), residual=np.full(n, np.nan),
-               residual_wrench=np.full((n, 6), np.nan), iterations=np.zeros(n, np.int64),
-               homotopy=np.zeros(n, bool), status=np.zeros(n, np.int8))
     prev = None
+    law_target = None if contact_law is None else _law_target(contact_law)
     law_key = getattr(contact_law, "cache_key", None) if contact_law is not None else None
     base_key = None
     if fallback_cache is not None and (tip_wrench is not None or law_key is not None):
         base_key = (prob.P.tobytes(), float(rtol), float(atol), float(tol_force),
                     float(tol_moment), int(max_iter), bool(homotopy), law_key)
-    for i in range(n):
+
+    def one(i, start):
+        """Case i: (status, iterations, homotopy used, residual (6,), scaled residual,
+        x, contact, frame, tip load), or None for a bad input."""
         if tip_wrench is not None:
-            Ti = T[i]
-            target = lambda c, R, Ti=Ti: Ti  # noqa: E731
-            bad = not np.all(np.isfinite(Ti))
+            target = _fixed_target(T[i])
+            bad = not np.all(np.isfinite(T[i]))
         else:
-            target = lambda c, R: np.asarray(contact_law(c, R), dtype=float)  # noqa: E731
+            target = law_target
             bad = False
         if bad or not np.all(np.isfinite(Pr[i])):
-            out["status"][i] = Status.BAD_INPUT
-            continue
-        start = X0[min(i, X0.shape[0] - 1)] if X0 is not None else (prev if warm_start else None)
+            return None
         # an absurd load (say 1e300 N) overflows the squared residual to inf; that is
         # handled (the case fails with a status), so numpy's warning would only be noise
         key = None if base_key is None else (base_key, Pr[i].tobytes(),
@@ -510,11 +534,44 @@ def solve(robot: RobotConfig, pressures: ArrayLike, tip_wrench: ArrayLike | None
             x, st, its, r, c, R, w, used_h = _solve_case(prob, Pr[i], target, start, tol_force,
                                                           tol_moment, max_iter, homotopy,
                                                           fallback_cache, key)
+        return st, its, used_h, r, prob.scaled(r), x, c, R, w
+
+    if single and n == 1:  # one case: no batch arrays (the twin solves one sample at a time)
+        got = one(0, None if X0 is None else X0[0])
+        if got is None:
+            res = ShootResult(np.full(6, np.nan), np.full(3, np.nan), np.full((3, 3), np.nan),
+                              np.full(6, np.nan), False, np.nan, np.full(6, np.nan), 0, False,
+                              Status.BAD_INPUT)
+        else:
+            st, its, used_h, r, sc, x, c, R, w = got
+            ok = st == 0
+            nan = np.nan
+            # copies: a cached fallback's arrays are shared by the solves that reuse it
+            res = ShootResult(x.copy() if ok else np.full(6, nan), c.copy() if ok else np.full(3, nan),
+                              R.copy() if ok else np.full((3, 3), nan),
+                              w.copy() if ok else np.full(6, nan), ok, sc, r.copy(), int(its),
+                              bool(used_h), Status(int(st)))
+        if throw and not res.converged:
+            raise ShootingError(f"1 of 1 cases did not converge (first: case 0, "
+                                f"{Status.describe(res.status)}, residual {res.residual:.3g})")
+        return res
+    out = dict(base_wrench=np.full((n, 6), np.nan), contact=np.full((n, 3), np.nan),
+               tip_frame=np.full((n, 3, 3), np.nan), tip_wrench=np.full((n, 6), np.nan),
+               converged=np.zeros(n, bool), residual=np.full(n, np.nan),
+               residual_wrench=np.full((n, 6), np.nan), iterations=np.zeros(n, np.int64),
+               homotopy=np.zeros(n, bool), status=np.zeros(n, np.int8))
+    for i in range(n):
+        start = X0[min(i, X0.shape[0] - 1)] if X0 is not None else (prev if warm_start else None)
+        got = one(i, start)
+        if got is None:
+            out["status"][i] = Status.BAD_INPUT
+            continue
+        st, its, used_h, r, sc, x, c, R, w = got
         out["status"][i] = st
         out["iterations"][i] = its
         out["homotopy"][i] = used_h
         out["residual_wrench"][i] = r
-        out["residual"][i] = prob.scaled(r) if np.all(np.isfinite(r)) else np.nan
+        out["residual"][i] = sc
         if st == 0:
             out["converged"][i] = True
             out["base_wrench"][i] = x
