@@ -132,7 +132,10 @@ def _done(out: str, strategy: str, i: int) -> bool:
     return (Path(out) / strategy / f"{STUDY_SEED}-{i:02d}.json").exists()
 
 
-def run(out: str, workers: int, strategies) -> None:
+def run(out: str, workers: int, strategies, phantoms=None) -> None:
+    """Run what is not finished in ``out``; ``phantoms`` (indices) limits the sweeps to those,
+    in that order (scheduling only: each phantom's result does not depend on it)."""
+    order = list(range(N)) if phantoms is None else list(phantoms)
     print(f"machine: {platform.node()} {platform.machine()}, {os.cpu_count()} cpus, load {os.getloadavg()}",
           flush=True)
     t0 = time.time()
@@ -141,7 +144,7 @@ def run(out: str, workers: int, strategies) -> None:
         jobs.append(("slider", None))
     for s in ("active", "raster"):
         if s in strategies:
-            jobs += [(s, i) for i in range(N) if not _done(out, s, i)]
+            jobs += [(s, i) for i in order if not _done(out, s, i)]
     with ProcessPoolExecutor(workers) as ex:
         pending = {}
         for s, i in jobs:
@@ -241,12 +244,14 @@ def main() -> None:
     ap.add_argument("out")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--strategies", nargs="+", choices=STRATEGIES, default=list(STRATEGIES))
+    ap.add_argument("--phantoms", type=int, nargs="+", choices=range(N), metavar="I",
+                    help="the sweeps of these phantom indices only, in this order")
     ap.add_argument("--table", action="store_true", help="print the tables of what finished and exit")
     a = ap.parse_args()
     if a.table:
         table(a.out)
     else:
-        run(a.out, a.workers, a.strategies)
+        run(a.out, a.workers, a.strategies, a.phantoms)
 
 
 if __name__ == "__main__":
