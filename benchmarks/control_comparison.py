@@ -31,6 +31,7 @@ import csv
 import json
 import os
 import platform
+import statistics
 import subprocess
 import sys
 import time
@@ -177,7 +178,7 @@ def _score(rows: list[dict], radius_mm: float) -> dict:
     errs = sorted(r["error_mm"] for r in found)
     return {"n": len(rows), "nuts": len(pos), "found": len(found), "free": len(neg), "tn": len(tn),
             "sens": wilson(len(found), len(pos)), "spec": wilson(len(tn), len(neg)),
-            "err_median": errs[len(errs) // 2] if errs else None, "err_max": errs[-1] if errs else None,
+            "err_median": statistics.median(errs) if errs else None, "err_max": errs[-1] if errs else None,
             "t_total": sum(r["probing_time_s"] for r in rows),
             "t_mean": sum(r["probing_time_s"] for r in rows) / len(rows) if rows else None}
 
