@@ -25,6 +25,7 @@ from ..io.table import write_table
 from .cli.argtypes import int_at_least, positive_float
 from .cli.errors import EXIT_OK, UserError
 from .cli.progress import ProgressBar
+from .sweep_active import tracking_json
 
 __all__ = ["NAME", "HELP", "configure", "run", "sweep_experiment", "DEFAULT_FORCES"]
 
@@ -120,16 +121,11 @@ def sweep_experiment(out_dir, *, forces=DEFAULT_FORCES, lanes: int = 5, lane_spa
                                      probe="continuum", pass_x=r.info.pass_x, line_x=r.info.line_x,
                                      samples=len(r.columns["t"])) for r in runs])
     write_atomic(out / "manifest.json", manifest_json(man))
-    fin = lambda v: None if not np.isfinite(v) else round(float(v), 4)  # noqa: E731
     doc = {
         "strategy": "raster",
         "force_command_N": [float(f) for f in forces],
         "repeats": repeats,
-        "force_rms_error_pct": fin(m.force_rms_error_pct),
-        "force_mean_error_pct": fin(m.force_mean_error_pct),
-        "path_error_mm": {"mean": fin(m.path_error_mean_mm), "p95": fin(m.path_error_p95_mm)},
-        "probing_time_s": fin(m.probing_time_s),
-        "control_step_us": {"median": fin(m.step_median_us), "p99": fin(m.step_p99_us)},
+        **tracking_json(m),
         "tracking_samples": m.tracking_samples,
         "lanes": len(plan.plan.lanes), "lanes_missed": list(rec.missed_lanes),
         "vented": bool(trace.vented), "flags": int(rec.flags),

@@ -31,6 +31,18 @@ def _fin(v, nd: int = 4):
     return None if v is None or not np.isfinite(v) else round(float(v), nd)
 
 
+def tracking_json(m) -> dict:
+    """The tracking keys of ``sweep.json`` shared by both strategies, from a
+    :class:`~palpate.control.metrics.TrackingMetrics` (%, mm, s, µs; non-finite → null)."""
+    return {
+        "force_rms_error_pct": _fin(m.force_rms_error_pct),
+        "force_mean_error_pct": _fin(m.force_mean_error_pct),
+        "path_error_mm": {"mean": _fin(m.path_error_mean_mm), "p95": _fin(m.path_error_p95_mm)},
+        "probing_time_s": _fin(m.probing_time_s),
+        "control_step_us": {"median": _fin(m.step_median_us), "p99": _fin(m.step_p99_us)},
+    }
+
+
 def active_experiment(out_dir, *, forces=(0.1, 0.3), budget: float = 30.0, phantom="phantom",
                       robot="stiff-flop", seed: int = 0, noise: bool = True, rate: float = 1000.0,
                       overwrite: bool = False, progress: bool = True, search=None) -> dict:
@@ -178,11 +190,7 @@ def _document(ctl, searcher, trace, m, ph, setup, s, forces) -> dict:
     return {
         "strategy": "active",
         "force_command_N": [forces[0], forces[1]],
-        "force_rms_error_pct": _fin(m.force_rms_error_pct),
-        "force_mean_error_pct": _fin(m.force_mean_error_pct),
-        "path_error_mm": {"mean": _fin(m.path_error_mean_mm), "p95": _fin(m.path_error_p95_mm)},
-        "probing_time_s": _fin(m.probing_time_s),
-        "control_step_us": {"median": _fin(m.step_median_us), "p99": _fin(m.step_p99_us)},
+        **tracking_json(m),
         "scored_samples": m.tracking_samples,
         "nodule": {"detected": detected, "centre_m": centre, "error_mm": err,
                    "centre_sigma_mm": None if st is None else _fin(1e3 * st.centre_sigma, 3),
