@@ -15,7 +15,7 @@ from __future__ import annotations
 import gc
 import os
 import re
-import socket
+import select
 import subprocess
 import sys
 import tempfile
@@ -29,10 +29,22 @@ import _common as cm  # noqa: E402
 MEDIAN_US, P99_US = 200.0, 2000.0
 
 
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+def sensor_port(sim: subprocess.Popen, timeout: float = 60.0) -> int:
+    """The port the simulator bound (it binds port 0 and prints its address first).
+
+    Letting the simulator pick the port leaves no window in which another process on the
+    machine can take a port chosen here; a simulator that dies before it prints is an
+    error naming its own message, not a minute of silence.
+    """
+    ready, _, _ = select.select([sim.stderr], [], [], timeout)
+    line = sim.stderr.readline() if ready else ""
+    m = re.search(r"as a Net F/T on [\d.]+:(\d+)", line)
+    if m is None:
+        sim.kill()
+        rest = sim.communicate(timeout=10)[1]
+        raise SystemExit(f"bench_live: the simulated sensor did not start within {timeout:g} s "
+                         f"(exit code {sim.returncode}); it printed: {(line + rest).strip() or 'nothing'}")
+    return int(m.group(1))
 
 
 def _realtime_child() -> None:
@@ -72,16 +84,16 @@ def main(argv=None):
           "the receiver for the CPU, unlike a real Net F/T")
     with tempfile.TemporaryDirectory() as d:
         run = write_run(Path(d) / "run.csv", np.arange(n) / args.rate, Pt, Wt)
-        ft, pp = free_port(), free_port()
-        pl = PressureListener("127.0.0.1", pp)
+        pl = PressureListener("127.0.0.1", 0)
+        pp = pl.address[1]
         Estimator(rob).update(0.0, P[0], W[0])  # load the kernel
         sim = subprocess.Popen([sys.executable, "-m", "palpate", "sim-sensor", "--run", str(run),
-                                "--netft-port", str(ft), "--pressure-to", f"127.0.0.1:{pp}",
+                                "--netft-port", "0", "--pressure-to", f"127.0.0.1:{pp}",
                                 "--rate", str(args.rate), "--wait", "60"],
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                                preexec_fn=_realtime_child if args.realtime else None)
         try:
-            src = NetFTSource("127.0.0.1", ft, pressure=pl)
+            src = NetFTSource("127.0.0.1", sensor_port(sim), pressure=pl)
             pipe = LivePipeline(src, Estimator(rob), CsvSink(Path(d) / "live.csv"), idle_timeout=1.0,
                                 start_timeout=60.0)
             if args.realtime:
@@ -103,6 +115,9 @@ def main(argv=None):
             if sim.poll() is None:
                 sim.kill()
                 sim.wait()
+    if st.rows == 0:
+        raise SystemExit(f"bench_live: no record arrived from the simulated sensor (exit code "
+                         f"{sim.returncode}); it printed: {err.strip() or 'nothing'}")
     m = re.search(r"sent (\d+) records", err)
     sent = int(m.group(1)) if m else -1
     ss = src.stats
