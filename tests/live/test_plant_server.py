@@ -34,9 +34,11 @@ class LagPlant:
         self.p = np.zeros(3)
         self.t = 0.0
         self.applied: list[np.ndarray] = []
+        self.stepped_ns: list[int] = []  # when each step ran [time.time_ns]
 
     def step(self, command, dt):
         self.applied.append(np.array(command, float))
+        self.stepped_ns.append(time.time_ns())
         self.p = self.p + (np.asarray(command, float) - self.p) * (1 - np.exp(-dt / 0.02))
         self.t += dt
         return self.t, GAIN * self.p[0], self.p.copy()
@@ -117,7 +119,9 @@ def test_silent_after_stops_the_sensor_not_the_pump():
             rep = server.report
     assert rep.silent
     assert 0.2 * 200 * 0.5 <= rep.records <= 0.2 * 200 + 2
-    assert rep.steps > rep.records  # the plant went on
+    # the plant went on after the sensor fell silent (a step after the last record; not a
+    # count of steps against records, which a loaded machine's late steps can fall below)
+    assert rep.steps == len(plant.stepped_ns) and max(plant.stepped_ns) > rep.last_sent_ns
     assert len(rep.commands) == 1 and rep.commands[0][0] > rep.last_sent_ns
 
 

@@ -193,3 +193,24 @@ def test_secant_stiffness_is_model_md_9():
     kz, ky = secant_stiffness(c, w, 0.089)
     assert kz[0] == pytest.approx(500.0) and ky[0] == pytest.approx(100.0)
     assert np.isnan(kz[1]) and np.isnan(kz[2])  # no contact; d = 0
+
+
+def test_quantiser_is_numpys_round_column_by_column():
+    """The streaming plant's :class:`Quantiser` (its digits worked out once, the columns of
+    equal digits rounded together) gives the bits of the definition: ``np.round`` of each
+    column to 8 digits below its step; NaN stays NaN, -0.0 becomes 0.0."""
+    from palpate.sim.sensors import Quantiser
+
+    rng = np.random.default_rng(7)
+    step = np.array([0.005, 0.005, 0.01, 0.000125, 0.000125, 1.5625e-05])
+    x = rng.standard_normal((2000, 6)) * 10.0 ** rng.uniform(-6, 2, (2000, 6))
+    x[0, 0], x[1, 3], x[2, 5] = np.nan, -0.0, -1e-9
+    q = np.round(x / step) * step
+    want = np.column_stack([np.round(q[:, j], int(max(0, 8 - np.floor(np.log10(step[j])))))
+                            for j in range(6)]) + 0.0
+    got = Quantiser(step)(x)
+    assert np.array_equal(got.view(np.int64), want.view(np.int64))
+    assert np.array_equal(Quantiser(step)(x[5]), want[5]) and np.isnan(got[0, 0]) and got[2, 5] == 0.0
+    assert not np.signbit(got[1, 3]) and not np.signbit(got[2, 5])
+    s = Quantiser(0.5)(x[:, 0])
+    np.testing.assert_array_equal(s, np.round(np.round(x[:, 0] / 0.5) * 0.5, 9) + 0.0)

@@ -136,3 +136,31 @@ def test_under_a_reality_the_plant_simulates_the_true_rig(robot, phantom):
     ts = np.arange(2, 62) * 1e-3
     seen = np.interp(t - lag, np.concatenate([[1e-3], ts]), np.concatenate([[0.0], true_p]))
     np.testing.assert_allclose(p[0], seen * draw.pressure_gain[0] + run.pressure_offset[0], rtol=1e-9, atol=1e-6)
+
+
+def test_the_still_law_runs_compiled_to_the_python_newtons_answer(robot, phantom):
+    """The plant's law has a compiled form (the shooting's Newton loop runs compiled,
+    sim/still_friction.py); the same law called from Python (no ``c_law``: the Python
+    Newton, the same algorithm) converges to the same equilibrium, friction included."""
+    from palpate.rod.tip_law import CLaw
+    from palpate.sim.contact import ContactLaw
+    from palpate.sim.plant import _StillFriction
+
+    setup = PlantSetup()
+    law = ContactLaw.from_phantom(phantom, robot.tip.sphere_radius, setup.surface_height)
+    bound = law.at(slider_y=0.05, pass_x=0.0, tissue_velocity=(0.0, 0.0, 0.0))  # off the nut
+    mu, G, r_s = phantom.contact.friction, phantom.tissue.youngs_modulus / 3.0, robot.tip.sphere_radius
+    p = np.full(3, 0.3 * ATM)
+    free = solve(robot, p, contact_law=_StillFriction(bound, mu, G, r_s, None))
+    spot = bound.evaluate(free.contact, free.tip_frame).spot
+    fr = _StillFriction(bound, mu, G, r_s, spot[:2] + np.array([0.0, 2e-4]))  # anchored 0.2 mm along +y
+    assert isinstance(fr.c_law, CLaw)
+    compiled = solve(robot, p, contact_law=fr, x0=free.base_wrench)
+    python = solve(robot, p, contact_law=lambda c, R: fr(c, R), x0=free.base_wrench)
+    assert compiled.converged and python.converged
+    # the spring pulls the tip towards +y (measured: 5.2e-5 N, the tip 0.2 mm over)
+    assert compiled.tip_wrench[1] > 1e-5 and compiled.contact[1] > free.contact[1] + 1e-4
+    # the same root (measured: 8e-17 m, 3e-14 N apart), each within the residual tolerance
+    np.testing.assert_allclose(compiled.contact, python.contact, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(compiled.tip_wrench, python.tip_wrench, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(fr(compiled.contact, compiled.tip_frame), compiled.tip_wrench, rtol=0, atol=1e-9)

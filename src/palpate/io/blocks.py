@@ -13,6 +13,7 @@ then rows block after block, atomically: the same bytes as one :func:`write_tabl
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterator, Sequence
 from contextlib import ExitStack
 from pathlib import Path
@@ -118,7 +119,7 @@ class BlockReader:
         for k, buf in enumerate(self._free):
             if len(buf) >= size:
                 return self._free.pop(k)
-        return bytearray(max(size, self.block_bytes + self.SPARE))
+        return bytearray(size + self.SPARE)
 
     def _fill(self, view: memoryview) -> int:
         got = 0
@@ -133,7 +134,11 @@ class BlockReader:
         """The next block (a view of one of the buffers), or None after the last."""
         while not self._eof:
             k = len(self._rest)
-            need = k + self.block_bytes
+            # no bigger than what is left of the file (a block size past a small file's length
+            # would cost its pages for nothing: bytearray zero-fills); at least a byte, to see
+            # the end or lines written since
+            left = os.fstat(self._f.fileno()).st_size - self._f.tell()
+            need = k + max(1, min(self.block_bytes, left))
             buf = self._buffer(need + 1)
             buf[:k] = self._rest
             got = self._fill(memoryview(buf)[k:need])

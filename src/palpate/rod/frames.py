@@ -30,6 +30,15 @@ __all__ = [
 ]
 
 
+def _cross(a, b):
+    """``np.cross`` of (..., 3) arrays: the same products and differences, in the same order
+    (so the same bits), without its axis handling (~20 µs a call, paid per sample by a
+    streaming twin)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=-1)
+
+
 def tip_sensor_reading_from_load(tip_frame: ArrayLike, tip_wrench: ArrayLike, lever: float) -> NDArray[np.float64]:
     """Tip-sensor reading from the tip load.
 
@@ -50,7 +59,7 @@ def tip_sensor_reading_from_load(tip_frame: ArrayLike, tip_wrench: ArrayLike, le
     W = np.asarray(tip_wrench, dtype=float)
     arm = lever * R[..., :, 2]
     F = W[..., :3]
-    M = W[..., 3:] + np.cross(arm, F)
+    M = W[..., 3:] + _cross(arm, F)
     f = np.einsum("...ji,...j->...i", R, F)
     tau = np.einsum("...ji,...j->...i", R, M)
     return np.concatenate([f, tau], axis=-1)
@@ -77,7 +86,7 @@ def tip_load_from_sensor_reading(tip_frame: ArrayLike, reading: ArrayLike, lever
     F = np.einsum("...ij,...j->...i", R, s[..., :3])
     M_os = np.einsum("...ij,...j->...i", R, s[..., 3:6])
     arm = lever * R[..., :, 2]
-    return np.concatenate([F, M_os - np.cross(arm, F)], axis=-1)
+    return np.concatenate([F, M_os - _cross(arm, F)], axis=-1)
 
 
 def rigid_probe_reading_from_load(tip_wrench: ArrayLike, sensor_offset: float) -> NDArray[np.float64]:
@@ -96,7 +105,7 @@ def rigid_probe_reading_from_load(tip_wrench: ArrayLike, sensor_offset: float) -
     """
     W = np.asarray(tip_wrench, dtype=float)
     arm = np.array([0.0, 0.0, sensor_offset])  # c - o_s
-    return np.concatenate([W[..., :3], W[..., 3:6] + np.cross(arm, W[..., :3])], axis=-1)
+    return np.concatenate([W[..., :3], W[..., 3:6] + _cross(arm, W[..., :3])], axis=-1)
 
 
 def rigid_probe_load_from_reading(reading: ArrayLike, sensor_offset: float) -> NDArray[np.float64]:
@@ -104,4 +113,4 @@ def rigid_probe_load_from_reading(reading: ArrayLike, sensor_offset: float) -> N
     r = np.asarray(reading, dtype=float)
     F = r[..., :3]
     lever = np.array([0.0, 0.0, sensor_offset])  # c - o_s
-    return np.concatenate([F, r[..., 3:6] - np.cross(lever, F)], axis=-1)
+    return np.concatenate([F, r[..., 3:6] - _cross(lever, F)], axis=-1)

@@ -29,6 +29,8 @@ from pydantic import Field
 from ..config import PumpConfig, RobotConfig, StrictModel
 from ..io.columns import WRENCH_KEYS
 from ..rod import Status, solve, tip_sensor_reading
+from ..rod.params import pack_params
+from ..rod.tip_law import CLaw
 from .contact import ContactLaw, surface_height_map
 from .phantom import FTSensorConfig, PhantomConfig, PressureSensorConfig
 from .reality import (
@@ -42,7 +44,8 @@ from .reality import (
     run_noise_rng,
     true_robot,
 )
-from .sensors import quantise
+from .sensors import Quantiser
+from .still_friction import NOUT, still_friction_kernel, still_params
 from .truth import secant_stiffness
 
 __all__ = ["PlantSetup", "FixedPhantomPlant", "SWEEP_RUN_KEY"]
@@ -69,6 +72,9 @@ class _FT:
     def __init__(self, spec: FTSensorConfig, rng, ideal: bool):
         self.spec, self.rng, self.ideal = spec, rng, ideal
         self.rated = np.asarray(spec.rated, float)
+        self._lo = -self.rated
+        self._noise = np.asarray(spec.noise_std, float)
+        self._q = Quantiser(spec.resolution)
         self.bias = rng.standard_normal(6) * np.asarray(spec.bias_std)
         self.drift = rng.standard_normal(6) * np.asarray(spec.drift_std)
 
@@ -76,10 +82,9 @@ class _FT:
         if self.ideal:
             x = np.array(true, float)
         else:
-            x = true + self.bias + t * self.drift + self.rng.standard_normal(6) * np.asarray(self.spec.noise_std)
-            x = quantise(x, self.spec.resolution)
+            x = self._q(true + self.bias + t * self.drift + self.rng.standard_normal(6) * self._noise)
         sat = bool(np.any(np.abs(x) > self.rated))
-        return np.clip(x, -self.rated, self.rated), sat
+        return np.minimum(np.maximum(x, self._lo), self.rated), sat  # np.clip, without its overhead
 
 
 class _Pressure:
@@ -88,50 +93,42 @@ class _Pressure:
     def __init__(self, spec: PressureSensorConfig, rng, ideal: bool):
         self.spec, self.rng, self.ideal = spec, rng, ideal
         self.offset = rng.standard_normal(3) * (spec.accuracy * spec.span / 2.0)
+        self._q = Quantiser(spec.quantum)
 
     def read(self, true):
         s = self.spec
         if self.ideal:
             x = np.array(true, float)
         else:
-            x = quantise(true + self.offset + self.rng.standard_normal(3) * s.noise_std, s.quantum)
+            x = self._q(true + self.offset + self.rng.standard_normal(3) * s.noise_std)
         sat = bool(np.any((x < s.range_min) | (x > s.range_max)))
-        return np.clip(x, s.range_min, s.range_max), sat
+        return np.minimum(np.maximum(x, s.range_min), s.range_max), sat
 
 
 class _StillFriction:
     """The contact law of a still tissue: the phantom's elastic law (its friction off: no
-    slip velocity) plus the anchored tangential spring of the module docstring."""
+    slip velocity) plus the anchored tangential spring of the module docstring, compiled
+    (:mod:`palpate.sim.still_friction`; with ``c_law`` the shooting's Newton loop runs compiled).
+    ``anchor`` (2,) [m] or None (not touching yet: no spring)."""
 
-    __slots__ = ("bound", "mu", "G", "r_s", "anchor")
+    __slots__ = ("bound", "P", "_out")
 
     def __init__(self, bound, mu: float, shear_modulus: float, r_s: float, anchor):
-        self.bound, self.mu, self.G, self.r_s, self.anchor = bound, mu, shear_modulus, r_s, anchor
+        self.bound = bound
+        self.P = still_params(bound.P, anchor, mu, shear_modulus, r_s)
+        self._out = np.empty(NOUT)
 
-    def friction(self, ev, c):
-        """(tangential force (3,) [N], the spring's stretch (2,) [m]) at one evaluation."""
-        if self.anchor is None or not ev.normal_force > 0.0 or self.mu == 0.0:
-            return np.zeros(3), np.zeros(2)
-        s = ev.spot[:2] - self.anchor
-        k_t = 16.0 / 3.0 * self.G * math.sqrt(self.r_s * max(ev.indentation, 0.0))  # nu = 1/2
-        cap = self.mu * ev.normal_force
-        n = math.hypot(s[0], s[1])
-        if n * k_t < 1e-9 * cap:
-            f = -k_t * s
-        else:
-            f = -(cap * math.tanh(k_t * n / cap) / n) * s
-        return np.array([f[0], f[1], 0.0]), s
+    @property
+    def c_law(self) -> CLaw:
+        """The compiled form of the law (:class:`palpate.rod.tip_law.CLaw`)."""
+        from .still_friction_c import ADDRESS  # the C callback compiles (or loads) on first use
+
+        return CLaw(ADDRESS, self.P, self.bound.bumps.reshape(-1), NOUT)
 
     def __call__(self, c, R) -> np.ndarray:
-        ev = self.bound.evaluate(c, R)
-        w = ev.wrench
-        f, _ = self.friction(ev, c)
-        if f[0] != 0.0 or f[1] != 0.0:
-            arm = ev.spot - np.asarray(c, float)
-            w = w.copy()
-            w[:3] += f
-            w[3:] += np.cross(arm, f)
-        return w
+        still_friction_kernel(np.asarray(c, dtype=float), np.asarray(R, dtype=float), self.P,
+                              self.bound.bumps, self._out)
+        return self._out[:6].copy()
 
 
 class FixedPhantomPlant:
@@ -160,6 +157,7 @@ class FixedPhantomPlant:
     def __init__(self, robot: RobotConfig, phantom: PhantomConfig, setup: PlantSetup | None = None, *,
                  seed: int = 0, noise: bool = True, reality: RealityConfig | str | None = None):
         self.robot, self.phantom = robot, phantom
+        self._P = pack_params(robot)  # the tip sensor's lever, packed once (not per step)
         cfg = phantom.reality if reality is None else load_reality(reality)
         self._reality = None
         if not cfg.is_none:
@@ -234,10 +232,10 @@ class FixedPhantomPlant:
             return self.t, None, None
         self._x, self._c = r.base_wrench, r.contact
         ev = bound.bound.evaluate(self._c, r.tip_frame)
-        self._slip(bound, ev)
+        self._slip(ev)
         base_in, p_in, tip_load = self._reality_inputs(p_new, r)
         base_m, s1 = self._base.read(base_in, self.t)
-        tip_true = tip_sensor_reading(self.robot, self._c[None], r.tip_frame[None], tip_load[None])[0]
+        tip_true = tip_sensor_reading(self._P, self._c[None], r.tip_frame[None], tip_load[None])[0]
         tip_m, s2 = self._tip.read(tip_true, self.t)
         p_m, s3 = self._pres.read(p_in)
         rows["p_meas"].append(p_m)
@@ -274,7 +272,7 @@ class FixedPhantomPlant:
         tip = r.tip_wrench + distal_mass_load(self.robot, draw, r.tip_frame[None])[0]
         return base, pres, tip
 
-    def _slip(self, law: _StillFriction, ev) -> None:
+    def _slip(self, ev) -> None:
         """The return map: anchor on first touch, slide it where the spring is past 2 μ F_n / k_t."""
         if not ev.normal_force > 0.0:
             self._anchor = None
@@ -282,7 +280,7 @@ class FixedPhantomPlant:
         if self._anchor is None:
             self._anchor = ev.spot[:2].copy()
             return
-        _, s = law.friction(ev, self._c)
+        s = ev.spot[:2] - self._anchor if self._mu != 0.0 else np.zeros(2)  # the spring's stretch
         k_t = 16.0 / 3.0 * self._G * math.sqrt(self.robot.tip.sphere_radius * max(ev.indentation, 0.0))
         n = math.hypot(s[0], s[1])
         lim = 2.0 * self._mu * ev.normal_force / k_t if k_t > 0 else 0.0

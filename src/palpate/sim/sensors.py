@@ -25,7 +25,32 @@ import numpy as np
 from ..noise import NoiseConfig
 from .phantom import FTSensorConfig, PressureSensorConfig, SensorsConfig
 
-__all__ = ["ft_sensor", "pressure_transmitter", "quantise", "noise_from_sensors"]
+__all__ = ["ft_sensor", "pressure_transmitter", "quantise", "Quantiser", "noise_from_sensors"]
+
+
+class Quantiser:
+    """:func:`quantise` to a fixed ``step`` (scalar or per-column), its digits worked out
+    once: a streaming sensor's (the twin's plant) quantises one sample at a time."""
+
+    __slots__ = ("step", "digits", "groups")
+
+    def __init__(self, step):
+        self.step = np.asarray(step, dtype=float)
+        digits = np.maximum(0, 8 - np.floor(np.log10(self.step)).astype(int))
+        self.digits = int(digits) if digits.ndim == 0 else None
+        # the columns that share a number of digits, rounded together (the same per element)
+        self.groups = None if digits.ndim == 0 else [(int(d), digits == d) for d in np.unique(digits)]
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        q = np.round(x / self.step) * self.step
+        if self.groups is None:
+            return np.round(q, self.digits) + 0.0
+        if len(self.groups) == 1:
+            return np.round(q, self.groups[0][0]) + 0.0
+        out = np.empty_like(q)
+        for d, cols in self.groups:
+            out[..., cols] = np.round(q[..., cols], d)
+        return out + 0.0
 
 
 def quantise(x: np.ndarray, step) -> np.ndarray:
@@ -34,15 +59,7 @@ def quantise(x: np.ndarray, step) -> np.ndarray:
     The product is rounded to 8 digits below the step so that a reading prints as the
     decimal it is (52242.4, not 52242.399999999994), and -0.0 becomes 0.0.
     """
-    step = np.asarray(step, dtype=float)
-    q = np.round(x / step) * step
-    digits = np.maximum(0, 8 - np.floor(np.log10(step)).astype(int))
-    if digits.ndim == 0:
-        return np.round(q, int(digits)) + 0.0
-    out = np.empty_like(q)
-    for j in range(q.shape[-1]):
-        out[..., j] = np.round(q[..., j], int(digits[j]))
-    return out + 0.0
+    return Quantiser(step)(x)
 
 
 def _times(t, n):
