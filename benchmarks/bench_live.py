@@ -4,8 +4,8 @@ A fake Net F/T (``palpate sim-sensor --rate 1000``, its own process) streams RDT
 and pressure lines on 127.0.0.1; this process runs the live pipeline (NetFTSource +
 PressureListener → Estimator.update → CSV file) exactly as ``palpate live`` does, without
 the terminal status or the view. Latency per row: the kernel's receive timestamp of the
-record (SO_TIMESTAMPNS) → the row's ``write`` having returned. Targets: median ≤ 200 µs,
-p99 ≤ 2 ms, no sample lost that was not lost on the wire (received = sent by the
+record (SO_TIMESTAMPNS) → the row's ``write`` having returned. Targets (issue 20): median
+≤ 150 µs, p99 ≤ 1 ms, no sample lost that was not lost on the wire (received = sent by the
 simulator, and the sequence tracker counts 0 lost). Baseline: the plain scipy estimator
 (palpate.rod.reference.reference_forward) per sample, timed in this process.
 """
@@ -26,7 +26,7 @@ import numpy as np  # noqa: E402
 
 import _common as cm  # noqa: E402
 
-MEDIAN_US, P99_US = 200.0, 2000.0
+MEDIAN_US, P99_US = 150.0, 1000.0  # issue 20 item 5 (issue 16 had 200 µs / 2 ms)
 
 
 def sensor_port(sim: subprocess.Popen, timeout: float = 60.0) -> int:

@@ -205,12 +205,13 @@ def write_md(res: dict, quick: bool, path: Path) -> None:
         rt = " (--realtime)" if lv["settings"].get("realtime") else ""
         L.append(f"| live, 1 kHz over loopback, arrival → written{rt} "
                  f"| median **{w['median']:.0f} µs**, p99 {w['p99']:.0f} µs; {lv['received']}/{lv['sent']} received, "
-                 f"{lv['lost']} lost | ≤ 200 µs, p99 ≤ 2 ms, none lost | {lv['baseline_us'] / 1e3:.1f} ms per sample "
+                 f"{lv['lost']} lost | ≤ 150 µs, p99 ≤ 1 ms, none lost | {lv['baseline_us'] / 1e3:.1f} ms per sample "
                  f"| {lv['ratio_median']:,.0f}× |")
     un = res.get("bench_uncertainty")
     if un:
         L.append(f"| `estimate_uncertainty` (σ by linearisation), per sample | **{un['uncertainty_us']:.1f} µs** "
-                 f"({un['ratio']:.2f}× the plain estimate's {un['plain_us']:.1f} µs) | ≤ 3× the plain estimate "
+                 f"({un['ratio']:.2f}× the plain estimate's {un['plain_us']:.1f} µs) "
+                 "| ≤ 10× the plain estimate (issue 12) "
                  f"| {un['baseline_ms']:.1f} ms (central differences of the reference) "
                  f"| {un['speedup_vs_baseline']:,.0f}× |")
     cf = res.get("bench_csv_format")
