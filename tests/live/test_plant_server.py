@@ -53,7 +53,9 @@ def _serve(server, **kw):
 def _client():
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     s.bind(("127.0.0.1", 0))
-    s.settimeout(2.0)
+    # a bound, not a timing claim: the first record comes after a forked sender starts,
+    # which a loaded machine delayed past 2 s (the server waits 5 s for the request)
+    s.settimeout(10.0)
     return s
 
 
