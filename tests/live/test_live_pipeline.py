@@ -8,8 +8,8 @@ import time
 
 import numpy as np
 import pytest
-from conftest import serving
 
+from conftest import serving
 from palpate.live import (
     LIVE_COLUMNS,
     CsvSink,
