@@ -77,11 +77,12 @@ control-demo: $(STAMP)
 	    --duration 30 --realtime -o $(CONTROL_OUT)/control.csv --overwrite; \
 	wait $$plant 2>/dev/null || true
 
-# two workers, one test file each at a time (a file's module fixtures are computed once);
+# two workers, one test file each at a time (a file's module fixtures are computed once), in
+# collection order (tests/conftest.py puts the longest first; xdist would order them by test count);
 # the suite is mostly one-threaded, so this halves its wall time on 2 cores (docs/architecture.md, "Tests")
 test: $(STAMP)
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest -q -n 2 --dist loadfile
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder
 
 # the real-time closed loop (sim-plant <-> control), left out of `make test` (docs/control.md)
 test-realtime: $(STAMP)

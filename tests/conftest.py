@@ -1,11 +1,12 @@
 """The suite's order: the longest test files first.
 
-``make test`` runs two workers with ``--dist loadfile``: pytest-xdist hands out whole files
-in collection order, so a long file collected last runs alone at the end while the other
-worker idles. Collected first, the long files are spread over both workers and the short
-ones fill in after (longest first). The list is the files' CPU time in a full run
-(20 Dec 2026, per-file totals); a file not listed keeps its place after them. The order
-changes no test: each file's tests keep theirs.
+``make test`` runs two workers with ``--dist loadfile --no-loadscope-reorder``: pytest-xdist
+hands out whole files in collection order (without ``--no-loadscope-reorder`` it orders
+them by their number of tests, which put the long files, a few tests each, last), and a
+long file handed out last runs alone at the end while the other worker idles. Collected
+first, the long files are spread over both workers and the short ones fill in after. The
+list is the files' CPU time in a full run (20 Dec 2026, per-file totals); a file not
+listed keeps its place after them. The order changes no test: each file's tests keep theirs.
 """
 
 from __future__ import annotations
