@@ -43,6 +43,15 @@ def configure(parser: argparse.ArgumentParser) -> None:
                              "measured on the recording, propagated through the model, and by the tip sensor's and "
                              "tracker's own noise; without it a gain on a noisy input comes out too small "
                              "(docs/simulator.md §7.6)")
+    parser.add_argument("--gain-fit", choices=("joint", "deming"), default="joint",
+                        help="joint (default): the base force gain as the joint fit leaves it; deming: then "
+                             "measure the pressure lines' pull on the base force in free air and refit the 3x3 "
+                             "gain by Deming regression on the pushes (noise in the base reading and the tip "
+                             "sensor both; no pull towards zero; docs/control.md §7.3)")
+    parser.add_argument("--cap-in-body", action="store_true",
+                        help="add the cap the tip sensor shows in free air (its mass beyond the sensor) to the "
+                             "model's tip body before the joint fit: its weight then bends the model as it bends "
+                             "the appendage (docs/control.md §7.3)")
     parser.add_argument("--max-evaluations", type=int_at_least(1), default=60, metavar="N",
                         help="least-squares iterations per stage (default 60)")
     parser.add_argument("--noise-rest", type=finite_float, metavar="SECONDS",
@@ -102,7 +111,7 @@ def _run(args: argparse.Namespace) -> int:
             status.update(f"{stage}: model evaluation {k}, cost {cost:.4g}, {time.time() - t0:.0f} s")
         res = calibrate_setup(robot, recs, extra=extra, progress=progress, remounts=remounts,
                               search_pairs=not args.no_pair_search, max_evaluations=args.max_evaluations,
-                              errors_in_variables=args.input_noise)
+                              errors_in_variables=args.input_noise, cap_in_body=args.cap_in_body)
     fit = res.fit
     for note in res.notes:
         console.print(f"• {note}")
@@ -128,6 +137,10 @@ def _run(args: argparse.Namespace) -> int:
         + ("near-singular directions: " + "; ".join(fit.singular) if fit.singular
            else "no near-singular directions"))
     final = fit.robot
+    if args.gain_fit == "deming":
+        final, note = _deming(final, recs, remounts, fitted)
+        header += "\n" + note
+        console.print(f"• {note}")
     if args.noise_rest is not None:
         from ..calibration.coverage import rest_noise
 
@@ -167,6 +180,33 @@ def _run(args: argparse.Namespace) -> int:
                 console.print(f"  {s}")
         console.print(f"wrote [bold]{out}[/] in {time.time() - t0:.0f} s")
     return 0
+
+
+def _deming(robot, recs, remounts, fitted):
+    """``--gain-fit deming``: the lines' pull and the gain refitted (calibration.gain_eiv) on the
+    first recording with base F/T, tip F/T and tracker; ``fitted`` gets the new values."""
+    import numpy as np
+
+    from ..calibration.gain_eiv import refit_base_gain
+    from ..calibration.params import GAIN_NAMES
+    from .cli.errors import UserError
+
+    rec = next((r for r in recs if r.base is not None and r.tip is not None and r.tracker_quat is not None), None)
+    if rec is None:
+        raise UserError("--gain-fit deming: no recording has base F/T, tip F/T and tracker orientation columns")
+    g = refit_base_gain(robot, rec, remounts.get(rec.name))
+    for n in GAIN_NAMES:
+        i, j = "xyz".index(n[-2]), "xyz".index(n[-1])
+        fitted[n] = (float(g.gain[i, j]), float(g.gain_se[i, j]), "- (Deming, bootstrap se)")
+    for k, a in enumerate("xyz"):
+        fitted[f"mount.line_force_{a}"] = (float(g.line_force[k]), float(g.line_force_se[k]), "N/Pa (free air)")
+        fitted.pop(f"base_bias_f{a}", None)
+    note = (f"--gain-fit deming on {rec.path.name}: lines' pull {np.round(g.line_force * 1e5, 4).tolist()} N per "
+            f"100 kPa (sensor frame, {g.free_samples} free-air samples); gain by Deming regression on "
+            f"{g.pushed_samples} pushed samples (noise base {np.round(g.sigma_base * 1e3, 1).tolist()} mN, tip "
+            f"{g.sigma_tip * 1e3:.1f} mN); z row {np.round(g.gain[2], 3).tolist()} (joint fit "
+            f"{np.round(g.gain_before[2], 3).tolist()}); force bias from its intercept")
+    return g.robot, note
 
 
 def fitted_on(before, recs, digest):

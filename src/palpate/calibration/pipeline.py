@@ -29,7 +29,8 @@ from .params import apply_values, tracker_names
 from .setup import base_reading, pair_pressures, registration_of, tip_reading, tracked_tip, vector_from_rotation
 from .tip_sensor import FORCE_PARAMS, TipSensorFit, fit_tip_sensor
 
-__all__ = ["CalibrationOutcome", "calibrate_setup", "default_parameters", "free_mask", "input_noise"]
+__all__ = ["CalibrationOutcome", "calibrate_setup", "cap_in_tip_body", "default_parameters", "free_mask",
+           "input_noise"]
 
 _PERMS = [tuple(p) for p in itertools.permutations((1, 2, 3))]
 
@@ -268,12 +269,25 @@ def input_noise(rec: Recording, index: np.ndarray | None = None) -> tuple[np.nda
     return sigma(rec.base), sigma(rec.pressures), tuple(meas)
 
 
+def cap_in_tip_body(robot: RobotConfig, tip_fit) -> RobotConfig:
+    """``robot`` with the cap beyond the tip sensor (``tip_fit``: its mass [kg] and centre
+    (3,) [m, tip-frame axes, from the sensor's origin]) added to the tip body: ``tip.mass``
+    the sum, ``tip.com_offset`` the combined centre along d3 from the module tip (the cap's at
+    ``l_s + com_z``; kept within ``tip.length``). The cap's weight removal from the tip sensor's
+    reading (``mount.tip_mass_beyond``) is unchanged: the model's tip sensor sees the contact only."""
+    t = robot.tip
+    m = t.mass + float(tip_fit.mass)
+    l_cap = t.sensor_offset + float(tip_fit.com[2])
+    com = min((t.mass * t.l_com + float(tip_fit.mass) * l_cap) / m, t.length)
+    return robot.model_copy(update={"tip": t.model_copy(update={"mass": m, "com_offset": com})})
+
+
 def calibrate_setup(robot: RobotConfig, recordings: Sequence[Recording], *, extra: Sequence[str] = (),
                     index: dict[str, np.ndarray] | None = None, weights: Weights | None = None,
                     search_pairs: bool = True, progress: Callable[[str, int, float], None] | None = None,
                     max_evaluations: int = 60, remounts: dict[str, str] | None = None,
                     shooting_samples: int = 30, forward_samples: int = 240,
-                    errors_in_variables: bool = False) -> CalibrationOutcome:
+                    errors_in_variables: bool = False, cap_in_body: bool = False) -> CalibrationOutcome:
     """Calibrate a set-up from recordings (module docstring).
 
     ``extra``: more parameters to fit (e.g. ``moment_scale``, the nine ``base_gain_*``);
@@ -282,6 +296,9 @@ def calibrate_setup(robot: RobotConfig, recordings: Sequence[Recording], *, extr
     ``[tracker.recordings.NAME]``); every other recording shares the rig's ``[tracker]``.
     ``errors_in_variables``: weigh the forward residuals by the base and pressure noise
     measured on the first recording with base F/T (:func:`input_noise`, :class:`Weights`).
+    ``cap_in_body``: the cap the tip sensor shows in free air (its mass beyond the sensor) is
+    added to the model's tip body before the joint fit (:func:`cap_in_tip_body`), so that its
+    weight bends the model as it bends the appendage.
     """
     if not recordings:
         raise CalibrationError("no recordings given")
@@ -382,6 +399,10 @@ def calibrate_setup(robot: RobotConfig, recordings: Sequence[Recording], *, extr
             with_tip = []
         else:
             robot = fitted
+            if cap_in_body:
+                robot = cap_in_tip_body(robot, tip_fit)
+                notes.append(f"cap in the model's tip body: tip.mass {robot.tip.mass * 1e3:.2f} g, "
+                             f"tip.com_offset {robot.tip.l_com * 1e3:.2f} mm")
     if with_tip and tip_fit is not None:
         notes.append(f"tip sensor from {tip_fit.samples} free-air samples of {rec.name}: cap beyond it "
                      f"{tip_fit.mass * 1e3:.2f} ± {tip_fit.mass_se * 1e3:.2f} g at "

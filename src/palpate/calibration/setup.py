@@ -19,9 +19,14 @@ __all__ = ["raw_to_model", "setup_tables", "pair_pressures",
 def raw_to_model(robot: RobotConfig, base_raw: np.ndarray, pressures_raw: np.ndarray):
     """A run's raw channels → (base reading, pair pressures) the rod core takes, by the config's
     set-up tables ``[bias]``, ``[mount]``, ``[pressure]`` (docs/file-formats.md); a config
-    without them passes the channels through untouched."""
+    without them passes the channels through untouched. ``mount.line_force`` makes the base
+    reading depend on the raw pressures (N, 3) [Pa] too: the lines' pull is taken off first."""
     base, pressure = setup_tables(robot)
     if base:
+        line = np.asarray(robot.mount.line_force, dtype=float)
+        if line.any():  # the lines' pull on the raw force channels, by the raw pressures (mount.line_force)
+            base_raw = np.array(base_raw, dtype=float)
+            base_raw[..., :3] -= np.sum(np.asarray(pressures_raw, dtype=float), axis=-1)[..., None] * line
         base_raw = base_reading(robot, base_raw)
     if pressure:
         pressures_raw = pair_pressures(robot, pressures_raw)

@@ -44,6 +44,11 @@ class MountConfig(_Strict):
     ``tip_mass_beyond`` [kg] and ``tip_com`` (3,) [m, tip-frame axes, from the tip sensor's
     origin]: what hangs beyond the tip sensor (its own cap), whose weight the sensor reads in
     free air; the reference force has that weight removed (docs/validation.md).
+
+    ``line_force`` (3,) [N/Pa]: what the pressure lines pull on the base sensor's force
+    channels (sensor frame, raw) per pascal of the summed raw channel pressures ``p1 + p2 + p3``;
+    subtracted from the raw force before the map above (``palpate calibrate --gain-fit deming``
+    measures it in free air, docs/control.md §7.3). Zero by default.
     """
 
     rotation: Mat3 = _IDENTITY
@@ -54,9 +59,12 @@ class MountConfig(_Strict):
     tip_rotation: Mat3 = _IDENTITY
     tip_mass_beyond: float = Field(0.0, ge=0)
     tip_com: Vec3 = (0.0, 0.0, 0.0)
+    line_force: Vec3 = (0.0, 0.0, 0.0)
 
     @model_validator(mode="after")
     def _check(self) -> MountConfig:
+        if not np.all(np.isfinite(np.asarray(self.line_force, dtype=float))):
+            raise _KeyProblem("line_force", f"line_force must be finite [N/Pa]; got {list(self.line_force)}")
         _check_rotation("rotation", self.rotation)
         _check_rotation("tip_rotation", self.tip_rotation)
         k = np.asarray(self.force_gain, dtype=float)

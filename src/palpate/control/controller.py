@@ -177,8 +177,9 @@ class HybridController:
         vented or done)."""
         self.last_sample_t = float(t)
         # the raw channels through the config's set-up tables (the estimation stage's map)
-        p = self.inputs.pressures(np.asarray(pressures, dtype=float)) - self.pressure_offsets
-        b = self.inputs.base(np.asarray(base_wrench, dtype=float))
+        p_raw = np.asarray(pressures, dtype=float)
+        p = self.inputs.pressures(p_raw) - self.pressure_offsets
+        b = self.inputs.base(np.asarray(base_wrench, dtype=float), pressures_raw=p_raw)
         if self.phase in (Phase.VENTED, Phase.DONE):
             return self._out(t, ControlFlag.NONE, np.full(3, math.nan), 0, np.full(3, math.nan), math.nan)
         if np.any(p > self.p_max):

@@ -29,8 +29,10 @@ class RigInputs:
     Attributes
     ----------
     maps_base, maps_pressure : whether the config maps the base channels / the pressures
-    base_matrix (6, 6), base_offset (6,) : ``b_model = A b_raw + a`` [N, N·m], base frame
-        about the backbone's base point, from the sensor's own frame
+    base_matrix (6, 6), base_offset (6,), base_pressure_matrix (6, 3) :
+        ``b_model = A b_raw + C p_raw + a`` [N, N·m], base frame about the backbone's base
+        point, from the sensor's own frame (``C`` the lines' pull, ``mount.line_force``;
+        zero without it)
     pressure_matrix (3, 3), pressure_offset (3,) : ``p_model = P p_raw + q`` [Pa], pair
         pressures from the channels p1..p3
     """
@@ -41,20 +43,29 @@ class RigInputs:
         self.maps_base, self.maps_pressure = setup_tables(robot)
         b0, p0 = raw_to_model(robot, np.zeros((1, 6)), np.zeros((1, 3)))
         bi, _ = raw_to_model(robot, np.eye(6), np.zeros((6, 3)))
-        _, pi = raw_to_model(robot, np.zeros((3, 6)), np.eye(3))
+        bp, pi = raw_to_model(robot, np.zeros((3, 6)), np.eye(3))
         self.base_offset = np.asarray(b0[0], dtype=float)
         self.base_matrix = (np.asarray(bi, dtype=float) - self.base_offset).T  # column i: e_i's image
+        self.base_pressure_matrix = (np.asarray(bp, dtype=float) - self.base_offset).T  # (6, 3)
+        self._base_needs_pressure = bool(np.any(self.base_pressure_matrix))
         self.pressure_offset = np.asarray(p0[0], dtype=float)
         self.pressure_matrix = (np.asarray(pi, dtype=float) - self.pressure_offset).T
 
-    def base(self, raw: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """Model base reading (6,) [N, N·m] of one raw base sample (6,) (sensor frame)."""
+    def base(self, raw: np.ndarray, out: np.ndarray | None = None,
+             pressures_raw: np.ndarray | None = None) -> np.ndarray:
+        """Model base reading (6,) [N, N·m] of one raw base sample (6,) (sensor frame);
+        ``pressures_raw`` (3,) [Pa], the same sample's raw channels, is needed when the config
+        has the lines' pull (``mount.line_force``; ValueError without it)."""
         if not self.maps_base:
             if out is None:
                 return np.array(raw, dtype=float)
             out[:] = raw
             return out
         res = self.base_matrix @ raw + self.base_offset
+        if self._base_needs_pressure:
+            if pressures_raw is None:
+                raise ValueError("RigInputs.base: the config has mount.line_force; give the sample's raw pressures")
+            res = res + self.base_pressure_matrix @ pressures_raw
         if out is None:
             return res
         out[:] = res
