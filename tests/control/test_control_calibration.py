@@ -29,14 +29,18 @@ class SensorPlant(SpringPlant):
     """The spring plant read through a biased base sensor (gain ``GAIN`` on the forces) and
     offset pressure transmitters."""
 
-    def __init__(self, robot, surface, gain=GAIN, offsets=(0.0, 0.0, 0.0)):
+    def __init__(self, robot, surface, gain=GAIN, offsets=(0.0, 0.0, 0.0), line=0.0):
         super().__init__(robot, surface)
         self.gain, self.offsets = np.asarray(gain, float), np.asarray(offsets, float)
+        self.line = float(line)  # [N/Pa] the lines' pull on fz per Pa of the summed pressures
+        self.pressure_sum = []
 
     def step(self, command, dt):
         t, b, p = super().step(command, dt)
         b = b.copy()
         b[:3] = self.gain @ b[:3]
+        b[2] += self.line * float(np.sum(p))
+        self.pressure_sum.append(float(np.sum(p)))
         return t, b, p + self.offsets
 
 
@@ -47,8 +51,9 @@ def _calibrated(robot, gain=GAIN, offsets=(0.0, 0.0, 0.0)):
         "pressure": robot.pressure.model_copy(update={"offsets": tuple(float(v) for v in offsets)})})
 
 
-def _track_force(ctl_robot, plant_robot, offsets=(0.0, 0.0, 0.0), pressure_tare=False):
-    plant = SensorPlant(plant_robot, SpringSurface(H, K), offsets=offsets)
+def _track_force(ctl_robot, plant_robot, offsets=(0.0, 0.0, 0.0), pressure_tare=False, gain=GAIN, line=0.0,
+                 pressures=False):
+    plant = SensorPlant(plant_robot, SpringSurface(H, K), gain=gain, offsets=offsets, line=line)
     plan = SweepPlan((Lane((0.0, -0.001), (0.0, 0.001), F_SET),), H)
     # short strokes and a 500 Hz loop: a second of probing, the test's cost
     s = ControlSettings(tissue_stiffness=K, pressure_tare=pressure_tare, start_clearance=0.0005,
@@ -58,6 +63,8 @@ def _track_force(ctl_robot, plant_robot, offsets=(0.0, 0.0, 0.0), pressure_tare=
     assert ctl.phase == Phase.DONE and not tr.vented
     track = tr.phase == int(Phase.TRACK)
     assert track.sum() > 100
+    if pressures:
+        return ctl, np.asarray(plant.force)[track], np.asarray(plant.pressure_sum)[track]
     return ctl, np.asarray(plant.force)[track]
 
 
@@ -109,6 +116,21 @@ def test_pressure_offsets_by_the_table_or_by_the_tare(robot):
     ctl, f_tare = _track_force(_calibrated(robot), robot, offsets=P_OFFSETS, pressure_tare=True)
     np.testing.assert_allclose(ctl.pressure_offsets, P_OFFSETS, atol=1.0)
     assert _rms(f_tare) < 0.02
+
+
+def test_lines_pull_taken_off_by_mount_line_force(robot):
+    """Pressure lines pulling on the base fz by 1e-6 N/Pa of the summed pressures (about 3x the
+    tmtdyn preset's): tared at the vent, the nominal config reads the pull as less tip force and
+    presses harder by about c·Σp; ``[mount] line_force`` takes it off per sample (the
+    controller passes the raw pressures to RigInputs), and the force is held within 2 % RMS."""
+    c, eye = 1e-6, np.eye(3)
+    _, f_nom, ps = _track_force(robot, robot, gain=eye, line=c, pressures=True)
+    over = c * float(np.mean(ps)) / F_SET
+    assert over > 0.05
+    assert np.mean(f_nom) / F_SET - 1 == pytest.approx(over, rel=0.3)
+    rob = robot.model_copy(update={"mount": robot.mount.model_copy(update={"line_force": (0.0, 0.0, c)})})
+    _, f_cal = _track_force(rob, robot, gain=eye, line=c)
+    assert _rms(f_cal) < 0.02
 
 
 def test_controller_refuses_a_channel_permutation(robot):
