@@ -58,6 +58,16 @@ OFF_PHANTOM = int(Status.OFF_PHANTOM)
 
 _WRENCH = WRENCH_KEYS
 
+#: sub-steps of the time continuation that retries a sample whose equilibrium is lost
+#: (docs/simulator.md §3). Until 20 Dec 2026 also 8 and 16: those never rescued a sample
+#: of the paper set, the demo or a 40-phantom study (764 runs; its only two rescues took
+#: 2 and 4 sub-steps), so the outputs of all three are the same bits without them.
+SUBSTEPS = (2, 4)
+#: whether a sub-step's solve may fall back to the homotopy (the sample's own solve
+#: always may). Off since 20 Dec 2026: on those sets no sub-step the homotopy solved led
+#: to a rescue, and each failing sub-step's homotopy cost ~0.1 core-s (issue 20).
+SUBSTEP_HOMOTOPY = False
+
 
 class SimulationWarning(UserWarning):
     """Something in a run that makes its data less useful (no contact, off the block...)."""
@@ -290,7 +300,7 @@ def simulate_continuum_run(robot: RobotConfig, phantom: PhantomConfig, spec: Run
     # the embedded nut's inner solve starts from the last converged sample's displacement
     nut_prev = np.zeros(3)
 
-    def solve_at(time, x_start, c_start, t_start, k=None):
+    def solve_at(time, x_start, c_start, t_start, k=None, homotopy=True):
         """Equilibrium at ``time`` (sample ``k``'s time, if given) starting from the state
         at ``t_start``."""
         p = pressure_schedule(time, p0, ps, t_c, tau)
@@ -303,17 +313,19 @@ def simulate_continuum_run(robot: RobotConfig, phantom: PhantomConfig, spec: Run
                        surface_offset=var["surface_offset"] + a_t,
                        tissue_velocity=(0.0, -su.slider_speed, da_t),
                        previous_contact=c_start, dt=time - t_start, nut_guess=nut_prev)
-        return p, bound, solve(robot, p, contact_law=bound, x0=x_start, fallback_cache=fallbacks)
+        return p, bound, solve(robot, p, contact_law=bound, x0=x_start, fallback_cache=fallbacks,
+                               homotopy=homotopy)
 
     for k in range(n):
         p, bound, r = solve_at(t[k], x_prev, c_prev, t_prev, k)
         if not r.converged and k > 0:
-            # quasi-static time continuation: march to t_k in 2, 4, ... 16 sub-steps
-            for m in (2, 4, 8, 16):
+            # quasi-static time continuation: march to t_k in 2, then 4 sub-steps
+            for m in SUBSTEPS:
                 xs, cs, ts = x_prev, c_prev, t_prev
                 for j in range(1, m + 1):
                     tj = t[k] if j == m else t_prev + (t[k] - t_prev) * j / m
-                    p, bound, r = solve_at(tj, xs, cs, ts, k if j == m else None)
+                    p, bound, r = solve_at(tj, xs, cs, ts, k if j == m else None,
+                                           homotopy=SUBSTEP_HOMOTOPY)
                     if not r.converged:
                         break
                     xs, cs, ts = r.base_wrench, r.contact, tj
