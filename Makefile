@@ -38,6 +38,8 @@ $(STAMP): pyproject.toml
 	    >/dev/null 2>&1 & bytecode=$$!; \
 	echo '$(BIN)/python -c "from palpate.rod.precompile import precompile; precompile()"'; \
 	$(BIN)/python -c "from palpate.rod.precompile import precompile; precompile()"; \
+	echo '$(BIN)/python -c "from palpate.sim.precompile import precompile; precompile()"'; \
+	$(BIN)/python -c "from palpate.sim.precompile import precompile; precompile()"; \
 	wait $$bytecode || true
 	@touch $(STAMP)
 
