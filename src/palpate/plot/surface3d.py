@@ -174,7 +174,7 @@ def fig_surface_3d(core: ImagingCore) -> Figure:
                 xr = 1e3 * x[r]
                 q, cells = _lane_polys(xr, 1e3 * half, y, Z[r], has[r], step)
                 polys += q
-                colors += [cmap(norm(K[r, i])) for i in cells]
+                colors += list(cmap(norm(K[r, cells])))  # one call per lane, not per cell
                 lane = np.isfinite(K[r]) | np.isfinite(Z[r])
                 gap = np.zeros(len(y), bool)
                 if lane.any():  # inside the lane's scanned range only
