@@ -1,4 +1,5 @@
-"""Integrators along the backbone: the Dormand–Prince 5(4) pair, adaptive and fixed-mesh.
+"""Integrators along the backbone: the Dormand–Prince 5(4) pair, adaptive and fixed-mesh,
+and the one classical RK4 step that crosses a short cap.
 
 Pure compiled functions. The adaptive integrator is the embedded pair of
 Dormand & Prince (1980), "A family of embedded Runge-Kutta formulae", J. Comput.
@@ -6,6 +7,12 @@ Appl. Math. 6(1), Table 2 (the tableau also used by MATLAB ode45 and scipy RK45)
 with the standard error-per-step controller (Hairer, Nørsett & Wanner, *Solving
 ODEs I*, §II.4). The right-hand side is discontinuous at the cap ends (docs/model.md §5),
 so the module is integrated piece by piece between breakpoints.
+
+The caps (docs/model.md §5, 3 mm on the STIFF-FLOP module) are crossed in one classical
+Runge–Kutta step (Kutta 1901; Hairer, Nørsett & Wanner, *Solving ODEs I*, §II.1, Table 1.2)
+when the a-priori step measure ``omega h`` (:func:`cap_measure`) is below
+:data:`CAP_OMEGA_H` scaled as the 5th-order step law; otherwise adaptively like the rest
+(docs/numerics.md, "The caps").
 
 The fixed-mesh integrator replays a recorded sequence of steps without error
 control: the map it defines is smooth in the initial state, which is what the
@@ -18,9 +25,11 @@ import numpy as np
 
 from ._jit import inner_kernel, kernel
 from .model import rhs
+from .params import E_, HAS_CH, R_M1, R_M2
 from .state import ST_MAX_STEPS, ST_NON_FINITE, ST_OK, ST_STEP_UNDERFLOW
 
-__all__ = ["DP_A", "DP_B", "DP_E", "DP_C", "integrate_adaptive", "integrate_mesh"]
+__all__ = ["DP_A", "DP_B", "DP_E", "DP_C", "integrate_adaptive", "integrate_mesh", "rk4_step", "cap_measure",
+           "mesh_step", "CAP_OMEGA_H"]
 
 # Dormand & Prince (1980), Table 2 (RK5(4)7M)
 DP_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
@@ -57,6 +66,71 @@ FAC_MAX = 10.0
 MAX_STEPS = 100_000
 #: largest bending angle [rad] of the first step into a piece, at rtol 1e-6
 TURN_PER_STEP = 0.15
+#: largest a-priori step measure omega h (:func:`cap_measure`) of a one-step RK4 cap at
+#: rtol 1e-6, scaled as (rtol / 1e-6)^(1/5); measured RK4 cap error on the robot's working
+#: range: docs/numerics.md, "The caps"; tests/rod/test_rod_cap_step.py
+CAP_OMEGA_H = 0.12
+
+
+@inner_kernel
+def rk4_step(P, chambered, pk, y, h, K, have_k0, lam_io, ytmp, ynew):
+    """One classical RK4 step of size h from y into ynew (K[0..3] the stages; K[0] = f(y)
+    already when ``have_k0``). Returns a status. Four evaluations of the right-hand side."""
+    if not have_k0:
+        st = rhs(P, chambered, pk, y, lam_io, K[0])
+        if st != ST_OK:
+            return st
+    k0 = K[0]
+    k1 = K[1]
+    k2 = K[2]
+    k3 = K[3]
+    hh = 0.5 * h
+    for i in range(NY):
+        ytmp[i] = y[i] + hh * k0[i]
+    st = rhs(P, chambered, pk, ytmp, lam_io, k1)
+    if st != ST_OK:
+        return st
+    for i in range(NY):
+        ytmp[i] = y[i] + hh * k1[i]
+    st = rhs(P, chambered, pk, ytmp, lam_io, k2)
+    if st != ST_OK:
+        return st
+    for i in range(NY):
+        ytmp[i] = y[i] + h * k2[i]
+    st = rhs(P, chambered, pk, ytmp, lam_io, k3)
+    if st != ST_OK:
+        return st
+    h6 = h / 6.0
+    for i in range(NY):
+        ynew[i] = y[i] + h6 * (k0[i] + 2.0 * (k1[i] + k2[i]) + k3[i])
+    for i in range(NY):
+        if not np.isfinite(ynew[i]):
+            return ST_NON_FINITE
+    return ST_OK
+
+
+@inner_kernel
+def cap_measure(P, y, f0, h):
+    """The a-priori size ``omega h`` of a step h from y, f0 = f(y):
+    omega = sqrt(|u|^2 + |n| / (E I0)), the bending rate and the rate set by the load
+    against the unstretched cap's bending stiffness (RK4's local error grows as (omega h)^5)."""
+    u2 = 0.0
+    for k in range(3, 12):
+        u2 += f0[k] * f0[k]
+    r1 = P[R_M1]
+    r2 = P[R_M2]
+    ei = P[E_] * 0.25 * np.pi * (r2 * r2 * r2 * r2 - r1 * r1 * r1 * r1)
+    nn = np.sqrt(y[12] * y[12] + y[13] * y[13] + y[14] * y[14])
+    return h * np.sqrt(0.5 * u2 + nn / ei)
+
+
+@inner_kernel
+def mesh_step(P, chambered, pk, y, h, code, K, have_k0, lam_io, ytmp, ynew):
+    """Replay one recorded step: ``code`` is its piece (a Dormand–Prince step), or -1 - piece
+    for a one-step RK4 cap. Returns a status; K[0] = f(ynew) afterwards only for DP steps."""
+    if code < 0:
+        return rk4_step(P, chambered[-1 - code], pk, y, h, K, have_k0, lam_io, ytmp, ynew)
+    return dp_step(P, chambered[code], pk, y, h, K, have_k0, lam_io, ytmp, ynew)
 
 
 @inner_kernel
@@ -145,7 +219,8 @@ def integrate_adaptive(P, bp, chambered, out_index, pk, y, rtol, atol, h0, shape
     rtol, atol : tolerances of the mixed error norm (RMS over the 18 components)
     h0 : first trial step [m]
     shape_out : (M, 3) backbone points written at the pieces' ends that are output points
-    mesh_h, mesh_seg : (MAX,) recorded accepted steps (size, piece) when len > 0
+    mesh_h, mesh_seg : (MAX,) recorded accepted steps (size, piece; -1 - piece for a one-step
+        RK4 cap) when len > 0
     counters : (3,) int64 out: accepted steps, rejected steps, rhs evaluations
     lam_io, K, ytmp, ynew : work arrays (1,), (7, 18), (18,), (18,)
 
@@ -159,6 +234,7 @@ def integrate_adaptive(P, bp, chambered, out_index, pk, y, rtol, atol, h0, shape
     nfev = 0
     h = h0
     turn = TURN_PER_STEP * (rtol / 1e-6) ** 0.2
+    cap_wh = CAP_OMEGA_H * (rtol / 1e-6) ** 0.2
     for i in range(NY):
         if not np.isfinite(y[i]):
             return ST_NON_FINITE, h
@@ -173,6 +249,31 @@ def integrate_adaptive(P, bp, chambered, out_index, pk, y, rtol, atol, h0, shape
         span = s_end - s
         hmin = 1e-12 * span
         fresh = True
+        if ch == 0 and P[HAS_CH] > 0.5:
+            # a cap (docs/model.md §5): one RK4 step where its a-priori size allows
+            st = rhs(P, ch, pk, y, lam_io, K[0])
+            nfev += 1
+            if st != ST_OK:
+                _count(counters, nacc, nrej, nfev)
+                return st, h
+            have_k0 = True
+            if cap_measure(P, y, K[0], span) <= cap_wh:
+                st = rk4_step(P, ch, pk, y, span, K, True, lam_io, ytmp, ynew)
+                nfev += 3
+                if st == ST_OK:
+                    if record:
+                        if nacc >= mesh_h.shape[0]:
+                            _count(counters, nacc, nrej, nfev)
+                            return ST_MAX_STEPS, h
+                        mesh_h[nacc] = span
+                        mesh_seg[nacc] = -1 - seg
+                    nacc += 1
+                    for i in range(NY):
+                        y[i] = ynew[i]
+                    s = s_end
+                else:
+                    # a stage left the admissible stretch: the adaptive steps below (K[0] = f(y))
+                    nrej += 1
         while s < s_end:
             if not have_k0:
                 # no stretch root at an accepted point: the section has truly failed
@@ -253,7 +354,7 @@ def integrate_adaptive(P, bp, chambered, out_index, pk, y, rtol, atol, h0, shape
 def integrate_mesh(P, chambered, pk, y, mesh_h, mesh_seg, nsteps, lam_io, K, ytmp, ynew):
     """Replay ``nsteps`` recorded steps (no error control); y is overwritten. Returns a status."""
     for k in range(nsteps):
-        st = dp_step(P, chambered[mesh_seg[k]], pk, y, mesh_h[k], K, False, lam_io, ytmp, ynew)
+        st = mesh_step(P, chambered, pk, y, mesh_h[k], mesh_seg[k], K, False, lam_io, ytmp, ynew)
         if st != ST_OK:
             return st
         for i in range(NY):

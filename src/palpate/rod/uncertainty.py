@@ -35,7 +35,7 @@ from ..io.columns import CONTACT_COLUMNS, STD_COLUMNS, TIP_LOAD_COLUMNS
 from ..noise import NoiseConfig
 from ._jit import kernel
 from .forward import DEFAULT_ATOL, DEFAULT_RTOL, WORK_SIZE, forward_sample
-from .integrators import dp_step
+from .integrators import mesh_step
 from .model import base_state, orthonormalize_frame, pressure_terms, tip_outputs
 from .params import breakpoints, pack_params
 from .state import ST_NON_FINITE
@@ -93,13 +93,13 @@ def _replay(P, chambered, p3, wb, mesh_h, mesh_seg, nsteps, lam_io, lam_cert, K,
             # a new piece: the right-hand side jumps, f(y) must be evaluated afresh
             have = False
             prev = seg
-        st = dp_step(P, chambered[seg], pk, y, mesh_h[k], K, have, lam_io, ytmp, ynew)
+        st = mesh_step(P, chambered, pk, y, mesh_h[k], seg, K, have, lam_io, ytmp, ynew)
         if st != 0:
             return st
         for i in range(18):
             y[i] = ynew[i]
             K[0, i] = K[6, i]
-        have = True
+        have = seg >= 0  # a DP step leaves f(ynew) in K[6] (a one-step RK4 cap does not)
     for i in range(18):
         if not np.isfinite(y[i]):
             return ST_NON_FINITE
