@@ -45,7 +45,7 @@ from .reality import (
     true_robot,
 )
 from .sensors import Quantiser
-from .still_friction import NOUT, still_friction_kernel, still_params
+from .still_friction import NOUT, mindlin_stiffness, still_friction_kernel, still_params
 from .truth import secant_stiffness
 
 __all__ = ["PlantSetup", "FixedPhantomPlant", "SWEEP_RUN_KEY"]
@@ -281,7 +281,7 @@ class FixedPhantomPlant:
             self._anchor = ev.spot[:2].copy()
             return
         s = ev.spot[:2] - self._anchor if self._mu != 0.0 else np.zeros(2)  # the spring's stretch
-        k_t = 16.0 / 3.0 * self._G * math.sqrt(self.robot.tip.sphere_radius * max(ev.indentation, 0.0))
+        k_t = mindlin_stiffness(self._G, self.robot.tip.sphere_radius, ev.indentation)
         n = math.hypot(s[0], s[1])
         lim = 2.0 * self._mu * ev.normal_force / k_t if k_t > 0 else 0.0
         if n > lim:

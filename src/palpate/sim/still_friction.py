@@ -15,10 +15,10 @@ import math
 
 import numpy as np
 
-from ..rod._jit import kernel
+from ..rod._jit import inner_kernel, kernel
 from .contact_kernel import NOUT, NPARAM, OUT_DELTA, OUT_FN, OUT_SPOT0, contact_kernel
 
-__all__ = ["still_friction_kernel", "still_params", "NPARAM_STILL", "NOUT"]
+__all__ = ["still_friction_kernel", "still_params", "mindlin_stiffness", "NPARAM_STILL", "NOUT"]
 
 # the parameter vector: the contact law's (NPARAM,), then the spring's
 _AX = NPARAM        # anchor on the tissue (x, y) at _AX, _AX + 1, base frame [m]
@@ -41,6 +41,14 @@ def still_params(contact_P: np.ndarray, anchor, mu: float, shear_modulus: float,
     return P
 
 
+@inner_kernel
+def mindlin_stiffness(G, r_s, delta):
+    """Mindlin's tangential stiffness k_t [N/m] of a sphere of radius r_s [m] indented
+    delta [m] into a tissue of shear modulus G [Pa], ν = 1/2: ``16/3 G √(r_s δ)`` (Johnson
+    1985 §7.2); 0 for δ ≤ 0. The law's spring and the plant's return map both use it."""
+    return 16.0 / 3.0 * G * math.sqrt(r_s * max(delta, 0.0))
+
+
 @kernel
 def still_friction_kernel(c, R, P, bumps, out):
     """The law once: ``out`` (NOUT,) as :func:`~palpate.sim.contact_kernel.contact_kernel`'s,
@@ -53,7 +61,7 @@ def still_friction_kernel(c, R, P, bumps, out):
         return
     sx = out[OUT_SPOT0] - P[_AX]
     sy = out[OUT_SPOT0 + 1] - P[_AX + 1]
-    k_t = 16.0 / 3.0 * P[_G] * math.sqrt(P[_RS] * max(out[OUT_DELTA], 0.0))
+    k_t = mindlin_stiffness(P[_G], P[_RS], out[OUT_DELTA])
     cap = mu * fn
     n = math.hypot(sx, sy)
     if n * k_t < 1e-9 * cap:  # the linear spring (tanh(x)/x = 1 to roundoff)
